@@ -1,0 +1,47 @@
+//! `whitted info`: what a scene contains.
+
+use crate::args::InfoArgs;
+use crate::Failure;
+
+pub(crate) fn run(args: &InfoArgs) -> Result<(), Failure> {
+    let loaded =
+        whitted_scene::load_file(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
+    let scene = &loaded.scene;
+    let s = scene.stats();
+    let cfg = &loaded.config;
+    println!("scene      {}", args.scene.display());
+    println!(
+        "image      {}x{}, max depth {}, min weight {}",
+        cfg.width, cfg.height, cfg.max_depth, cfg.min_weight
+    );
+    println!(
+        "objects    {} analytic, {} triangles, {} instances",
+        s.analytic_shapes, s.triangles, s.instances
+    );
+    if s.instances > 0 {
+        println!(
+            "instanced  {} triangles, {} analytic shapes",
+            s.instanced_triangles, s.instanced_shapes
+        );
+    }
+    println!(
+        "meshes     {} ({} unique triangles)",
+        s.meshes, s.unique_triangles
+    );
+    println!("lights     {}", s.lights);
+    println!(
+        "materials  {} ({})",
+        s.materials,
+        loaded.material_names.join(", ")
+    );
+    if s.bounds.is_empty() {
+        println!("bounds     none (only unbounded shapes)");
+    } else {
+        let (a, b) = (s.bounds.min, s.bounds.max);
+        println!(
+            "bounds     [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}] (planes excluded)",
+            a.x, a.y, a.z, b.x, b.y, b.z
+        );
+    }
+    Ok(())
+}

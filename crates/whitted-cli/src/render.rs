@@ -1,0 +1,229 @@
+//! `whitted render`: load, apply the flags, render with a progress bar, write the files.
+//!
+//! The output's directory and format are checked before rendering starts, so a typo in `-o` fails
+//! in milliseconds rather than after the render; the files themselves are written atomically by
+//! `output.rs`.
+
+use crate::args::{AovArg, FresnelArg, RenderArgs, ShadowsArg};
+use crate::output::{
+    self, AovKind, ExrPrecision, GrayImage, ImageFormat, OutputOptions, PngDepth, RgbImage,
+};
+use crate::Failure;
+use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
+use std::io::IsTerminal;
+use std::path::{Path, PathBuf};
+use whitted_core::{render, Fresnel, RenderConfig, ShadowMode};
+
+pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
+    let loaded =
+        whitted_scene::load_file(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
+    let cfg = config(loaded.config.clone(), args)?;
+    let out = match &args.output {
+        Some(p) => p.clone(),
+        None => PathBuf::from(args.scene.file_stem().unwrap_or_default()).with_extension("png"),
+    };
+    check_output(&out)?;
+    let opts = OutputOptions {
+        png_depth: if args.png16 {
+            PngDepth::Sixteen
+        } else {
+            PngDepth::Eight
+        },
+        exr_precision: if args.exr_float {
+            ExrPrecision::Float
+        } else {
+            ExrPrecision::Half
+        },
+    };
+
+    let bar = progress_bar(args.quiet, cfg.width as u64 * cfg.height as u64);
+    let result = render(&loaded.scene, &cfg, &|done, _| bar.set_position(done));
+    bar.finish_and_clear();
+
+    write_outputs(&out, &result.image, &opts)?;
+    if !args.quiet {
+        let s = result.stats;
+        let secs = result.elapsed.as_secs_f64();
+        eprintln!(
+            "rendered {}x{} in {:.3} s: {:.2} Mrays (camera {}, shadow {}, reflection {}, refraction {}) = {:.1} Mrays/s -> {}",
+            cfg.width,
+            cfg.height,
+            secs,
+            s.total() as f64 / 1e6,
+            s.camera,
+            s.shadow,
+            s.reflection,
+            s.refraction,
+            s.total() as f64 / 1e6 / secs.max(1e-9),
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// The scene's settings with the command line's overrides, validated.
+fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Failure> {
+    if let Some((w, h)) = args.size {
+        cfg.width = w;
+        cfg.height = h;
+    }
+    if let Some(d) = args.max_depth {
+        cfg.max_depth = d;
+    }
+    if let Some(w) = args.min_weight {
+        cfg.min_weight = w;
+    }
+    if let Some(f) = args.fresnel {
+        cfg.force_fresnel = Some(match f {
+            FresnelArg::None => Fresnel::None,
+            FresnelArg::Schlick => Fresnel::Schlick,
+            FresnelArg::Exact => Fresnel::Exact,
+        });
+    }
+    if let Some(s) = args.shadows {
+        cfg.shadows = match s {
+            ShadowsArg::Opaque => ShadowMode::Opaque,
+            ShadowsArg::Tinted => ShadowMode::Tinted,
+        };
+    }
+    if args.threads.is_some() {
+        cfg.threads = args.threads;
+    }
+    if let Some(s) = args.seed {
+        cfg.seed = s;
+    }
+    if let Some(t) = args.tile_size {
+        cfg.tile_size = t;
+    }
+    for aov in &args.aov {
+        match aov {
+            AovArg::Depth => cfg.aovs.depth = true,
+            AovArg::Normal => cfg.aovs.normal = true,
+            AovArg::Albedo => cfg.aovs.albedo = true,
+            AovArg::Rays => cfg.aovs.rays = true,
+        }
+    }
+    cfg.validate().map_err(Failure::Input)?;
+    Ok(cfg)
+}
+
+/// Fails fast, before rendering, on an output whose format or directory is unusable.
+fn check_output(out: &Path) -> Result<(), Failure> {
+    ImageFormat::from_path(out).map_err(|e| Failure::Input(e.to_string()))?;
+    let dir = match out.parent() {
+        Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
+        _ => PathBuf::from("."),
+    };
+    if !dir.is_dir() {
+        return Err(Failure::Other(format!(
+            "cannot write {}: directory {} does not exist",
+            out.display(),
+            dir.display()
+        )));
+    }
+    if out.is_dir() {
+        return Err(Failure::Other(format!(
+            "cannot write {}: it is a directory",
+            out.display()
+        )));
+    }
+    Ok(())
+}
+
+/// `dir/name.png` with aov `depth` becomes `dir/name.depth.png`.
+fn aov_path(out: &Path, aov: &str) -> PathBuf {
+    let stem = out.file_stem().unwrap_or_default().to_string_lossy();
+    let ext = out.extension().unwrap_or_default().to_string_lossy();
+    out.with_file_name(format!("{stem}.{aov}.{ext}"))
+}
+
+fn write_outputs(
+    out: &Path,
+    image: &whitted_core::Image,
+    opts: &OutputOptions,
+) -> Result<(), Failure> {
+    let fail = |e: output::OutputError| Failure::Other(e.to_string());
+    let (width, height) = (image.width, image.height);
+    let flat: Vec<f32> = image.color.iter().flat_map(|c| c.to_array()).collect();
+    output::write_color(
+        out,
+        &RgbImage {
+            width,
+            height,
+            data: &flat,
+        },
+        opts,
+    )
+    .map_err(fail)?;
+    if let Some(depth) = &image.depth {
+        output::write_aov_gray(
+            &aov_path(out, "depth"),
+            AovKind::Depth,
+            &GrayImage {
+                width,
+                height,
+                data: depth,
+            },
+            opts,
+        )
+        .map_err(fail)?;
+    }
+    if let Some(normal) = &image.normal {
+        let data: Vec<f32> = normal.iter().flat_map(|n| n.to_array()).collect();
+        output::write_aov_rgb(
+            &aov_path(out, "normal"),
+            AovKind::Normal,
+            &RgbImage {
+                width,
+                height,
+                data: &data,
+            },
+            opts,
+        )
+        .map_err(fail)?;
+    }
+    if let Some(albedo) = &image.albedo {
+        let data: Vec<f32> = albedo.iter().flat_map(|c| c.to_array()).collect();
+        output::write_aov_rgb(
+            &aov_path(out, "albedo"),
+            AovKind::Albedo,
+            &RgbImage {
+                width,
+                height,
+                data: &data,
+            },
+            opts,
+        )
+        .map_err(fail)?;
+    }
+    if let Some(rays) = &image.rays {
+        let data: Vec<f32> = rays.iter().map(|&r| r as f32).collect();
+        output::write_aov_gray(
+            &aov_path(out, "rays"),
+            AovKind::Rays,
+            &GrayImage {
+                width,
+                height,
+                data: &data,
+            },
+            opts,
+        )
+        .map_err(fail)?;
+    }
+    Ok(())
+}
+
+/// A bar with ETA on a terminal; nothing at all otherwise, so logs stay clean.
+fn progress_bar(quiet: bool, total: u64) -> ProgressBar {
+    if quiet || !std::io::stderr().is_terminal() {
+        return ProgressBar::with_draw_target(Some(total), ProgressDrawTarget::hidden());
+    }
+    let bar = ProgressBar::new(total);
+    bar.set_style(
+        ProgressStyle::with_template(
+            "{spinner} [{elapsed_precise}] [{wide_bar}] {percent:>3}% ETA {eta}",
+        )
+        .unwrap_or_else(|_| ProgressStyle::default_bar()),
+    );
+    bar
+}

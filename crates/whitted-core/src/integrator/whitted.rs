@@ -1,0 +1,209 @@
+//! The Whitted integrator: Phong local shading with shadow rays, plus recursively traced mirror
+//! reflection and Snell refraction (T. Whitted, "An Improved Illumination Model for Shaded
+//! Display", *Communications of the ACM* 23(6), 1980; MIT 6.837 lecture "Ray Tracing").
+//!
+//! At each hit the colour is
+//!
+//! ```text
+//! L = ambient·ka + Σ_lights V·Li·(kd·max(0, N·L) + ks·spec)      local Phong, V from shadow rays
+//!   + wr · L(reflected ray)                                      R = V − 2(V·N)N
+//!   + wt · L(refracted ray)                                      Snell, lecture's T formula
+//! ```
+//!
+//! all multiplied by the Beer–Lambert transmittance of the medium the ray travelled through. The
+//! weights come from the material and the Fresnel mode:
+//! - `none`: wr = reflective colour, wt = transparent colour (the lecture's "traditional" weights);
+//! - `schlick` / `exact`: for a dielectric, wr = reflective·F and wt = transparent·(1 − F) with F
+//!   the Fresnel reflectance of the interface; under total internal reflection F = 1, so all of it
+//!   goes to the reflected ray. An opaque mirror has no dielectric interface to speak of, so its
+//!   reflectance follows Schlick's form with R0 = the reflective colour (the usual approximation
+//!   for metals) in both Fresnel modes.
+//!
+//! Recursion stops at `max_depth` bounces, and a branch is not traced when the largest component of
+//! its accumulated weight falls below `min_weight`. Entering and leaving are decided by the sign of
+//! N·I (`front_face`); the normal is flipped to the incident side for the Snell computation, and
+//! the pair of indices comes from the [`MediumStack`].
+//!
+//! ```toml
+//! [render]
+//! max_depth = 5
+//! min_weight = 0.001
+//! fresnel = "schlick"        # default for materials that do not choose
+//! shadows = "opaque"         # or "tinted": transparent occluders tint by their transparent colour
+//! ```
+
+use super::{MediumStack, PrimaryHit, TraceCtx};
+use crate::color::Rgb;
+use crate::interaction::SurfaceInteraction;
+use crate::light::LightSample;
+use crate::material::fresnel::{dielectric, reflect, refract, schlick, schlick_rgb};
+use crate::material::{Fresnel, SpecularModel};
+use crate::ray::{Ray, RayKind};
+use crate::render::ShadowMode;
+
+/// Most transparent surfaces a tinted shadow ray passes through before it counts as blocked.
+const MAX_TINTED_SHADOW_CROSSINGS: u32 = 32;
+
+impl TraceCtx<'_> {
+    /// Traces a camera ray and also reports its first hit for the output variables.
+    pub fn trace_camera_ray(&mut self, ray: &Ray) -> (Rgb, PrimaryHit) {
+        let mut primary = PrimaryHit::MISS;
+        let l = self.li(
+            ray,
+            RayKind::Camera,
+            0,
+            Rgb::WHITE,
+            &MediumStack::default(),
+            Some(&mut primary),
+        );
+        (l, primary)
+    }
+
+    /// The colour arriving along `ray`, a ray of `kind` at recursion `depth` whose contribution to
+    /// the pixel will be scaled by `throughput`, travelling inside `media`.
+    pub fn li(
+        &mut self,
+        ray: &Ray,
+        kind: RayKind,
+        depth: u32,
+        throughput: Rgb,
+        media: &MediumStack,
+        primary: Option<&mut PrimaryHit>,
+    ) -> Rgb {
+        self.stats.count(kind);
+        let scene = self.scene;
+        let medium = media.current();
+        let Some(hit) = scene.geometry.intersect(ray) else {
+            // A ray that leaves into nothing from inside an absorbing medium is absorbed entirely.
+            return scene.background * medium.absorption.beer_lambert(f32::INFINITY);
+        };
+        let si = scene.geometry.interaction(ray, &hit);
+        let material = scene.material(si.material);
+        let wo = si.wo;
+        // Normals on the side the ray came from. Interpolated shading normals can tilt past wo;
+        // then the geometric one is used, so that N·I > 0 always holds for the Snell computation.
+        let ng = if si.front_face { si.ng } else { -si.ng };
+        let mut n = if si.front_face { si.ns } else { -si.ns };
+        if n.dot(wo) <= 0.0 {
+            n = ng;
+        }
+        let kd = material.diffuse.eval(si.uv, si.p);
+        if let Some(primary) = primary {
+            *primary = PrimaryHit {
+                depth: si.distance,
+                normal: si.ns,
+                albedo: kd,
+            };
+        }
+
+        let mut color = scene.ambient * material.ambient.unwrap_or(kd);
+        for light in &scene.lights {
+            let Some(ls) = light.sample_li(si.p) else {
+                continue;
+            };
+            let cos_theta = n.dot(ls.wi);
+            // A light below the geometric surface cannot reach it, whatever the shading normal says.
+            if cos_theta <= 0.0 || ng.dot(ls.wi) <= 0.0 || ls.li.is_black() {
+                continue;
+            }
+            let visibility = self.visibility(&si, &ls);
+            if visibility.is_black() {
+                continue;
+            }
+            let mut reflected = kd * cos_theta;
+            if !material.specular.is_black() {
+                let lobe = match material.specular_model {
+                    SpecularModel::Phong => reflect(ls.wi, n).dot(wo),
+                    SpecularModel::Blinn => n.dot((ls.wi + wo).normalize()),
+                };
+                reflected += material.specular * lobe.max(0.0).powf(material.shininess);
+            }
+            color += ls.li * visibility * reflected;
+        }
+
+        if depth < self.cfg.max_depth {
+            let fresnel = self
+                .cfg
+                .force_fresnel
+                .or(material.fresnel)
+                .unwrap_or(self.cfg.fresnel);
+            let cos_theta_i = n.dot(wo).clamp(0.0, 1.0);
+            let mut w_reflect = material.reflective;
+            if material.is_transparent() {
+                let (eta_i, eta_t, inside) = media.cross(si.front_face, si.material, material);
+                let refracted = refract(wo, n, eta_i / eta_t);
+                let f = match fresnel {
+                    Fresnel::None => None,
+                    Fresnel::Schlick => Some(schlick(cos_theta_i, eta_i, eta_t)),
+                    Fresnel::Exact => Some(dielectric(cos_theta_i, eta_i, eta_t)),
+                };
+                if let Some(f) = f {
+                    w_reflect = material.reflective * f;
+                }
+                if let Some(wt_dir) = refracted {
+                    let w_transmit = match f {
+                        Some(f) => material.transparent * (1.0 - f),
+                        None => material.transparent,
+                    };
+                    if (throughput * w_transmit).max_component() >= self.cfg.min_weight {
+                        let ray_t = si.spawn_ray(wt_dir);
+                        let child = throughput * w_transmit;
+                        color += w_transmit
+                            * self.li(&ray_t, RayKind::Refraction, depth + 1, child, &inside, None);
+                    }
+                }
+            } else if fresnel != Fresnel::None && !material.reflective.is_black() {
+                w_reflect = schlick_rgb(cos_theta_i, material.reflective);
+            }
+            if (throughput * w_reflect).max_component() >= self.cfg.min_weight {
+                let ray_r = si.spawn_ray(reflect(wo, n));
+                let child = throughput * w_reflect;
+                color +=
+                    w_reflect * self.li(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
+            }
+        }
+        color * medium.absorption.beer_lambert(si.distance)
+    }
+
+    /// How much of a light's sample reaches the shading point: 0 or 1 with opaque shadows, the
+    /// product of the transparent colours crossed with tinted shadows.
+    fn visibility(&mut self, si: &SurfaceInteraction, ls: &LightSample) -> Rgb {
+        self.stats.count(RayKind::Shadow);
+        let scene = self.scene;
+        let shadow_ray = |from: &SurfaceInteraction| match ls.position {
+            Some(p) => from.spawn_ray_to(p),
+            None => from.spawn_ray(ls.wi),
+        };
+        let ray = shadow_ray(si);
+        match self.cfg.shadows {
+            ShadowMode::Opaque => {
+                if scene.geometry.occluded(&ray) {
+                    Rgb::BLACK
+                } else {
+                    Rgb::WHITE
+                }
+            }
+            ShadowMode::Tinted => {
+                let mut tint = Rgb::WHITE;
+                let mut ray = ray;
+                for _ in 0..MAX_TINTED_SHADOW_CROSSINGS {
+                    let Some(hit) = scene.geometry.intersect(&ray) else {
+                        return tint;
+                    };
+                    let blocker = scene.geometry.interaction(&ray, &hit);
+                    let m = scene.material(blocker.material);
+                    if !m.is_transparent() {
+                        return Rgb::BLACK;
+                    }
+                    tint *= m.transparent;
+                    if tint.is_black() {
+                        return Rgb::BLACK;
+                    }
+                    ray = shadow_ray(&blocker);
+                    self.stats.count(RayKind::Shadow);
+                }
+                Rgb::BLACK
+            }
+        }
+    }
+}

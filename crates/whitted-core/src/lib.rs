@@ -1,0 +1,69 @@
+//! # whitted-core
+//!
+//! The renderer of whitted, a recursive (Whitted-style) ray tracer: shapes, materials, lights,
+//! cameras, the Whitted integrator and the film. It does no file I/O: scenes come from
+//! `whitted-scene` or are built in code, and images go out through the caller.
+//!
+//! ```
+//! use whitted_core::*;
+//!
+//! let mut geometry = Geometry::default();
+//! geometry.root.prims.push(Primitive {
+//!     shape: Shape::Sphere(Sphere { center: Vec3::new(0.0, 0.0, 3.0), radius: 1.0 }),
+//!     material: MaterialId(0),
+//! });
+//! let light = Light::Point(PointLight {
+//!     position: Vec3::new(0.0, 4.0, 0.0),
+//!     color: Rgb::WHITE,
+//!     attenuation: Attenuation::NONE,
+//! });
+//! let frame = CameraFrame::new(Vec3::ZERO, Vec3::Z, Vec3::Y).unwrap();
+//! let scene = Scene::new(
+//!     geometry,
+//!     vec![Material::matte(Rgb::new(0.8, 0.2, 0.2))],
+//!     vec![light],
+//!     Rgb::splat(0.1),
+//!     Rgb::BLACK,
+//!     Camera::perspective(frame, 45.0),
+//! )
+//! .unwrap();
+//! let cfg = RenderConfig { width: 32, height: 32, ..Default::default() };
+//! let out = render(&scene, &cfg, &|_, _| {});
+//! assert_eq!(out.image.color.len(), 32 * 32);
+//! assert!(out.image.color[16 * 32 + 16].r > 0.1); // the sphere is in the middle
+//! ```
+#![warn(missing_docs)]
+#![forbid(unsafe_code)]
+
+pub mod accel;
+pub mod camera;
+pub mod color;
+pub mod integrator;
+pub mod interaction;
+pub mod light;
+pub mod material;
+pub mod math;
+pub mod ray;
+pub mod render;
+pub mod scene;
+pub mod shape;
+pub mod texture;
+
+pub use accel::{Aabb, Accel};
+pub use camera::{Camera, CameraFrame};
+pub use color::Rgb;
+pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
+pub use interaction::{Hit, SurfaceInteraction};
+pub use light::{Attenuation, DirectionalLight, Light, PointLight, SpotLight};
+pub use material::{Fresnel, Material, SpecularModel};
+pub use math::{Float, Point3, Transform, Vec3};
+pub use ray::{Ray, RayKind};
+pub use render::{
+    assemble, render, render_tile, tiles, AovSet, FilmTile, Image, RayStats, RenderConfig,
+    RenderOutput, ShadowMode, TileRect,
+};
+pub use scene::{
+    Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
+};
+pub use shape::{Cuboid, Instance, Mesh, Plane, Shape, Sphere, Triangle};
+pub use texture::{Checker, Texture};

@@ -1,0 +1,118 @@
+//! Whitted materials: Phong local shading plus mirror reflection and refraction.
+//!
+//! One struct covers the lecture's whole material model: ambient, diffuse and specular colours
+//! with a Phong exponent (or Blinn's half-vector variant), a reflective colour that weights the
+//! mirror ray, a transparent colour that weights the refracted ray, an index of refraction, an
+//! absorption coefficient for Beer–Lambert attenuation inside, and how Fresnel weighting applies.
+//!
+//! ```toml
+//! [materials.glass]
+//! diffuse = [0, 0, 0]
+//! specular = [1, 1, 1]
+//! shininess = 200
+//! reflective = [1, 1, 1]
+//! transparent = [1, 1, 1]
+//! ior = "glass"          # or a number: 1.5
+//! fresnel = "exact"      # none | schlick | exact; defaults to [render].fresnel
+//! absorption = [0.4, 0.1, 0.05]   # per unit distance, inside
+//! ```
+
+pub mod fresnel;
+pub mod ior;
+
+pub use fresnel::Fresnel;
+
+use crate::color::Rgb;
+use crate::texture::Texture;
+
+/// Which specular lobe local shading uses.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum SpecularModel {
+    /// Phong: (R · wo)^n with R the mirror direction of the light.
+    #[default]
+    Phong,
+    /// Blinn: (N · H)^n with H the half vector between light and viewer.
+    Blinn,
+}
+
+/// A Whitted material.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Material {
+    /// Reflectance for the scene's ambient light; `None` uses the diffuse colour.
+    pub ambient: Option<Rgb>,
+    /// Diffuse (Lambert) reflectance.
+    pub diffuse: Texture,
+    /// Specular colour of the highlight.
+    pub specular: Rgb,
+    /// Phong exponent.
+    pub shininess: f32,
+    /// Phong or Blinn highlight.
+    pub specular_model: SpecularModel,
+    /// Weight of the mirror-reflected ray.
+    pub reflective: Rgb,
+    /// Weight of the refracted ray; a material is a dielectric when this is not black.
+    pub transparent: Rgb,
+    /// Index of refraction of the inside.
+    pub ior: f32,
+    /// Absorption coefficient σ per unit distance inside (Beer–Lambert).
+    pub absorption: Rgb,
+    /// Fresnel weighting; `None` uses the render's default.
+    pub fresnel: Option<Fresnel>,
+}
+
+impl Default for Material {
+    fn default() -> Self {
+        Material::matte(Rgb::splat(0.8))
+    }
+}
+
+impl Material {
+    /// A purely diffuse material.
+    pub fn matte(diffuse: Rgb) -> Material {
+        Material {
+            ambient: None,
+            diffuse: Texture::Constant(diffuse),
+            specular: Rgb::BLACK,
+            shininess: 1.0,
+            specular_model: SpecularModel::Phong,
+            reflective: Rgb::BLACK,
+            transparent: Rgb::BLACK,
+            ior: 1.0,
+            absorption: Rgb::BLACK,
+            fresnel: None,
+        }
+    }
+
+    /// Diffuse plus a Phong highlight.
+    pub fn phong(diffuse: Rgb, specular: Rgb, shininess: f32) -> Material {
+        Material {
+            specular,
+            shininess,
+            ..Material::matte(diffuse)
+        }
+    }
+
+    /// A mirror of reflective colour `reflective`, black otherwise.
+    pub fn mirror(reflective: Rgb) -> Material {
+        Material {
+            reflective,
+            fresnel: Some(Fresnel::None),
+            ..Material::matte(Rgb::BLACK)
+        }
+    }
+
+    /// Clear glass of index `ior`, Fresnel-weighted by the render's default mode.
+    pub fn glass(ior: f32) -> Material {
+        Material {
+            reflective: Rgb::WHITE,
+            transparent: Rgb::WHITE,
+            ior,
+            ..Material::matte(Rgb::BLACK)
+        }
+    }
+
+    /// Whether the refracted ray is traced.
+    pub fn is_transparent(&self) -> bool {
+        !self.transparent.is_black()
+    }
+}

@@ -1,0 +1,429 @@
+//! The render-ready scene: arenas of meshes, groups, instances and materials, plus lights, camera
+//! and background, with the ray queries the integrator needs.
+//!
+//! Everything is referred to by typed indices into `Vec`s, so a `Scene` is `Send + Sync`, cheap to
+//! share between threads, and has no pointers to chase in the hot loop. Geometry is two-level:
+//! the top-level group holds shapes and instances; each instance places a group that holds only
+//! shapes (nested transforms are composed when a scene is built), which is exactly the shape a
+//! two-level BVH wants.
+//!
+//! *Invariant:* a `Scene` that [`Scene::new`] accepted never panics while rendering: every index
+//! is in range, every mesh validated, every number finite.
+
+use crate::accel::{Aabb, Accel};
+use crate::camera::Camera;
+use crate::color::Rgb;
+use crate::interaction::{Hit, SurfaceInteraction};
+use crate::light::Light;
+use crate::material::Material;
+use crate::math::{Float, Vec3};
+use crate::ray::Ray;
+use crate::shape::{Instance, Mesh, Shape};
+
+/// Index of a material in [`Scene::materials`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
+pub struct MaterialId(pub u32);
+/// Index of a mesh in [`Geometry::meshes`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct MeshId(pub u32);
+/// Index of a group in [`Geometry::groups`].
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Hash)]
+pub struct GroupId(pub u32);
+
+/// A shape with its material.
+#[derive(Clone, Debug)]
+pub struct Primitive {
+    /// The geometry.
+    pub shape: Shape,
+    /// The material (ignored for instances, whose primitives carry their own).
+    pub material: MaterialId,
+}
+
+/// Primitives with the acceleration structure over them.
+#[derive(Clone, Debug, Default)]
+pub struct Group {
+    /// The primitives.
+    pub prims: Vec<Primitive>,
+    /// How they are searched.
+    pub accel: Accel,
+}
+
+/// All shapes of a scene.
+#[derive(Clone, Debug, Default)]
+pub struct Geometry {
+    /// Shared triangle meshes.
+    pub meshes: Vec<Mesh>,
+    /// Instanced groups (never containing instances).
+    pub groups: Vec<Group>,
+    /// The top-level group: shapes and instances.
+    pub root: Group,
+}
+
+impl Geometry {
+    /// A mesh by id.
+    #[inline]
+    pub fn mesh(&self, id: MeshId) -> &Mesh {
+        &self.meshes[id.0 as usize]
+    }
+
+    /// Adds a mesh, returning its id.
+    pub fn add_mesh(&mut self, mesh: Mesh) -> MeshId {
+        self.meshes.push(mesh);
+        MeshId(self.meshes.len() as u32 - 1)
+    }
+
+    /// Adds a group, returning its id.
+    pub fn add_group(&mut self, group: Group) -> GroupId {
+        self.groups.push(group);
+        GroupId(self.groups.len() as u32 - 1)
+    }
+
+    fn intersect_group(&self, group: &Group, ray: &Ray) -> Option<(Float, (u32, [Float; 2]))> {
+        group
+            .accel
+            .intersect(group.prims.len(), ray, |prim_idx, ray, t_max| {
+                let prim = &group.prims[prim_idx as usize];
+                prim.shape
+                    .intersect(self, ray, t_max)
+                    .map(|(t, uv)| (t, (prim_idx, uv)))
+            })
+    }
+
+    /// The closest hit along `ray` in `(0, ray.t_max)`.
+    pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
+        let root = &self.root;
+        let (t, hit) = root
+            .accel
+            .intersect(root.prims.len(), ray, |prim_idx, ray, t_max| {
+                match &root.prims[prim_idx as usize].shape {
+                    Shape::Instance(inst) => {
+                        let mut local = inst.ray_to_object(ray);
+                        local.t_max = t_max;
+                        let group = &self.groups[inst.group.0 as usize];
+                        self.intersect_group(group, &local).map(|(t, (inner, uv))| {
+                            (
+                                t,
+                                Hit {
+                                    t,
+                                    prim_idx: inner,
+                                    instance_idx: prim_idx,
+                                    uv,
+                                },
+                            )
+                        })
+                    }
+                    shape => shape.intersect(self, ray, t_max).map(|(t, uv)| {
+                        (
+                            t,
+                            Hit {
+                                t,
+                                prim_idx,
+                                instance_idx: Hit::NO_INSTANCE,
+                                uv,
+                            },
+                        )
+                    }),
+                }
+            })?;
+        debug_assert_eq!(t, hit.t);
+        Some(hit)
+    }
+
+    /// Whether anything blocks `ray` in `(0, ray.t_max)`.
+    pub fn occluded(&self, ray: &Ray) -> bool {
+        let root = &self.root;
+        root.accel.occluded(root.prims.len(), ray, |prim_idx, ray| {
+            match &root.prims[prim_idx as usize].shape {
+                Shape::Instance(inst) => {
+                    let local = inst.ray_to_object(ray);
+                    let group = &self.groups[inst.group.0 as usize];
+                    group.accel.occluded(group.prims.len(), &local, |i, local| {
+                        group.prims[i as usize]
+                            .shape
+                            .intersect(self, local, local.t_max)
+                            .is_some()
+                    })
+                }
+                shape => shape.intersect(self, ray, ray.t_max).is_some(),
+            }
+        })
+    }
+
+    /// The primitive a hit refers to (inside its instance's group if any), and the instance.
+    #[inline]
+    pub fn hit_primitive(&self, hit: &Hit) -> (&Primitive, Option<&Instance>) {
+        if hit.instance_idx == Hit::NO_INSTANCE {
+            return (&self.root.prims[hit.prim_idx as usize], None);
+        }
+        match &self.root.prims[hit.instance_idx as usize].shape {
+            Shape::Instance(inst) => (
+                &self.groups[inst.group.0 as usize].prims[hit.prim_idx as usize],
+                Some(inst),
+            ),
+            // Hits record an instance index only for instance primitives.
+            _ => (&self.root.prims[hit.prim_idx as usize], None),
+        }
+    }
+
+    /// Expands the closest hit of `ray` into a full surface interaction in world space.
+    pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        let (prim, instance) = self.hit_primitive(hit);
+        let (p, p_error, ng, ns, uv) = match instance {
+            None => {
+                let g = prim.shape.geometry(self, ray, hit.t, hit.uv);
+                (g.p, g.p_error, g.ng, g.ns, g.uv)
+            }
+            Some(inst) => {
+                let local_ray = inst.ray_to_object(ray);
+                let g = prim.shape.geometry(self, &local_ray, hit.t, hit.uv);
+                let xf = &inst.world_from_object;
+                let (p, p_error) = xf.point_with_error(g.p, g.p_error);
+                let ng = xf.normal(g.ng).normalize_or_zero();
+                let ns = xf.normal(g.ns).normalize_or_zero();
+                (p, p_error, ng, if ns == Vec3::ZERO { ng } else { ns }, g.uv)
+            }
+        };
+        let dir_len = ray.dir.length();
+        let wo = -ray.dir / dir_len;
+        SurfaceInteraction {
+            p,
+            p_error,
+            ng,
+            ns,
+            uv,
+            wo,
+            front_face: ng.dot(ray.dir) < 0.0,
+            material: prim.material,
+            distance: hit.t * dir_len,
+        }
+    }
+
+    /// Bounds of everything finite (planes are left out, being unbounded).
+    pub fn finite_bounds(&self) -> Aabb {
+        self.root
+            .prims
+            .iter()
+            .map(|p| p.shape.bounds(self))
+            .filter(|b| b.is_finite())
+            .fold(Aabb::EMPTY, |a, b| a.union(&b))
+    }
+}
+
+/// Why a scene cannot be rendered.
+#[derive(Clone, Debug, PartialEq)]
+pub enum SceneError {
+    /// A primitive refers to a material that does not exist.
+    MissingMaterial(u32),
+    /// An instance refers to a group that does not exist or that contains instances.
+    BadInstance(u32),
+    /// A triangle refers to a mesh or triangle that does not exist.
+    BadTriangle(u32),
+    /// A mesh failed validation.
+    Mesh(u32, crate::shape::MeshError),
+    /// A number is NaN, infinite or out of range; the text says which.
+    Invalid(String),
+}
+
+impl std::fmt::Display for SceneError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            SceneError::MissingMaterial(m) => write!(f, "material {m} does not exist"),
+            SceneError::BadInstance(g) => write!(
+                f,
+                "instance of group {g}, which does not exist or contains instances"
+            ),
+            SceneError::BadTriangle(m) => write!(
+                f,
+                "triangle of mesh {m}, which does not exist or is too short"
+            ),
+            SceneError::Mesh(m, e) => write!(f, "mesh {m}: {e}"),
+            SceneError::Invalid(s) => f.write_str(s),
+        }
+    }
+}
+
+impl std::error::Error for SceneError {}
+
+/// A scene ready to render.
+#[derive(Clone, Debug)]
+pub struct Scene {
+    /// All shapes.
+    pub geometry: Geometry,
+    /// Materials, indexed by [`MaterialId`].
+    pub materials: Vec<Material>,
+    /// Light sources.
+    pub lights: Vec<Light>,
+    /// Global ambient light colour.
+    pub ambient: Rgb,
+    /// Colour of rays that hit nothing.
+    pub background: Rgb,
+    /// The camera.
+    pub camera: Camera,
+}
+
+impl Scene {
+    /// Validates and assembles a scene. After this, rendering cannot fail.
+    pub fn new(
+        geometry: Geometry,
+        materials: Vec<Material>,
+        lights: Vec<Light>,
+        ambient: Rgb,
+        background: Rgb,
+        camera: Camera,
+    ) -> Result<Scene, SceneError> {
+        for (i, mesh) in geometry.meshes.iter().enumerate() {
+            mesh.validate().map_err(|e| SceneError::Mesh(i as u32, e))?;
+        }
+        let n_materials = materials.len() as u32;
+        let check_prim = |p: &Primitive, allow_instances: bool| -> Result<(), SceneError> {
+            match &p.shape {
+                Shape::Instance(inst) => {
+                    let ok = allow_instances
+                        && geometry.groups.get(inst.group.0 as usize).is_some_and(|g| {
+                            g.prims
+                                .iter()
+                                .all(|p| !matches!(p.shape, Shape::Instance(_)))
+                        });
+                    if !ok {
+                        return Err(SceneError::BadInstance(inst.group.0));
+                    }
+                    return Ok(());
+                }
+                Shape::Triangle(t) => {
+                    let ok = geometry
+                        .meshes
+                        .get(t.mesh.0 as usize)
+                        .is_some_and(|m| (t.index as usize) < m.indices.len());
+                    if !ok {
+                        return Err(SceneError::BadTriangle(t.mesh.0));
+                    }
+                }
+                Shape::Sphere(s) => {
+                    if !(s.radius > 0.0 && s.radius.is_finite() && s.center.is_finite()) {
+                        return Err(SceneError::Invalid(format!(
+                            "sphere radius {} or centre is not usable",
+                            s.radius
+                        )));
+                    }
+                }
+                Shape::Plane(pl) => {
+                    if !(pl.normal.is_finite() && pl.offset.is_finite() && pl.normal.length() > 0.5)
+                    {
+                        return Err(SceneError::Invalid(
+                            "plane normal or offset is not finite".into(),
+                        ));
+                    }
+                }
+                Shape::Cuboid(c) => {
+                    if !(c.min.is_finite() && c.max.is_finite() && c.min.cmplt(c.max).all()) {
+                        return Err(SceneError::Invalid(
+                            "box corners must be finite with min < max".into(),
+                        ));
+                    }
+                }
+            }
+            if p.material.0 >= n_materials {
+                return Err(SceneError::MissingMaterial(p.material.0));
+            }
+            Ok(())
+        };
+        for p in &geometry.root.prims {
+            check_prim(p, true)?;
+        }
+        for g in &geometry.groups {
+            for p in &g.prims {
+                check_prim(p, false)?;
+            }
+        }
+        for (i, m) in materials.iter().enumerate() {
+            let colours = [
+                m.specular,
+                m.reflective,
+                m.transparent,
+                m.absorption,
+                m.ambient.unwrap_or_default(),
+            ];
+            if !colours.iter().all(Rgb::is_finite)
+                || !m.shininess.is_finite()
+                || !(m.ior > 0.0 && m.ior.is_finite())
+            {
+                return Err(SceneError::Invalid(format!(
+                    "material {i} has a NaN, infinite or non-positive value"
+                )));
+            }
+        }
+        if !ambient.is_finite() || !background.is_finite() {
+            return Err(SceneError::Invalid(
+                "ambient or background colour is not finite".into(),
+            ));
+        }
+        Ok(Scene {
+            geometry,
+            materials,
+            lights,
+            ambient,
+            background,
+            camera,
+        })
+    }
+
+    /// A material by id.
+    #[inline]
+    pub fn material(&self, id: MaterialId) -> &Material {
+        &self.materials[id.0 as usize]
+    }
+
+    /// Counts for `whitted info`.
+    pub fn stats(&self) -> SceneStats {
+        let mut s = SceneStats {
+            lights: self.lights.len(),
+            materials: self.materials.len(),
+            ..Default::default()
+        };
+        let mut count = |p: &Primitive| match &p.shape {
+            Shape::Triangle(_) => s.triangles += 1,
+            Shape::Instance(_) => s.instances += 1,
+            _ => s.analytic_shapes += 1,
+        };
+        self.geometry.root.prims.iter().for_each(&mut count);
+        for p in &self.geometry.root.prims {
+            if let Shape::Instance(inst) = &p.shape {
+                for q in &self.geometry.groups[inst.group.0 as usize].prims {
+                    match q.shape {
+                        Shape::Triangle(_) => s.instanced_triangles += 1,
+                        _ => s.instanced_shapes += 1,
+                    }
+                }
+            }
+        }
+        s.meshes = self.geometry.meshes.len();
+        s.unique_triangles = self.geometry.meshes.iter().map(|m| m.indices.len()).sum();
+        s.bounds = self.geometry.finite_bounds();
+        s
+    }
+}
+
+/// What a scene contains.
+#[derive(Clone, Debug, Default)]
+pub struct SceneStats {
+    /// Spheres, planes and boxes at top level.
+    pub analytic_shapes: usize,
+    /// Triangles at top level.
+    pub triangles: usize,
+    /// Instances at top level.
+    pub instances: usize,
+    /// Triangles reached through instances (counted once per instance).
+    pub instanced_triangles: usize,
+    /// Analytic shapes reached through instances (counted once per instance).
+    pub instanced_shapes: usize,
+    /// Distinct meshes.
+    pub meshes: usize,
+    /// Triangles stored in meshes (each once).
+    pub unique_triangles: usize,
+    /// Lights.
+    pub lights: usize,
+    /// Materials.
+    pub materials: usize,
+    /// Bounds of all finite geometry.
+    pub bounds: Aabb,
+}

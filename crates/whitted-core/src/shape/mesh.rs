@@ -1,0 +1,312 @@
+//! Triangle meshes with shared vertex buffers, and their triangles.
+//!
+//! A [`Mesh`] owns positions, optional per-vertex normals and UVs, and index triples. A
+//! [`Triangle`] is a mesh index plus a triangle index, eight bytes. Intersection uses the
+//! watertight algorithm of Woop, Benthin and Wald ("Watertight Ray/Triangle Intersection", JCGT
+//! 2013), so rays through a shared edge hit one of its two triangles, never neither, and it rejects
+//! hits whose `t` is not provably positive (pbrt-v4 §6.8.7).
+
+use crate::accel::Aabb;
+use crate::interaction::LocalGeometry;
+use crate::math::{gamma, is_finite3, Float, Point3, Vec3};
+use crate::ray::Ray;
+use crate::scene::{Geometry, MeshId};
+
+/// A triangle mesh.
+#[derive(Clone, Debug, Default)]
+pub struct Mesh {
+    /// Vertex positions.
+    pub positions: Vec<Point3>,
+    /// Per-vertex shading normals; empty for flat shading.
+    pub normals: Vec<Vec3>,
+    /// Per-vertex texture coordinates; empty when absent.
+    pub uvs: Vec<[Float; 2]>,
+    /// Vertex index triples, counter-clockwise seen from the outside.
+    pub indices: Vec<[u32; 3]>,
+}
+
+/// Why a mesh cannot be used.
+#[derive(Clone, Debug, PartialEq)]
+pub enum MeshError {
+    /// An index refers past the end of the vertex buffer.
+    IndexOutOfRange {
+        /// The triangle.
+        triangle: usize,
+        /// The bad index.
+        index: u32,
+        /// How many vertices there are.
+        n_vertices: usize,
+    },
+    /// A position, normal or UV is NaN or infinite.
+    NotFinite {
+        /// The vertex.
+        vertex: usize,
+    },
+    /// Normals or UVs are present but not one per vertex.
+    AttributeCount {
+        /// Which attribute.
+        attribute: &'static str,
+        /// How many there are.
+        found: usize,
+        /// How many vertices there are.
+        n_vertices: usize,
+    },
+}
+
+impl std::fmt::Display for MeshError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            MeshError::IndexOutOfRange { triangle, index, n_vertices } => write!(
+                f,
+                "triangle {triangle} uses vertex index {index}, but the mesh has {n_vertices} vertices"
+            ),
+            MeshError::NotFinite { vertex } => write!(f, "vertex {vertex} has a NaN or infinite attribute"),
+            MeshError::AttributeCount { attribute, found, n_vertices } => {
+                write!(f, "{found} {attribute} for {n_vertices} vertices (need one per vertex)")
+            }
+        }
+    }
+}
+
+impl std::error::Error for MeshError {}
+
+impl Mesh {
+    /// Checks indices and attributes, so that intersecting the mesh can never index out of bounds.
+    pub fn validate(&self) -> Result<(), MeshError> {
+        let n_vertices = self.positions.len();
+        for (attribute, found) in [("normals", self.normals.len()), ("uvs", self.uvs.len())] {
+            if found != 0 && found != n_vertices {
+                return Err(MeshError::AttributeCount {
+                    attribute,
+                    found,
+                    n_vertices,
+                });
+            }
+        }
+        for (triangle, tri) in self.indices.iter().enumerate() {
+            for &index in tri {
+                if index as usize >= n_vertices {
+                    return Err(MeshError::IndexOutOfRange {
+                        triangle,
+                        index,
+                        n_vertices,
+                    });
+                }
+            }
+        }
+        for vertex in 0..n_vertices {
+            let finite = is_finite3(self.positions[vertex])
+                && self.normals.get(vertex).is_none_or(|n| is_finite3(*n))
+                && self
+                    .uvs
+                    .get(vertex)
+                    .is_none_or(|uv| uv[0].is_finite() && uv[1].is_finite());
+            if !finite {
+                return Err(MeshError::NotFinite { vertex });
+            }
+        }
+        Ok(())
+    }
+
+    /// Replaces the normals by area-weighted averages of the face normals, for smooth shading of
+    /// a mesh that has none.
+    pub fn compute_vertex_normals(&mut self) {
+        let mut normals = vec![Vec3::ZERO; self.positions.len()];
+        for &[a, b, c] in &self.indices {
+            let (pa, pb, pc) = (
+                self.positions[a as usize],
+                self.positions[b as usize],
+                self.positions[c as usize],
+            );
+            // The cross product's length is twice the area, which is the weighting wanted.
+            let n = (pb - pa).cross(pc - pa);
+            for i in [a, b, c] {
+                normals[i as usize] += n;
+            }
+        }
+        for n in &mut normals {
+            *n = n.normalize_or_zero();
+        }
+        self.normals = normals;
+    }
+
+    /// Bounds of all vertices.
+    pub fn bounds(&self) -> Aabb {
+        self.positions
+            .iter()
+            .fold(Aabb::EMPTY, |b, &p| b.with_point(p))
+    }
+}
+
+/// One triangle of a mesh.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct Triangle {
+    /// The mesh.
+    pub mesh: MeshId,
+    /// Which triangle of it.
+    pub index: u32,
+}
+
+impl Triangle {
+    #[inline]
+    fn vertices(&self, geometry: &Geometry) -> (Point3, Point3, Point3) {
+        let mesh = geometry.mesh(self.mesh);
+        let [a, b, c] = mesh.indices[self.index as usize];
+        (
+            mesh.positions[a as usize],
+            mesh.positions[b as usize],
+            mesh.positions[c as usize],
+        )
+    }
+
+    /// Bounds.
+    pub fn bounds(&self, geometry: &Geometry) -> Aabb {
+        let (a, b, c) = self.vertices(geometry);
+        Aabb::from_points(a, b).with_point(c)
+    }
+
+    /// Watertight intersection; returns `t` and the barycentrics (b1, b2) of vertices 1 and 2.
+    #[inline]
+    pub fn intersect(
+        &self,
+        geometry: &Geometry,
+        ray: &Ray,
+        t_max: Float,
+    ) -> Option<(Float, [Float; 2])> {
+        let (p0, p1, p2) = self.vertices(geometry);
+        intersect_triangle(ray, t_max, p0, p1, p2).map(|(t, b1, b2)| (t, [b1, b2]))
+    }
+
+    /// Interpolated geometry at barycentrics `uv` = (b1, b2).
+    pub fn geometry(&self, geometry: &Geometry, uv: [Float; 2]) -> LocalGeometry {
+        let mesh = geometry.mesh(self.mesh);
+        let [ia, ib, ic] = mesh.indices[self.index as usize];
+        let (ia, ib, ic) = (ia as usize, ib as usize, ic as usize);
+        let (p0, p1, p2) = (mesh.positions[ia], mesh.positions[ib], mesh.positions[ic]);
+        let (b1, b2) = (uv[0], uv[1]);
+        let b0 = 1.0 - b1 - b2;
+        let p = b0 * p0 + b1 * p1 + b2 * p2;
+        let p_error = gamma(7) * ((b0 * p0).abs() + (b1 * p1).abs() + (b2 * p2).abs());
+        let mut ng = (p1 - p0).cross(p2 - p0).normalize_or_zero();
+        let mut ns = ng;
+        if !mesh.normals.is_empty() {
+            let n = (b0 * mesh.normals[ia] + b1 * mesh.normals[ib] + b2 * mesh.normals[ic])
+                .normalize_or_zero();
+            if n != Vec3::ZERO {
+                ns = n;
+                // Vertex normals say which side is outside; the geometric normal follows them.
+                if ng.dot(ns) < 0.0 {
+                    ng = -ng;
+                }
+            }
+        }
+        let tex = if mesh.uvs.is_empty() {
+            [b1, b2]
+        } else {
+            let (ua, ub, uc) = (mesh.uvs[ia], mesh.uvs[ib], mesh.uvs[ic]);
+            [
+                b0 * ua[0] + b1 * ub[0] + b2 * uc[0],
+                b0 * ua[1] + b1 * ub[1] + b2 * uc[1],
+            ]
+        };
+        LocalGeometry {
+            p,
+            p_error,
+            ng,
+            ns,
+            uv: tex,
+        }
+    }
+}
+
+/// The watertight ray–triangle test. Returns `(t, b1, b2)`.
+#[inline]
+pub fn intersect_triangle(
+    ray: &Ray,
+    t_max: Float,
+    p0: Point3,
+    p1: Point3,
+    p2: Point3,
+) -> Option<(Float, Float, Float)> {
+    // Translate to the ray origin, permute so that the ray's largest direction component is z,
+    // then shear so the ray becomes the +z axis; the test is then 2-D and its edge functions are
+    // exact in sign for shared edges.
+    let mut p0t = p0 - ray.origin;
+    let mut p1t = p1 - ray.origin;
+    let mut p2t = p2 - ray.origin;
+    let ad = ray.dir.abs();
+    let kz = if ad.x > ad.y {
+        if ad.x > ad.z {
+            0
+        } else {
+            2
+        }
+    } else if ad.y > ad.z {
+        1
+    } else {
+        2
+    };
+    let kx = if kz == 2 { 0 } else { kz + 1 };
+    let ky = if kx == 2 { 0 } else { kx + 1 };
+    let permute = |v: Vec3| Vec3::new(v[kx], v[ky], v[kz]);
+    let d = permute(ray.dir);
+    p0t = permute(p0t);
+    p1t = permute(p1t);
+    p2t = permute(p2t);
+    let sx = -d.x / d.z;
+    let sy = -d.y / d.z;
+    let sz = 1.0 / d.z;
+    p0t.x += sx * p0t.z;
+    p0t.y += sy * p0t.z;
+    p1t.x += sx * p1t.z;
+    p1t.y += sy * p1t.z;
+    p2t.x += sx * p2t.z;
+    p2t.y += sy * p2t.z;
+
+    let mut e0 = p1t.x * p2t.y - p1t.y * p2t.x;
+    let mut e1 = p2t.x * p0t.y - p2t.y * p0t.x;
+    let mut e2 = p0t.x * p1t.y - p0t.y * p1t.x;
+    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+        // An edge function of exactly zero is decided in double precision, as the paper says.
+        e0 = (p1t.x as f64 * p2t.y as f64 - p1t.y as f64 * p2t.x as f64) as Float;
+        e1 = (p2t.x as f64 * p0t.y as f64 - p2t.y as f64 * p0t.x as f64) as Float;
+        e2 = (p0t.x as f64 * p1t.y as f64 - p0t.y as f64 * p1t.x as f64) as Float;
+    }
+    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+        return None;
+    }
+    let det = e0 + e1 + e2;
+    if det == 0.0 {
+        return None;
+    }
+    p0t.z *= sz;
+    p1t.z *= sz;
+    p2t.z *= sz;
+    let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
+    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
+        return None;
+    }
+    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
+        return None;
+    }
+    let inv_det = 1.0 / det;
+    let (b0, b1, b2) = (e0 * inv_det, e1 * inv_det, e2 * inv_det);
+    let t = t_scaled * inv_det;
+    let _ = b0;
+
+    // Reject t that is not provably greater than zero given the rounding above.
+    let max_zt = Vec3::new(p0t.z, p1t.z, p2t.z).abs().max_element();
+    let delta_z = gamma(3) * max_zt;
+    let max_xt = Vec3::new(p0t.x, p1t.x, p2t.x).abs().max_element();
+    let max_yt = Vec3::new(p0t.y, p1t.y, p2t.y).abs().max_element();
+    let delta_x = gamma(5) * (max_xt + max_zt);
+    let delta_y = gamma(5) * (max_yt + max_zt);
+    let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+    let max_e = Vec3::new(e0, e1, e2).abs().max_element();
+    let delta_t =
+        3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+    if t <= delta_t || t >= t_max {
+        return None;
+    }
+    Some((t, b1, b2))
+}
