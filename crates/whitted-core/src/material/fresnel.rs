@@ -62,9 +62,13 @@ pub fn r0(eta_i: Float, eta_t: Float) -> Float {
 ///
 /// `cos_theta_i` is the cosine on the incident side. Going from a denser to a lighter medium the
 /// approximation must use the cosine on the lighter side, cos θ_t; beyond the critical angle the
-/// result is exactly 1.
+/// result is exactly 1. Between equal indices there is no interface and the result is 0 (the bare
+/// formula would wrongly rise to 1 at grazing incidence).
 #[inline]
 pub fn schlick(cos_theta_i: Float, eta_i: Float, eta_t: Float) -> Float {
+    if eta_i == eta_t {
+        return 0.0;
+    }
     let r0 = r0(eta_i, eta_t);
     let cos = if eta_i > eta_t {
         match cos_theta_transmitted(cos_theta_i, eta_i / eta_t) {
@@ -208,6 +212,14 @@ mod tests {
         }
         // Glass: R0 = ((1 − 1.5)/(1 + 1.5))² = 0.04 exactly.
         assert!((r0(1.0, 1.5) - 0.04).abs() < 1e-7);
+    }
+
+    #[test]
+    fn no_interface_no_reflection() {
+        for cos in [0.0, 0.3, 1.0] {
+            assert_eq!(schlick(cos, 1.33, 1.33), 0.0);
+            assert_eq!(dielectric(cos, 1.33, 1.33), 0.0);
+        }
     }
 
     #[test]

@@ -1,0 +1,467 @@
+//! End-to-end tests of the `whitted` binary: rendering, `info`, and bad input.
+//!
+//! Every malformed scene must give exit code 2, a message naming the file, line and column and
+//! what was expected, and no output file. These run the real binary in a temporary directory (the
+//! ripgrep `tests/util.rs` pattern).
+
+use std::path::{Path, PathBuf};
+use std::process::{Command, Output};
+
+struct TestDir {
+    dir: tempfile::TempDir,
+}
+
+impl TestDir {
+    fn new() -> TestDir {
+        TestDir {
+            dir: tempfile::tempdir().expect("temp dir"),
+        }
+    }
+
+    fn path(&self, name: &str) -> PathBuf {
+        self.dir.path().join(name)
+    }
+
+    fn write(&self, name: &str, contents: &str) -> PathBuf {
+        let p = self.path(name);
+        std::fs::write(&p, contents).expect("write test file");
+        p
+    }
+
+    fn whitted(&self, args: &[&str]) -> Output {
+        Command::new(env!("CARGO_BIN_EXE_whitted"))
+            .current_dir(self.dir.path())
+            .args(args)
+            .output()
+            .expect("run whitted")
+    }
+}
+
+fn stderr(o: &Output) -> String {
+    String::from_utf8_lossy(&o.stderr).into_owned()
+}
+
+/// A valid scene; the malformed ones are edits of it.
+const GOOD: &str = r#"version = 1
+
+[render]
+width = 32
+height = 24
+
+[camera]
+type = "perspective"
+from = [0, 1, -5]
+look_at = [0, 0.5, 0]
+fov = 40
+
+[materials.red]
+diffuse = [0.8, 0.1, 0.1]
+
+[[lights]]
+type = "point"
+position = [0, 5, -3]
+
+[[objects]]
+type = "sphere"
+center = [0, 0.5, 0]
+radius = 0.5
+material = "red"
+"#;
+
+fn repo_root() -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+#[test]
+fn renders_a_valid_scene_and_reports_rays() {
+    let t = TestDir::new();
+    t.write("s.toml", GOOD);
+    let o = t.whitted(&[
+        "render",
+        "s.toml",
+        "-o",
+        "out.png",
+        "--aov",
+        "depth,normal,albedo,rays",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    for f in [
+        "out.png",
+        "out.depth.png",
+        "out.normal.png",
+        "out.albedo.png",
+        "out.rays.png",
+    ] {
+        assert!(t.path(f).is_file(), "{f} written");
+    }
+    let e = stderr(&o);
+    assert!(e.contains("rendered 32x24 in"), "{e}");
+    assert!(
+        e.contains("camera 768,") || e.contains("camera 768 "),
+        "one camera ray per pixel: {e}"
+    );
+    assert!(e.contains("Mrays/s"), "{e}");
+    // No temporary files are left behind.
+    let leftovers: Vec<_> = std::fs::read_dir(t.dir.path())
+        .unwrap()
+        .filter_map(|e| e.ok())
+        .filter(|e| e.file_name().to_string_lossy().contains(".tmp"))
+        .collect();
+    assert!(leftovers.is_empty());
+}
+
+#[test]
+fn default_output_is_the_scene_name_as_png() {
+    let t = TestDir::new();
+    t.write("ball.toml", GOOD);
+    let o = t.whitted(&["render", "ball.toml", "--size", "8x6", "-q"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(t.path("ball.png").is_file());
+    assert!(stderr(&o).is_empty(), "quiet");
+}
+
+#[test]
+fn exr_and_pfm_outputs() {
+    let t = TestDir::new();
+    t.write("s.toml", GOOD);
+    for out in ["o.exr", "o.pfm"] {
+        let o = t.whitted(&["render", "s.toml", "-o", out, "-q"]);
+        assert!(o.status.success(), "{}", stderr(&o));
+        let bytes = std::fs::read(t.path(out)).unwrap();
+        if out.ends_with(".exr") {
+            assert_eq!(&bytes[..4], &[0x76, 0x2f, 0x31, 0x01], "EXR magic number");
+        } else {
+            assert!(bytes.starts_with(b"PF\n32 24\n-1"), "PFM header");
+            assert_eq!(bytes.len(), "PF\n32 24\n-1.0\n".len() + 32 * 24 * 3 * 4);
+        }
+    }
+}
+
+#[test]
+fn info_counts_the_scene() {
+    let t = TestDir::new();
+    t.write("s.toml", GOOD);
+    let o = t.whitted(&["info", "s.toml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("1 analytic, 0 triangles, 0 instances"),
+        "{out}"
+    );
+    assert!(out.contains("lights     1"), "{out}");
+    assert!(out.contains("materials  1 (red)"), "{out}");
+    assert!(
+        out.contains("[-0.5000, 0.0000, -0.5000] .. [0.5000, 1.0000, 0.5000]"),
+        "{out}"
+    );
+}
+
+#[test]
+fn help_has_an_example_for_every_subcommand() {
+    let t = TestDir::new();
+    for sub in ["render", "info"] {
+        let o = t.whitted(&[sub, "--help"]);
+        assert!(o.status.success());
+        let out = String::from_utf8_lossy(&o.stdout);
+        assert!(out.contains("Example"), "{sub} --help: {out}");
+        assert!(
+            out.contains(&format!("whitted {sub} ")),
+            "{sub} --help shows a command line"
+        );
+    }
+}
+
+/// Replaces `from` in the good scene by `to`, runs it, and checks the error.
+fn check_bad(edit: (&str, &str), line: usize, expect: &str) {
+    let t = TestDir::new();
+    assert!(GOOD.contains(edit.0), "test edit must apply: {}", edit.0);
+    let src = GOOD.replacen(edit.0, edit.1, 1);
+    t.write("bad.toml", &src);
+    let o = t.whitted(&["render", "bad.toml", "-o", "out.png"]);
+    let e = stderr(&o);
+    assert_eq!(
+        o.status.code(),
+        Some(2),
+        "exit code 2 for {edit:?}; stderr: {e}"
+    );
+    assert!(
+        e.contains(&format!("bad.toml:{line}:")),
+        "names file and line {line}: {e}"
+    );
+    assert!(e.contains(expect), "message contains {expect:?}: {e}");
+    assert!(e.contains('^'), "points at the column: {e}");
+    assert!(!t.path("out.png").exists(), "no output file on error");
+    assert!(!e.contains("panicked"), "{e}");
+}
+
+#[test]
+fn bad_toml_syntax() {
+    check_bad(("fov = 40", "fov = [40"), 13, "invalid array\nexpected `]`");
+}
+
+#[test]
+fn unsupported_version() {
+    check_bad(
+        ("version = 1", "version = 7"),
+        1,
+        "unsupported scene version 7",
+    );
+}
+
+#[test]
+fn missing_version() {
+    check_bad(("version = 1\n", "\n"), 1, "missing field `version`");
+}
+
+#[test]
+fn unknown_material() {
+    check_bad(
+        ("material = \"red\"", "material = \"blue\""),
+        24,
+        "unknown material `blue` (defined: red)",
+    );
+}
+
+#[test]
+fn negative_radius() {
+    check_bad(
+        ("radius = 0.5", "radius = -2"),
+        23,
+        "expected a positive radius, found -2",
+    );
+}
+
+#[test]
+fn radius_not_a_number() {
+    check_bad(
+        ("radius = 0.5", "radius = \"big\""),
+        23,
+        "invalid type: string \"big\", expected f64",
+    );
+}
+
+#[test]
+fn nan_in_a_vector() {
+    check_bad(
+        ("center = [0, 0.5, 0]", "center = [nan, 0.5, 0]"),
+        22,
+        "expected a finite number, found NaN",
+    );
+}
+
+#[test]
+fn vector_with_two_numbers() {
+    check_bad(
+        ("center = [0, 0.5, 0]", "center = [0, 0.5]"),
+        22,
+        "expected three numbers [x, y, z], found 2 numbers",
+    );
+}
+
+#[test]
+fn colour_with_four_numbers() {
+    check_bad(
+        ("diffuse = [0.8, 0.1, 0.1]", "diffuse = [0.8, 0.1, 0.1, 1]"),
+        14,
+        "expected a colour [r, g, b], found 4 numbers",
+    );
+}
+
+#[test]
+fn unknown_object_type() {
+    check_bad(
+        ("type = \"sphere\"", "type = \"cylinder\""),
+        21,
+        "unknown object type `cylinder`, expected one of: sphere, plane",
+    );
+}
+
+#[test]
+fn misspelt_field() {
+    check_bad(
+        ("radius = 0.5", "raduis = 0.5"),
+        23,
+        "unknown field `raduis`",
+    );
+}
+
+#[test]
+fn field_of_another_shape() {
+    check_bad(
+        ("radius = 0.5", "radius = 0.5\nnormal = [0, 1, 0]"),
+        24,
+        "a sphere has no field `normal`",
+    );
+}
+
+#[test]
+fn camera_without_fov() {
+    check_bad(("fov = 40\n", ""), 7, "a perspective camera needs `fov`");
+}
+
+#[test]
+fn fov_out_of_range() {
+    check_bad(
+        ("fov = 40", "fov = 200"),
+        11,
+        "strictly between 0 and 180 degrees, found 200",
+    );
+}
+
+#[test]
+fn unknown_ior_preset() {
+    check_bad(
+        (
+            "diffuse = [0.8, 0.1, 0.1]",
+            "diffuse = [0.8, 0.1, 0.1]\nior = \"unobtainium\"",
+        ),
+        15,
+        "unknown index-of-refraction preset `unobtainium`",
+    );
+}
+
+#[test]
+fn absurd_image_size() {
+    check_bad(
+        ("width = 32", "width = 1000000"),
+        4,
+        "expected a width in pixels between 1 and 32768, found 1000000",
+    );
+}
+
+#[test]
+fn missing_mesh_file() {
+    check_bad(
+        (
+            "type = \"sphere\"\ncenter = [0, 0.5, 0]\nradius = 0.5",
+            "type = \"mesh\"\nfile = \"nowhere/bunny.obj\"",
+        ),
+        22,
+        "mesh file `nowhere/bunny.obj` not found",
+    );
+}
+
+#[test]
+fn inline_mesh_with_an_index_out_of_range() {
+    check_bad(
+        (
+            "type = \"sphere\"\ncenter = [0, 0.5, 0]\nradius = 0.5",
+            "type = \"mesh\"\npositions = [[0,0,0],[1,0,0],[0,1,0]]\nindices = [[0, 1, 3]]",
+        ),
+        23,
+        "triangle 0 has index out of range [0, 1, 3]: expected indices from 0 to 2",
+    );
+}
+
+#[test]
+fn unknown_light_type() {
+    check_bad(
+        ("type = \"point\"", "type = \"laser\""),
+        17,
+        "unknown light type `laser`",
+    );
+}
+
+#[test]
+fn singular_transform() {
+    check_bad(
+        (
+            "radius = 0.5",
+            "radius = 0.5\ntransform = [{ scale = [1, 0, 1] }]",
+        ),
+        24,
+        "this transform is singular",
+    );
+}
+
+#[test]
+fn malformed_obj_file_names_the_mesh() {
+    let t = TestDir::new();
+    t.write("broken.obj", "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 x\n");
+    let src = GOOD.replacen(
+        "type = \"sphere\"\ncenter = [0, 0.5, 0]\nradius = 0.5",
+        "type = \"mesh\"\nfile = \"broken.obj\"",
+        1,
+    );
+    t.write("bad.toml", &src);
+    let o = t.whitted(&["render", "bad.toml", "-o", "out.png"]);
+    let e = stderr(&o);
+    assert_eq!(o.status.code(), Some(2), "{e}");
+    assert!(
+        e.contains("bad.toml:22:") && e.contains("cannot load mesh `broken.obj`"),
+        "{e}"
+    );
+    assert!(!t.path("out.png").exists());
+}
+
+#[test]
+fn missing_scene_file() {
+    let t = TestDir::new();
+    let o = t.whitted(&["render", "nope.toml"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("nope.toml: cannot read the scene file"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn unwritable_output_directory_fails_before_rendering_and_writes_nothing() {
+    let t = TestDir::new();
+    t.write("s.toml", GOOD);
+    let o = t.whitted(&["render", "s.toml", "-o", "no/such/dir/out.png"]);
+    assert_eq!(o.status.code(), Some(1));
+    let e = stderr(&o);
+    assert!(
+        e.contains("cannot write no/such/dir/out.png: directory no/such/dir does not exist"),
+        "{e}"
+    );
+    assert!(!e.contains("rendered"), "fails before rendering: {e}");
+}
+
+#[test]
+fn unknown_output_format() {
+    let t = TestDir::new();
+    t.write("s.toml", GOOD);
+    let o = t.whitted(&["render", "s.toml", "-o", "out.jpg"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("unknown extension \".jpg\" (supported: .png, .exr, .pfm)"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!t.path("out.jpg").exists());
+}
+
+#[test]
+fn bad_size_flag() {
+    let t = TestDir::new();
+    t.write("s.toml", GOOD);
+    let o = t.whitted(&["render", "s.toml", "--size", "0x10"]);
+    assert_eq!(o.status.code(), Some(2));
+    assert!(
+        stderr(&o).contains("the width must be between 1 and"),
+        "{}",
+        stderr(&o)
+    );
+}
+
+#[test]
+fn the_example_scenes_all_load() {
+    let dir = repo_root().join("scenes");
+    let mut n = 0;
+    for entry in std::fs::read_dir(&dir).unwrap() {
+        let p = entry.unwrap().path();
+        if p.extension().is_some_and(|e| e == "toml") {
+            let o = Command::new(env!("CARGO_BIN_EXE_whitted"))
+                .args(["info"])
+                .arg(&p)
+                .output()
+                .unwrap();
+            assert!(o.status.success(), "{}: {}", p.display(), stderr(&o));
+            n += 1;
+        }
+    }
+    assert!(n >= 1);
+}
