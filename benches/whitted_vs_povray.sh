@@ -330,15 +330,16 @@ report() {
       echo "| $T | $rw | $(verdict "$rw") | $rr | $(verdict "$rr") |"
     done
     echo
-    echo "The target is judged on the wall ratio (whole processes, as the issue asks);"
-    echo "the render-only ratio leaves out each renderer's start-up, parsing and image"
-    echo "writing and is the stricter of the two for POV-Ray's sake (see notes)."
+    echo "The target is judged on the wall ratio (whole processes, as the issue asks)."
+    echo "The render-only ratio leaves out each renderer's start-up, parsing and image"
+    echo "writing, in particular POV-Ray's fixed per-process cost (see notes), so it is"
+    echo "the fairer comparison of the two tracers and the harder one to pass."
     echo
   fi
   echo "## Notes"
   echo
   echo "- Wall times are whole processes: for POV-Ray they include start-up, parsing"
-  echo "  (median Parse Time ${PARSE[pov,$first_T]:-n/a} s at $first_T thread(s)), bounding, tracing and"
+  echo "  (median Parse Time $(fmt_s "${PARSE[pov,$first_T]:-n/a}") s at $first_T thread(s)), bounding, tracing and"
   echo "  PNG writing. POV-Ray 3.7 also has a fixed per-process cost that does not"
   echo "  depend on the image: a 1x1 render with the same options takes"
   echo "  **$(fmt_s "$POV_FIXED") s** wall on this machine, mostly idle waiting between its front"

@@ -17,15 +17,16 @@
 //                    right-handed camera (the default; see the camera below).
 //   OPAQUE_SHADOWS=0 let the glass sphere cast POV-Ray's usual filtered
 //                    (transparent) shadow instead of whitted's opaque one.
-//   UV_CHECKER=1     colour the floor's cells the other way round: the parity
-//                    of floor(x) + floor(-z), which is what whitted's planar
-//                    uv checker gives (see the checker material below).
+//   UV_CHECKER=0     colour the floor by the world-space rule, the parity of
+//                    floor(x) + floor(y) + floor(z), instead of the default
+//                    floor(x) + floor(-z) that whitted actually paints for
+//                    this scene (see the checker material below).
 
 #version 3.7;
 
 #ifndef (LEFT_HANDED)    #declare LEFT_HANDED = 0;    #end
 #ifndef (OPAQUE_SHADOWS) #declare OPAQUE_SHADOWS = 1; #end
-#ifndef (UV_CHECKER)     #declare UV_CHECKER = 0;     #end
+#ifndef (UV_CHECKER)     #declare UV_CHECKER = 1;     #end
 
 global_settings {
   // Colours are linear, as in whitted; no gamma correction inside the render.
@@ -99,11 +100,14 @@ light_source { < 5.0, 5.0, -3.0> color rgb <0.45, 0.45, 0.45> }
 // parity of floor(x)+floor(y)+floor(z) even -> `even`, evaluated at the hit
 // point (y = 0 on the floor). POV-Ray's `checker` pattern is the same 3D
 // unit-cube parity, the FIRST colour on even cells.
-// Caveat: whitted-core's Texture::Checker treats a checker without
+// But whitted-core's Texture::Checker treats a checker without
 // `solid = true` (as in the TOML file) as squares in the plane's uv
 // coordinates, and Plane's uv axes for normal +y are u = +x, v = -z, so it
-// paints floor(x) + floor(-z), the opposite parity for non-integer z. If
-// whitted renders it that way, UV_CHECKER=1 (scale z by -1) matches it.
+// paints floor(x) + floor(-z): the opposite parity for non-integer z (every
+// cell the other colour). The default UV_CHECKER=1 evaluates the pattern at
+// (x, y, -z) to match the picture whitted renders (checked pixel by pixel:
+// mean difference 0.2/255); UV_CHECKER=0 gives the world-space rule, which is
+// what whitted renders if the scene's checker gets `solid = true`.
 #declare M_Checker = texture {
   pigment { checker color rgb <0.95, 0.85, 0.10>,   // even
                     color rgb <0.85, 0.10, 0.08>    // odd

@@ -25,6 +25,9 @@ pub(crate) enum Command {
     /// Print what a scene contains: objects, triangles, lights, materials, bounds.
     #[command(after_help = "Example:\n  whitted info scenes/whitted_1980.toml")]
     Info(InfoArgs),
+    /// Compare two images (PNG, EXR or PFM): error figures and an optional heat map.
+    #[command(after_help = "Example:\n  whitted diff ours.png reference.png --heatmap diff.png")]
+    Diff(DiffArgs),
 }
 
 /// `whitted render`.
@@ -59,7 +62,7 @@ pub(crate) struct RenderArgs {
     /// Tile side in pixels (the image does not depend on it).
     #[arg(long, value_name = "N")]
     pub(crate) tile_size: Option<u32>,
-    /// Extra outputs, written beside OUT as OUT-STEM.<aov>.<ext>: depth, normal, albedo, rays.
+    /// Extra outputs, written beside OUT as `STEM.AOV.EXT` (out.png gives out.depth.png): depth, normal, albedo, rays.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "LIST")]
     pub(crate) aov: Vec<AovArg>,
     /// Write 16-bit PNGs instead of 8-bit.
@@ -78,6 +81,21 @@ pub(crate) struct RenderArgs {
 pub(crate) struct InfoArgs {
     /// The scene file (.toml).
     pub(crate) scene: PathBuf,
+}
+
+/// `whitted diff`.
+#[derive(Debug, Args)]
+pub(crate) struct DiffArgs {
+    /// First image.
+    pub(crate) a: PathBuf,
+    /// Second image.
+    pub(crate) b: PathBuf,
+    /// Write the per-pixel largest channel difference as a heat map PNG.
+    #[arg(long, value_name = "PNG")]
+    pub(crate) heatmap: Option<PathBuf>,
+    /// Exit with code 1 if more than this fraction of pixels differ by more than 8/255.
+    #[arg(long, value_name = "FRACTION")]
+    pub(crate) fail_above: Option<f64>,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]

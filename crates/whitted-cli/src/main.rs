@@ -3,6 +3,7 @@
 //! failure, such as an output file that cannot be written.
 
 mod args;
+mod diff;
 mod info;
 mod output;
 mod render;
@@ -23,6 +24,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         args::Command::Render(a) => render::run(&a),
         args::Command::Info(a) => info::run(&a),
+        args::Command::Diff(a) => diff::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

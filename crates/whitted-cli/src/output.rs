@@ -773,7 +773,7 @@ fn encode_png(
         return Err("internal error: PNG sample buffer has the wrong size".to_string());
     }
     let mut out = Vec::new();
-    PngEncoder::new_with_quality(&mut out, CompressionType::Default, FilterType::Adaptive)
+    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
         .write_image(samples, width, height, color)
         .map_err(|e| format!("PNG encoding failed: {e}"))?;
     if srgb_tagged {

@@ -167,15 +167,29 @@ impl Geometry {
 
     /// Expands the closest hit of `ray` into a full surface interaction in world space.
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        self.interaction_with(ray, hit, |_| true)
+    }
+
+    /// [`Geometry::interaction`], computing texture coordinates only where `want_uv(material)`.
+    #[inline]
+    pub fn interaction_with(
+        &self,
+        ray: &Ray,
+        hit: &Hit,
+        want_uv: impl Fn(MaterialId) -> bool,
+    ) -> SurfaceInteraction {
         let (prim, instance) = self.hit_primitive(hit);
+        let want_uv = want_uv(prim.material);
         let (p, p_error, ng, ns, uv) = match instance {
             None => {
-                let g = prim.shape.geometry(self, ray, hit.t, hit.uv);
+                let g = prim.shape.geometry(self, ray, hit.t, hit.uv, want_uv);
                 (g.p, g.p_error, g.ng, g.ns, g.uv)
             }
             Some(inst) => {
                 let local_ray = inst.ray_to_object(ray);
-                let g = prim.shape.geometry(self, &local_ray, hit.t, hit.uv);
+                let g = prim
+                    .shape
+                    .geometry(self, &local_ray, hit.t, hit.uv, want_uv);
                 let xf = &inst.world_from_object;
                 let (p, p_error) = xf.point_with_error(g.p, g.p_error);
                 let ng = xf.normal(g.ng).normalize_or_zero();
@@ -343,10 +357,11 @@ impl Scene {
                 m.absorption,
                 m.ambient.unwrap_or_default(),
             ];
-            if !colours.iter().all(Rgb::is_finite)
-                || !m.shininess.is_finite()
-                || !(m.ior > 0.0 && m.ior.is_finite())
-            {
+            let usable = colours.iter().all(Rgb::is_finite)
+                && m.shininess.is_finite()
+                && m.ior > 0.0
+                && m.ior.is_finite();
+            if !usable {
                 return Err(SceneError::Invalid(format!(
                     "material {i} has a NaN, infinite or non-positive value"
                 )));
@@ -371,6 +386,14 @@ impl Scene {
     #[inline]
     pub fn material(&self, id: MaterialId) -> &Material {
         &self.materials[id.0 as usize]
+    }
+
+    /// The surface interaction of a hit, with texture coordinates only where the hit's material
+    /// uses them.
+    #[inline]
+    pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
+        self.geometry
+            .interaction_with(ray, hit, |m| self.material(m).diffuse.needs_uv())
     }
 
     /// Counts for `whitted info`.

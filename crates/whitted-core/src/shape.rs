@@ -69,15 +69,17 @@ impl Shape {
     }
 
     /// The local geometry at the hit `(t, uv)` returned by [`Shape::intersect`] for `ray`.
+    /// Texture coordinates are computed only if `want_uv` (they cost trigonometry on spheres).
     pub fn geometry(
         &self,
         geometry: &Geometry,
         ray: &Ray,
         t: Float,
         uv: [Float; 2],
+        want_uv: bool,
     ) -> LocalGeometry {
         match self {
-            Shape::Sphere(s) => s.geometry(ray, t),
+            Shape::Sphere(s) => s.geometry(ray, t, want_uv),
             Shape::Plane(p) => p.geometry(ray, t),
             Shape::Cuboid(c) => c.geometry(ray, t, uv),
             Shape::Triangle(tri) => tri.geometry(geometry, uv),

@@ -56,6 +56,15 @@ impl Texture {
         }
     }
 
+    /// Whether evaluating needs the surface's texture coordinates.
+    #[inline]
+    pub fn needs_uv(&self) -> bool {
+        match self {
+            Texture::Constant(_) => false,
+            Texture::Checker(c) => !c.solid,
+        }
+    }
+
     /// A representative colour (for the albedo output and ambient defaults of constant textures).
     pub fn average(&self) -> Rgb {
         match self {

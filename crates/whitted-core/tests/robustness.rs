@@ -40,13 +40,15 @@ fn random_scene(kind: u8, scale: f32, offset: Vec3, instanced: bool) -> Scene {
     let m = b.material(Material::default());
     if kind == 3 {
         // Triangles: a single triangle mesh around c.
-        let mut mesh = Mesh::default();
-        mesh.positions = vec![
-            c + Vec3::new(-1.0, -0.7, 0.1) * scale,
-            c + Vec3::new(1.2, -0.5, -0.2) * scale,
-            c + Vec3::new(0.1, 1.1, 0.3) * scale,
-        ];
-        mesh.indices = vec![[0, 1, 2]];
+        let mesh = Mesh {
+            positions: vec![
+                c + Vec3::new(-1.0, -0.7, 0.1) * scale,
+                c + Vec3::new(1.2, -0.5, -0.2) * scale,
+                c + Vec3::new(0.1, 1.1, 0.3) * scale,
+            ],
+            indices: vec![[0, 1, 2]],
+            ..Default::default()
+        };
         let id = b.geometry.add_mesh(mesh);
         b.add(Shape::Triangle(Triangle { mesh: id, index: 0 }), m);
     } else if instanced {

@@ -77,7 +77,7 @@ impl TraceCtx<'_> {
             // A ray that leaves into nothing from inside an absorbing medium is absorbed entirely.
             return scene.background * medium.absorption.beer_lambert(f32::INFINITY);
         };
-        let si = scene.geometry.interaction(ray, &hit);
+        let si = scene.interaction(ray, &hit);
         let material = scene.material(si.material);
         let wo = si.wo;
         // Normals on the side the ray came from. Interpolated shading normals can tilt past wo;
@@ -190,7 +190,7 @@ impl TraceCtx<'_> {
                     let Some(hit) = scene.geometry.intersect(&ray) else {
                         return tint;
                     };
-                    let blocker = scene.geometry.interaction(&ray, &hit);
+                    let blocker = scene.geometry.interaction_with(&ray, &hit, |_| false);
                     let m = scene.material(blocker.material);
                     if !m.is_transparent() {
                         return Rgb::BLACK;

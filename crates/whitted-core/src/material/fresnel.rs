@@ -87,6 +87,9 @@ pub fn schlick(cos_theta_i: Float, eta_i: Float, eta_t: Float) -> Float {
 /// internal reflection. The transmitted fraction is 1 − R (energy conservation at the interface).
 #[inline]
 pub fn dielectric(cos_theta_i: Float, eta_i: Float, eta_t: Float) -> Float {
+    if eta_i == eta_t {
+        return 0.0;
+    }
     let cos_theta_i = cos_theta_i.clamp(0.0, 1.0);
     let Some(cos_theta_t) = cos_theta_transmitted(cos_theta_i, eta_i / eta_t) else {
         return 1.0;
@@ -124,7 +127,7 @@ mod tests {
         /// The angle of reflection equals the angle of incidence, in the plane of incidence, and
         /// the result equals the lecture's V − 2(V·N)N.
         #[test]
-        fn reflection_is_the_lecture_formula(theta in 0.0f32..1.5, phi in 0.0f32..6.28) {
+        fn reflection_is_the_lecture_formula(theta in 0.0f32..1.5, phi in 0.0f32..std::f32::consts::TAU) {
             let n = Vec3::Y;
             let wo = unit(theta, phi);
             let r = reflect(wo, n);
@@ -138,7 +141,7 @@ mod tests {
 
         /// Snell: η_i sin θ_i = η_t sin θ_t, T is unit, in the plane of incidence, on the other side.
         #[test]
-        fn refraction_obeys_snell(theta in 0.0f32..1.55, phi in 0.0f32..6.28, eta_i in 1.0f32..2.5, eta_t in 1.0f32..2.5) {
+        fn refraction_obeys_snell(theta in 0.0f32..1.55, phi in 0.0f32..std::f32::consts::TAU, eta_i in 1.0f32..2.5, eta_t in 1.0f32..2.5) {
             let n = Vec3::Y;
             let wo = unit(theta, phi);
             let eta = eta_i / eta_t;

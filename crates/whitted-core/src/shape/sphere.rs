@@ -55,22 +55,28 @@ impl Sphere {
     }
 
     /// Hit point reprojected onto the surface, with its error bound (pbrt-v4 §6.8.5), and
-    /// latitude–longitude texture coordinates (u around +y from +x, v from the south pole).
-    pub fn geometry(&self, ray: &Ray, t: Float) -> LocalGeometry {
+    /// latitude–longitude texture coordinates (u around +y from +x, v from the south pole) when
+    /// `want_uv`, else zero.
+    pub fn geometry(&self, ray: &Ray, t: Float, want_uv: bool) -> LocalGeometry {
         let mut local = ray.at(t) - self.center;
         local *= self.radius / local.length();
         let n = local / self.radius;
         let p = self.center + local;
         let p_error = gamma(6) * (local.abs() + self.center.abs());
-        let phi = n.z.atan2(n.x);
-        let phi = if phi < 0.0 { phi + 2.0 * PI } else { phi };
-        let theta = n.y.clamp(-1.0, 1.0).acos();
+        let uv = if want_uv {
+            let phi = n.z.atan2(n.x);
+            let phi = if phi < 0.0 { phi + 2.0 * PI } else { phi };
+            let theta = n.y.clamp(-1.0, 1.0).acos();
+            [phi / (2.0 * PI), 1.0 - theta / PI]
+        } else {
+            [0.0; 2]
+        };
         LocalGeometry {
             p,
             p_error,
             ng: n,
             ns: n,
-            uv: [phi / (2.0 * PI), 1.0 - theta / PI],
+            uv,
         }
     }
 }

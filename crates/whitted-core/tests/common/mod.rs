@@ -4,12 +4,12 @@
 use whitted_core::*;
 
 /// A scene under construction: materials by index, primitives, lights.
-pub struct SceneBuilder {
-    pub geometry: Geometry,
-    pub materials: Vec<Material>,
-    pub lights: Vec<Light>,
-    pub ambient: Rgb,
-    pub background: Rgb,
+pub(crate) struct SceneBuilder {
+    pub(crate) geometry: Geometry,
+    pub(crate) materials: Vec<Material>,
+    pub(crate) lights: Vec<Light>,
+    pub(crate) ambient: Rgb,
+    pub(crate) background: Rgb,
 }
 
 impl Default for SceneBuilder {
@@ -25,18 +25,18 @@ impl Default for SceneBuilder {
 }
 
 impl SceneBuilder {
-    pub fn material(&mut self, m: Material) -> MaterialId {
+    pub(crate) fn material(&mut self, m: Material) -> MaterialId {
         self.materials.push(m);
         MaterialId(self.materials.len() as u32 - 1)
     }
 
-    pub fn add(&mut self, shape: Shape, material: MaterialId) -> &mut Self {
+    pub(crate) fn add(&mut self, shape: Shape, material: MaterialId) -> &mut Self {
         self.geometry.root.prims.push(Primitive { shape, material });
         self
     }
 
     /// Adds `shape` inside an instance placed by `xf`.
-    pub fn add_instanced(
+    pub(crate) fn add_instanced(
         &mut self,
         shape: Shape,
         material: MaterialId,
@@ -62,7 +62,7 @@ impl SceneBuilder {
         self
     }
 
-    pub fn point_light(
+    pub(crate) fn point_light(
         &mut self,
         position: Vec3,
         color: Rgb,
@@ -76,7 +76,7 @@ impl SceneBuilder {
         self
     }
 
-    pub fn build(self, camera: Camera) -> Scene {
+    pub(crate) fn build(self, camera: Camera) -> Scene {
         Scene::new(
             self.geometry,
             self.materials,
@@ -89,26 +89,26 @@ impl SceneBuilder {
     }
 }
 
-pub fn sphere(center: Vec3, radius: f32) -> Shape {
+pub(crate) fn sphere(center: Vec3, radius: f32) -> Shape {
     Shape::Sphere(Sphere { center, radius })
 }
 
-pub fn plane(point: Vec3, normal: Vec3) -> Shape {
+pub(crate) fn plane(point: Vec3, normal: Vec3) -> Shape {
     Shape::Plane(Plane::new(point, normal))
 }
 
-pub fn perspective(from: Vec3, at: Vec3, fov: f32) -> Camera {
+pub(crate) fn perspective(from: Vec3, at: Vec3, fov: f32) -> Camera {
     Camera::perspective(CameraFrame::new(from, at - from, Vec3::Y).unwrap(), fov)
 }
 
-pub fn orthographic(from: Vec3, dir: Vec3, up: Vec3, size: f32) -> Camera {
+pub(crate) fn orthographic(from: Vec3, dir: Vec3, up: Vec3, size: f32) -> Camera {
     Camera::Orthographic {
         frame: CameraFrame::new(from, dir, up).unwrap(),
         size,
     }
 }
 
-pub fn config(width: u32, height: u32) -> RenderConfig {
+pub(crate) fn config(width: u32, height: u32) -> RenderConfig {
     RenderConfig {
         width,
         height,
@@ -116,11 +116,11 @@ pub fn config(width: u32, height: u32) -> RenderConfig {
     }
 }
 
-pub fn render_image(scene: &Scene, cfg: &RenderConfig) -> Image {
+pub(crate) fn render_image(scene: &Scene, cfg: &RenderConfig) -> Image {
     render(scene, cfg, &|_, _| {}).image
 }
 
-pub fn assert_rgb_close(got: Rgb, want: Rgb, rel: f32, what: &str) {
+pub(crate) fn assert_rgb_close(got: Rgb, want: Rgb, rel: f32, what: &str) {
     for (g, w) in [(got.r, want.r), (got.g, want.g), (got.b, want.b)] {
         let tol = rel * w.abs().max(1e-3);
         assert!(
