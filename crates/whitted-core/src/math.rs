@@ -15,9 +15,13 @@ pub use transform::Transform;
 /// The scalar type of the renderer.
 pub type Float = f32;
 /// A 3-vector (directions, normals, offsets).
-pub type Vec3 = glam::Vec3;
+///
+/// glam's 16-byte aligned `Vec3A`, so that vector arithmetic is one SSE instruction rather than
+/// three scalar ones: on the classic scene this saves 14% of the instructions (callgrind) and more
+/// of the time. It costs 4 bytes per stored vector.
+pub type Vec3 = glam::Vec3A;
 /// A point in 3-space (same representation as [`Vec3`]; the name documents intent).
-pub type Point3 = glam::Vec3;
+pub type Point3 = glam::Vec3A;
 
 /// Half of the distance between 1 and the next float: the unit roundoff of `f32`.
 pub const MACHINE_EPSILON: Float = Float::EPSILON * 0.5;

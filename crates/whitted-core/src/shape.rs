@@ -94,7 +94,7 @@ fn unreachable_instance_geometry(ray: &Ray, t: Float) -> LocalGeometry {
     let n = -ray.dir.normalize_or_zero();
     LocalGeometry {
         p: ray.at(t),
-        p_error: glam::Vec3::ZERO,
+        p_error: crate::math::Vec3::ZERO,
         ng: n,
         ns: n,
         uv: [0.0; 2],

@@ -32,39 +32,42 @@ impl Medium {
         absorption: Rgb::BLACK,
         material: None,
     };
-}
 
-/// The media a ray is currently inside, innermost last.
-#[derive(Clone, Copy, Debug)]
-pub struct MediumStack {
-    entries: [Medium; MAX_NESTED_MEDIA],
-    len: u8,
-}
-
-impl Default for MediumStack {
-    fn default() -> Self {
-        MediumStack {
-            entries: [Medium::OUTSIDE; MAX_NESTED_MEDIA],
-            len: 0,
+    fn of(id: MaterialId, materials: &[Material]) -> Medium {
+        match materials.get(id.0 as usize) {
+            Some(m) => Medium {
+                ior: m.ior,
+                absorption: m.absorption,
+                material: Some(id),
+            },
+            None => Medium::OUTSIDE,
         }
     }
+}
+
+/// The media a ray is currently inside, innermost last, as material ids: 36 bytes, so that
+/// copying it with every ray costs next to nothing.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct MediumStack {
+    ids: [MaterialId; MAX_NESTED_MEDIA],
+    len: u8,
 }
 
 impl PartialEq for MediumStack {
     /// Two stacks are equal when their live entries are; slots past the top do not matter.
     fn eq(&self, o: &MediumStack) -> bool {
-        self.entries[..self.len as usize] == o.entries[..o.len as usize]
+        self.ids[..self.len as usize] == o.ids[..o.len as usize]
     }
 }
 
 impl MediumStack {
-    /// The medium the ray travels in.
+    /// The medium the ray travels in; `materials` are the scene's.
     #[inline]
-    pub fn current(&self) -> Medium {
+    pub fn current(&self, materials: &[Material]) -> Medium {
         if self.len == 0 {
             Medium::OUTSIDE
         } else {
-            self.entries[self.len as usize - 1]
+            Medium::of(self.ids[self.len as usize - 1], materials)
         }
     }
 
@@ -73,7 +76,7 @@ impl MediumStack {
         self.len as usize
     }
 
-    /// Crossing the surface of `material` (id `id`): returns (η_i, η_t, stack after crossing).
+    /// Crossing the surface of material `id`: returns (η_i, η_t, stack after crossing).
     ///
     /// A back-face hit on a material that is not on the stack (the camera started inside it) is
     /// treated as leaving it into the current medium.
@@ -82,29 +85,23 @@ impl MediumStack {
         &self,
         front_face: bool,
         id: MaterialId,
-        material: &Material,
+        materials: &[Material],
     ) -> (f32, f32, MediumStack) {
         let mut after = *self;
+        let ior = Medium::of(id, materials).ior;
         if front_face {
             if (after.len as usize) < MAX_NESTED_MEDIA {
-                after.entries[after.len as usize] = Medium {
-                    ior: material.ior,
-                    absorption: material.absorption,
-                    material: Some(id),
-                };
+                after.ids[after.len as usize] = id;
                 after.len += 1;
             }
-            (self.current().ior, material.ior, after)
+            (self.current(materials).ior, ior, after)
         } else {
             let n = after.len as usize;
-            if let Some(pos) = after.entries[..n]
-                .iter()
-                .rposition(|m| m.material == Some(id))
-            {
-                after.entries.copy_within(pos + 1..n, pos);
+            if let Some(pos) = after.ids[..n].iter().rposition(|&m| m == id) {
+                after.ids.copy_within(pos + 1..n, pos);
                 after.len -= 1;
             }
-            (material.ior, after.current().ior, after)
+            (ior, after.current(materials).ior, after)
         }
     }
 }
@@ -115,30 +112,28 @@ mod tests {
 
     #[test]
     fn air_bubble_in_glass_swaps_the_indices() {
-        let glass = Material::glass(1.5);
-        let air = Material::glass(1.0);
+        let materials = [Material::glass(1.5), Material::glass(1.0)];
         let (g, a) = (MaterialId(0), MaterialId(1));
         let s0 = MediumStack::default();
-        let (i, t, s1) = s0.cross(true, g, &glass);
+        let (i, t, s1) = s0.cross(true, g, &materials);
         assert_eq!((i, t), (1.0, 1.5));
-        let (i, t, s2) = s1.cross(true, a, &air);
+        let (i, t, s2) = s1.cross(true, a, &materials);
         assert_eq!((i, t), (1.5, 1.0));
-        let (i, t, s3) = s2.cross(false, a, &air);
+        let (i, t, s3) = s2.cross(false, a, &materials);
         assert_eq!((i, t), (1.0, 1.5));
-        let (i, t, s4) = s3.cross(false, g, &glass);
+        let (i, t, s4) = s3.cross(false, g, &materials);
         assert_eq!((i, t), (1.5, 1.0));
         assert_eq!(s4, s0);
     }
 
     #[test]
     fn glass_in_water() {
-        let water = Material::glass(1.33);
-        let glass = Material::glass(1.5);
+        let materials = [Material::glass(1.33), Material::glass(1.5)];
         let (w, g) = (MaterialId(0), MaterialId(1));
-        let (_, _, s1) = MediumStack::default().cross(true, w, &water);
-        let (i, t, s2) = s1.cross(true, g, &glass);
+        let (_, _, s1) = MediumStack::default().cross(true, w, &materials);
+        let (i, t, s2) = s1.cross(true, g, &materials);
         assert_eq!((i, t), (1.33, 1.5));
-        let (i, t, _) = s2.cross(false, g, &glass);
+        let (i, t, _) = s2.cross(false, g, &materials);
         assert_eq!((i, t), (1.5, 1.33));
     }
 }

@@ -72,7 +72,7 @@ impl TraceCtx<'_> {
     ) -> Rgb {
         self.stats.count(kind);
         let scene = self.scene;
-        let medium = media.current();
+        let medium = media.current(&scene.materials);
         let Some(hit) = scene.geometry.intersect(ray) else {
             // A ray that leaves into nothing from inside an absorbing medium is absorbed entirely.
             return scene.background * medium.absorption.beer_lambert(f32::INFINITY);
@@ -116,7 +116,9 @@ impl TraceCtx<'_> {
                     SpecularModel::Phong => reflect(ls.wi, n).dot(wo),
                     SpecularModel::Blinn => n.dot((ls.wi + wo).normalize()),
                 };
-                reflected += material.specular * lobe.max(0.0).powf(material.shininess);
+                if lobe > 0.0 {
+                    reflected += material.specular * lobe.powf(material.shininess);
+                }
             }
             color += ls.li * visibility * reflected;
         }
@@ -130,7 +132,8 @@ impl TraceCtx<'_> {
             let cos_theta_i = n.dot(wo).clamp(0.0, 1.0);
             let mut w_reflect = material.reflective;
             if material.is_transparent() {
-                let (eta_i, eta_t, inside) = media.cross(si.front_face, si.material, material);
+                let (eta_i, eta_t, inside) =
+                    media.cross(si.front_face, si.material, &scene.materials);
                 let refracted = refract(wo, n, eta_i / eta_t);
                 let f = match fresnel {
                     Fresnel::None => None,

@@ -6,7 +6,7 @@
 //! parameter `t` means the same point in both spaces.
 
 use super::{gamma, Point3, Vec3};
-use glam::{Mat3, Mat4};
+use glam::Mat4;
 
 /// An invertible affine transform, stored with its inverse.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -55,14 +55,14 @@ impl Transform {
     /// Translation by `d`.
     pub fn translate(d: Vec3) -> Transform {
         Transform {
-            m: Mat4::from_translation(d),
-            m_inv: Mat4::from_translation(-d),
+            m: Mat4::from_translation(d.into()),
+            m_inv: Mat4::from_translation((-d).into()),
         }
     }
 
     /// Scale by `s` per axis, or `None` if a factor is zero or not finite.
     pub fn scale(s: Vec3) -> Option<Transform> {
-        Self::from_matrix(Mat4::from_scale(s))
+        Self::from_matrix(Mat4::from_scale(s.into()))
     }
 
     /// Rotation by `degrees` about `axis` (right-handed), or `None` for a zero axis.
@@ -71,7 +71,7 @@ impl Transform {
         if !(len > 0.0) || !len.is_finite() || !degrees.is_finite() {
             return None;
         }
-        let r = Mat4::from_axis_angle(axis / len, degrees.to_radians());
+        let r = Mat4::from_axis_angle((axis / len).into(), degrees.to_radians());
         Some(Transform {
             m: r,
             m_inv: r.transpose(),
@@ -107,19 +107,19 @@ impl Transform {
     /// Transforms a point.
     #[inline]
     pub fn point(&self, p: Point3) -> Point3 {
-        self.m.transform_point3(p)
+        self.m.transform_point3a(p)
     }
 
     /// Transforms a direction (no translation).
     #[inline]
     pub fn vector(&self, v: Vec3) -> Vec3 {
-        self.m.transform_vector3(v)
+        self.m.transform_vector3a(v)
     }
 
     /// Transforms a surface normal by the inverse transpose; the result is not normalised.
     #[inline]
     pub fn normal(&self, n: Vec3) -> Vec3 {
-        Mat3::from_mat4(self.m_inv).transpose() * n
+        glam::Mat3A::from_mat4(self.m_inv).transpose() * n
     }
 
     /// Transforms a point whose components are known to within `p_error`, returning the new point
@@ -127,10 +127,10 @@ impl Transform {
     #[inline]
     pub fn point_with_error(&self, p: Point3, p_error: Vec3) -> (Point3, Vec3) {
         let (cx, cy, cz, cw) = (
-            self.m.x_axis.truncate(),
-            self.m.y_axis.truncate(),
-            self.m.z_axis.truncate(),
-            self.m.w_axis.truncate(),
+            Vec3::from(self.m.x_axis.truncate()),
+            Vec3::from(self.m.y_axis.truncate()),
+            Vec3::from(self.m.z_axis.truncate()),
+            Vec3::from(self.m.w_axis.truncate()),
         );
         let out = cx * p.x + cy * p.y + cz * p.z + cw;
         let g3 = gamma(3);
