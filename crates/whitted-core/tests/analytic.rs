@@ -276,12 +276,9 @@ fn pruning_stops_branches_below_the_minimum_weight() {
     assert!((out.image.color[0].r - (1.0 + 0.5 + 0.25 + 0.125)).abs() < 1e-6);
 }
 
-#[test]
-fn total_internal_reflection_sends_everything_to_the_reflected_ray() {
-    // A ray inside glass (the camera inside a long glass bar) meets the top face at 60°
-    // incidence, beyond the critical angle asin(1/1.5) = 41.8°: no refracted ray is traced, and
-    // with exact Fresnel the reflected ray carries the full reflective colour (F = 1).
-    let kd = 0.1;
+/// One ray from inside a long glass bar (diffuse `kd`, exact Fresnel) meeting its top face at
+/// `incidence` degrees, traced to depth 1.
+fn ray_inside_glass_bar(kd: f32, incidence: f32) -> RenderOutput {
     let mut b = SceneBuilder {
         ambient: Rgb::WHITE,
         background: Rgb::splat(0.25),
@@ -292,23 +289,33 @@ fn total_internal_reflection_sends_everything_to_the_reflected_ray() {
         diffuse: Texture::Constant(Rgb::splat(kd)),
         ..Material::glass(1.5)
     });
-    b.add(
-        Shape::Cuboid(Cuboid {
-            min: Vec3::new(-10.0, -10.0, -100.0),
-            max: Vec3::new(10.0, 10.0, 100.0),
-        }),
-        glass,
+    let bar = Cuboid {
+        min: Vec3::new(-10.0, -10.0, -100.0),
+        max: Vec3::new(10.0, 10.0, 100.0),
+    };
+    b.add(Shape::Cuboid(bar), glass);
+    let dir = Vec3::new(
+        0.0,
+        incidence.to_radians().cos(),
+        incidence.to_radians().sin(),
     );
-    let dir = Vec3::new(0.0, 60f32.to_radians().cos(), 60f32.to_radians().sin());
     let scene = b.build(orthographic(Vec3::ZERO, dir, Vec3::X, 1e-3));
-    let out = render(
+    render(
         &scene,
         &RenderConfig {
             max_depth: 1,
             ..config(1, 1)
         },
         &|_, _| {},
-    );
+    )
+}
+
+#[test]
+fn total_internal_reflection_sends_everything_to_the_reflected_ray() {
+    // 60° is beyond the critical angle asin(1/1.5) = 41.8°: no refracted ray is traced, and with
+    // exact Fresnel the reflected ray carries the full reflective colour (F = 1).
+    let kd = 0.1;
+    let out = ray_inside_glass_bar(kd, 60.0);
     assert_eq!(
         out.stats.refraction, 0,
         "no transmitted ray past the critical angle"
@@ -321,32 +328,7 @@ fn total_internal_reflection_sends_everything_to_the_reflected_ray() {
         out.image.color[0]
     );
 
-    // Just below the critical angle the ray refracts out and the reflection is weak.
-    let dir = Vec3::new(0.0, 40f32.to_radians().cos(), 40f32.to_radians().sin());
-    let mut b = SceneBuilder {
-        ambient: Rgb::WHITE,
-        background: Rgb::splat(0.25),
-        ..Default::default()
-    };
-    let glass = b.material(Material {
-        fresnel: Some(Fresnel::Exact),
-        ..Material::glass(1.5)
-    });
-    b.add(
-        Shape::Cuboid(Cuboid {
-            min: Vec3::new(-10.0, -10.0, -100.0),
-            max: Vec3::new(10.0, 10.0, 100.0),
-        }),
-        glass,
-    );
-    let scene = b.build(orthographic(Vec3::ZERO, dir, Vec3::X, 1e-3));
-    let out = render(
-        &scene,
-        &RenderConfig {
-            max_depth: 1,
-            ..config(1, 1)
-        },
-        &|_, _| {},
-    );
+    // Just below the critical angle the ray refracts out.
+    let out = ray_inside_glass_bar(0.0, 40.0);
     assert_eq!(out.stats.refraction, 1);
 }
