@@ -38,6 +38,7 @@
 pub mod accel;
 pub mod camera;
 pub mod color;
+pub mod film;
 pub mod integrator;
 pub mod interaction;
 pub mod light;
@@ -45,6 +46,7 @@ pub mod material;
 pub mod math;
 pub mod ray;
 pub mod render;
+pub mod sampling;
 pub mod scene;
 pub mod shape;
 pub mod texture;
@@ -52,6 +54,7 @@ pub mod texture;
 pub use accel::{Aabb, Accel};
 pub use camera::{Camera, CameraFrame};
 pub use color::Rgb;
+pub use film::{reconstruct, FilmTile, Filter, FilterKind, Sample};
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
 pub use light::{Attenuation, DirectionalLight, Light, PointLight, SpotLight};
@@ -59,9 +62,10 @@ pub use material::{Fresnel, Material, SpecularModel};
 pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
 pub use render::{
-    assemble, render, render_tile, tiles, AovSet, FilmTile, Image, RayStats, RenderConfig,
-    RenderOutput, ShadowMode, TileRect,
+    assemble, render, render_tile, tiles, trace_samples, Adaptive, AovSet, Image, RayStats,
+    RenderConfig, RenderOutput, ShadowMode, TileRect,
 };
+pub use sampling::{PixelSampler, SamplerKind};
 pub use scene::{
     Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
 };

@@ -1,17 +1,27 @@
 //! Rendering an image: tiles, threads, and the film they fill.
 //!
 //! Three layers, after pbrt-v4: [`render`] owns the tiles and the thread pool; [`render_tile`]
-//! owns the pixel loop; the integrator ([`crate::TraceCtx::li`]) owns one ray's recursion.
+//! owns the pixel loop (a fixed sample count in [`supersample`], or Whitted's [`adaptive`]
+//! subdivision); the integrator ([`crate::TraceCtx::li`]) owns one ray's recursion.
 //!
-//! *Invariant:* every pixel is a pure function of (scene, config, pixel). Tiles share nothing
-//! while they render and are assembled by position, so the image is identical, byte for byte, for
-//! any thread count and tile size.
+//! *Invariant:* every pixel is a pure function of (scene, config, seed). Every sample's position
+//! is a function of (seed, pixel, sample index) (see [`crate::sampling`]); tiles share nothing while
+//! they render; each tile's film covers its pixels plus the filter's reach, and [`assemble`] adds
+//! the tiles' sums exactly (see [`crate::film`]). So the image is identical, byte for byte, for
+//! any thread count, tile size and tile order.
+
+pub mod adaptive;
+pub mod supersample;
+
+pub use adaptive::Adaptive;
 
 use crate::color::Rgb;
+use crate::film::{FilmTile, Filter, PixelRecord, Sample};
 use crate::integrator::{PrimaryHit, TraceCtx};
 use crate::material::Fresnel;
 use crate::math::Vec3;
 use crate::ray::RayKind;
+use crate::sampling::PixelSampler;
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
@@ -38,6 +48,8 @@ pub struct AovSet {
     pub albedo: bool,
     /// Rays of all kinds traced for the pixel.
     pub rays: bool,
+    /// Camera samples spent on the pixel (shows adaptive sampling at work).
+    pub samples: bool,
 }
 
 /// Everything that controls a render besides the scene.
@@ -61,9 +73,14 @@ pub struct RenderConfig {
     pub tile_size: u32,
     /// Worker threads; `None` uses every core.
     pub threads: Option<usize>,
-    /// Seed of all randomness (none is used by centre sampling; kept so that images stay a
-    /// function of (scene, config, seed) when samplers arrive).
+    /// Seed of all randomness: sample positions are a function of (seed, pixel, sample index).
     pub seed: u64,
+    /// Where the camera rays go in each pixel, and how many (ignored when `adaptive` is set).
+    pub sampler: PixelSampler,
+    /// Whitted's adaptive supersampling instead of a fixed sample count, if set.
+    pub adaptive: Option<Adaptive>,
+    /// How samples are weighted into pixels.
+    pub filter: Filter,
     /// Output variables to produce.
     pub aovs: AovSet,
 }
@@ -81,6 +98,9 @@ impl Default for RenderConfig {
             tile_size: 32,
             threads: None,
             seed: 0,
+            sampler: PixelSampler::CENTER,
+            adaptive: None,
+            filter: Filter::default(),
             aovs: AovSet::default(),
         }
     }
@@ -121,6 +141,10 @@ impl RenderConfig {
                 "max_depth {} is unreasonably deep (at most 1000)",
                 self.max_depth
             ));
+        }
+        self.sampler.validate()?;
+        if let Some(a) = &self.adaptive {
+            a.validate()?;
         }
         Ok(())
     }
@@ -193,6 +217,15 @@ impl TileRect {
     pub fn area(&self) -> usize {
         self.width() as usize * self.height() as usize
     }
+    /// This rectangle grown by `by` pixels on every side, clipped to a `width`×`height` image.
+    pub fn grown(&self, by: u32, width: u32, height: u32) -> TileRect {
+        TileRect {
+            x0: self.x0.saturating_sub(by),
+            y0: self.y0.saturating_sub(by),
+            x1: (self.x1 + by).min(width),
+            y1: (self.y1 + by).min(height),
+        }
+    }
 }
 
 /// The tiles covering the image, in row-major order.
@@ -212,76 +245,105 @@ pub fn tiles(cfg: &RenderConfig) -> Vec<TileRect> {
     out
 }
 
-/// The rendered pixels of one tile: weighted colour sums and weights, plus output variables.
-///
-/// Merging tiles is placing (or, once reconstruction filters overlap tiles, adding) their sums;
-/// the final colour is Σw·L / Σw.
-#[derive(Clone, Debug, PartialEq)]
-pub struct FilmTile {
-    /// Which pixels.
-    pub rect: TileRect,
-    /// Σ w·L per pixel, row-major within the tile.
-    pub weighted_sum: Vec<Rgb>,
-    /// Σ w per pixel.
-    pub weight_sum: Vec<f32>,
-    /// Per-pixel first-hit distance, when requested.
-    pub depth: Vec<f32>,
-    /// Per-pixel first-hit normal, when requested.
-    pub normal: Vec<Vec3>,
-    /// Per-pixel first-hit albedo, when requested.
-    pub albedo: Vec<Rgb>,
-    /// Per-pixel ray count, when requested.
-    pub rays: Vec<u32>,
-    /// Rays traced in this tile.
-    pub stats: RayStats,
-}
-
 /// Renders one tile. Pure: the result depends only on the arguments.
+///
+/// The tile's sums cover `rect` plus the filter's reach (see [`FilmTile`]); merging the tiles of
+/// any tiling with [`assemble`] gives the same bytes as one tile covering the image.
 pub fn render_tile(scene: &Scene, cfg: &RenderConfig, rect: TileRect) -> FilmTile {
-    let n = rect.area();
-    let aovs = cfg.aovs;
-    let mut tile = FilmTile {
-        rect,
-        weighted_sum: Vec::with_capacity(n),
-        weight_sum: Vec::with_capacity(n),
-        depth: Vec::with_capacity(if aovs.depth { n } else { 0 }),
-        normal: Vec::with_capacity(if aovs.normal { n } else { 0 }),
-        albedo: Vec::with_capacity(if aovs.albedo { n } else { 0 }),
-        rays: Vec::with_capacity(if aovs.rays { n } else { 0 }),
-        stats: RayStats::default(),
-    };
+    let padded = rect.grown(cfg.filter.reach(), cfg.width, cfg.height);
+    let mut tile = FilmTile::new(rect, padded, cfg.aovs);
     let mut ctx = TraceCtx::new(scene, cfg);
-    let aspect = cfg.width as f32 / cfg.height as f32;
-    let (inv_w, inv_h) = (1.0 / cfg.width as f32, 1.0 / cfg.height as f32);
+    let filter = cfg.filter;
+    let records = trace_rect(&mut ctx, cfg, rect, &mut |s| tile.add_sample(&filter, &s));
+    let mut records = records.into_iter();
     for y in rect.y0..rect.y1 {
         for x in rect.x0..rect.x1 {
-            let before = ctx.stats.total();
-            // One sample at the pixel centre, with weight 1.
-            let ray = scene.camera.generate_ray(
-                (x as f32 + 0.5) * inv_w,
-                (y as f32 + 0.5) * inv_h,
-                aspect,
-            );
-            let (l, primary): (Rgb, PrimaryHit) = ctx.trace_camera_ray(&ray);
-            tile.weighted_sum.push(l);
-            tile.weight_sum.push(1.0);
-            if aovs.depth {
-                tile.depth.push(primary.depth);
-            }
-            if aovs.normal {
-                tile.normal.push(primary.normal);
-            }
-            if aovs.albedo {
-                tile.albedo.push(primary.albedo);
-            }
-            if aovs.rays {
-                tile.rays
-                    .push((ctx.stats.total() - before).min(u32::MAX as u64) as u32);
+            if let Some(rec) = records.next() {
+                tile.set_record(x, y, &rec);
             }
         }
     }
     tile.stats = ctx.stats;
     tile
+}
+
+/// Traces `rect`'s samples with the configured sampler (or adaptively), handing each to `sink`,
+/// and returns the pixels' output variables in row-major order.
+fn trace_rect(
+    ctx: &mut TraceCtx<'_>,
+    cfg: &RenderConfig,
+    rect: TileRect,
+    sink: &mut dyn FnMut(Sample),
+) -> Vec<PixelRecord> {
+    match &cfg.adaptive {
+        Some(a) => adaptive::trace_rect(ctx, cfg, a, rect, sink),
+        None => supersample::trace_rect(ctx, cfg, rect, sink),
+    }
+}
+
+/// The traced samples of a whole image, in tile order, with the rays they took; develop them
+/// with [`crate::film::reconstruct`] and any filter. `cfg.filter` is not used.
+pub fn trace_samples(scene: &Scene, cfg: &RenderConfig) -> (Vec<Sample>, RayStats) {
+    let rects = tiles(cfg);
+    let per_tile = |rect: TileRect| {
+        let mut ctx = TraceCtx::new(scene, cfg);
+        let mut samples = Vec::new();
+        trace_rect(&mut ctx, cfg, rect, &mut |s| samples.push(s));
+        (samples, ctx.stats)
+    };
+    let parts: Vec<(Vec<Sample>, RayStats)> =
+        in_pool(cfg, || rects.par_iter().map(|&r| per_tile(r)).collect());
+    let mut stats = RayStats::default();
+    let mut all = Vec::new();
+    for (samples, s) in parts {
+        stats = stats.add(&s);
+        all.extend(samples);
+    }
+    (all, stats)
+}
+
+/// Accumulates a pixel's first-hit output variables over its samples.
+#[derive(Clone, Copy, Debug)]
+pub(crate) struct AovAccumulator {
+    depth: f32,
+    normal: Vec3,
+    albedo: Rgb,
+    weight: f32,
+}
+
+impl Default for AovAccumulator {
+    fn default() -> Self {
+        AovAccumulator {
+            depth: f32::INFINITY,
+            normal: Vec3::ZERO,
+            albedo: Rgb::BLACK,
+            weight: 0.0,
+        }
+    }
+}
+
+impl AovAccumulator {
+    pub(crate) fn add(&mut self, hit: &PrimaryHit, weight: f32) {
+        self.depth = self.depth.min(hit.depth);
+        self.normal += weight * hit.normal;
+        self.albedo += weight * hit.albedo;
+        self.weight += weight;
+    }
+
+    pub(crate) fn finish(&self, rays: u32, samples: f32) -> PixelRecord {
+        let inv = if self.weight > 0.0 {
+            1.0 / self.weight
+        } else {
+            0.0
+        };
+        PixelRecord {
+            depth: self.depth,
+            normal: self.normal * inv,
+            albedo: self.albedo * inv,
+            rays,
+            samples,
+        }
+    }
 }
 
 /// A finished image with its output variables, row 0 at the top.
@@ -301,6 +363,8 @@ pub struct Image {
     pub albedo: Option<Vec<Rgb>>,
     /// Rays per pixel, if requested.
     pub rays: Option<Vec<u32>>,
+    /// Camera samples per pixel, if requested.
+    pub samples: Option<Vec<f32>>,
 }
 
 /// A render's image, counts and time.
@@ -314,50 +378,38 @@ pub struct RenderOutput {
     pub elapsed: Duration,
 }
 
-/// Assembles tiles (in any order) into an image.
+/// Assembles tiles (in any order, any tiling) into an image: their sums are added (exactly; see
+/// [`crate::film`]) and then divided.
 pub fn assemble(cfg: &RenderConfig, tiles: &[FilmTile]) -> (Image, RayStats) {
-    let (w, h) = (cfg.width as usize, cfg.height as usize);
-    let n = w * h;
     let aovs = cfg.aovs;
-    let mut image = Image {
+    let mut film = FilmTile::whole_image(cfg.width, cfg.height, aovs);
+    for tile in tiles {
+        film.merge(tile);
+    }
+    let image = Image {
         width: cfg.width,
         height: cfg.height,
-        color: vec![Rgb::BLACK; n],
-        depth: aovs.depth.then(|| vec![f32::INFINITY; n]),
-        normal: aovs.normal.then(|| vec![Vec3::ZERO; n]),
-        albedo: aovs.albedo.then(|| vec![Rgb::BLACK; n]),
-        rays: aovs.rays.then(|| vec![0; n]),
+        color: film.develop(),
+        depth: aovs.depth.then_some(film.depth),
+        normal: aovs.normal.then_some(film.normal),
+        albedo: aovs.albedo.then_some(film.albedo),
+        rays: aovs.rays.then_some(film.rays),
+        samples: aovs.samples.then_some(film.samples),
     };
-    let mut stats = RayStats::default();
-    for tile in tiles {
-        stats = stats.add(&tile.stats);
-        let r = tile.rect;
-        for (j, y) in (r.y0..r.y1).enumerate() {
-            for (i, x) in (r.x0..r.x1).enumerate() {
-                let src = j * r.width() as usize + i;
-                let dst = y as usize * w + x as usize;
-                let wsum = tile.weight_sum[src];
-                image.color[dst] = if wsum > 0.0 {
-                    tile.weighted_sum[src] / wsum
-                } else {
-                    Rgb::BLACK
-                };
-                if let Some(d) = &mut image.depth {
-                    d[dst] = tile.depth[src];
-                }
-                if let Some(d) = &mut image.normal {
-                    d[dst] = tile.normal[src];
-                }
-                if let Some(d) = &mut image.albedo {
-                    d[dst] = tile.albedo[src];
-                }
-                if let Some(d) = &mut image.rays {
-                    d[dst] = tile.rays[src];
-                }
-            }
-        }
+    (image, film.stats)
+}
+
+/// Runs `work` on a pool of `cfg.threads` threads (all cores when `None`), or on the caller's
+/// thread if the system refuses threads.
+fn in_pool<T: Send>(cfg: &RenderConfig, work: impl FnOnce() -> T + Send) -> T {
+    let threads = cfg
+        .threads
+        .unwrap_or(0)
+        .max(if cfg.threads.is_some() { 1 } else { 0 });
+    match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
+        Ok(pool) => pool.install(work),
+        Err(_) => work(),
     }
-    (image, stats)
 }
 
 /// Renders the whole image on `cfg.threads` threads (all cores by default), calling
@@ -389,18 +441,7 @@ pub fn render(
             })
             .collect()
     };
-    let threads = cfg
-        .threads
-        .unwrap_or(0)
-        .max(if cfg.threads.is_some() { 1 } else { 0 });
-    let film_tiles = match rayon::ThreadPoolBuilder::new().num_threads(threads).build() {
-        Ok(pool) => pool.install(work),
-        // Without a pool of our own (the system refused threads), render on the caller's thread.
-        Err(_) => rects
-            .iter()
-            .map(|&rect| render_tile(scene, &cfg, rect))
-            .collect(),
-    };
+    let film_tiles = in_pool(&cfg, work);
     let (image, stats) = assemble(&cfg, &film_tiles);
     RenderOutput {
         image,
