@@ -21,6 +21,10 @@
 //! * **Floating-point formats are raw.** EXR and PFM store the values as
 //!   given, including NaN and infinities; only PNG clamps and quantises.
 
+// The readers serve `whitted diff`, which is being added on main; until it is merged into this
+// branch nothing outside the tests calls them. Remove this line at that merge.
+#![cfg_attr(not(test), allow(dead_code))]
+
 use std::fmt;
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Cursor, Seek, Write};

@@ -343,10 +343,11 @@ impl Scene {
                 m.absorption,
                 m.ambient.unwrap_or_default(),
             ];
-            if !colours.iter().all(Rgb::is_finite)
-                || !m.shininess.is_finite()
-                || !(m.ior > 0.0 && m.ior.is_finite())
-            {
+            let usable = colours.iter().all(Rgb::is_finite)
+                && m.shininess.is_finite()
+                && m.ior > 0.0
+                && m.ior.is_finite();
+            if !usable {
                 return Err(SceneError::Invalid(format!(
                     "material {i} has a NaN, infinite or non-positive value"
                 )));

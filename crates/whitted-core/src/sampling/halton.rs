@@ -10,6 +10,9 @@
 
 use super::rng::mix_bits;
 
+/// The largest `f32` below 1.
+const ONE_MINUS_EPSILON: f32 = 1.0 - f32::EPSILON / 2.0;
+
 /// Digits needed so that the last one weighs less than 2⁻²⁴, the resolution of an `f32` in [0, 1).
 const fn digits_for(base: u32) -> u32 {
     match base {
@@ -35,7 +38,7 @@ fn scrambled_radical_inverse(base: u32, mut i: u32, seed: u64) -> f32 {
     }
     // The digits stop before 2⁻²⁴, so the value is below 1 − 2⁻²⁴ and survives rounding to f32
     // only if it is not rounded up; the min keeps it in [0, 1).
-    (value as f32).min(1.0f32.next_down())
+    (value as f32).min(ONE_MINUS_EPSILON)
 }
 
 /// Point `sample_idx` of the sequence scrambled by `scramble` (one 64-bit hash per pixel).

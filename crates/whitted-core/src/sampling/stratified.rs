@@ -19,15 +19,16 @@ pub fn sample(rng: Pcg32, n: u32, sample_idx: u32, jitter: bool) -> [f32; 2] {
 }
 
 /// (k + u)/n rounded to `f32`, moved by an ulp if rounding pushed it out of [k/n, (k+1)/n).
+/// The values are ≥ 0, so stepping the bit pattern steps to the neighbouring float.
 fn in_stratum(k: u32, n: u32, u: f32) -> f32 {
     let exact = (k as f64 + u as f64) / n as f64;
     let mut x = exact as f32;
     let stratum = |x: f32| (x as f64 * n as f64).floor() as i64;
     while stratum(x) < k as i64 {
-        x = x.next_up();
+        x = f32::from_bits(x.to_bits() + 1);
     }
     while stratum(x) > k as i64 || x >= 1.0 {
-        x = x.next_down();
+        x = f32::from_bits(x.to_bits() - 1);
     }
     x
 }
