@@ -109,6 +109,7 @@ impl<'a> Builder<'a> {
             }
             cfg.seed = *s.get_ref() as u64;
         }
+        self.build_sampling(r, &mut cfg)?;
         if let Some(f) = r.fresnel {
             cfg.fresnel = fresnel(f);
         }
@@ -119,6 +120,98 @@ impl<'a> Builder<'a> {
             };
         }
         Ok(cfg)
+    }
+
+    /// `spp`, `sampler`, `adaptive`, `filter` and `filter_radius` (see docs/anti-aliasing.md).
+    fn build_sampling(&self, r: &RenderDesc, cfg: &mut RenderConfig) -> Result<(), LoadError> {
+        let kind = match &r.sampler {
+            None => None,
+            Some(s) => Some(SamplerKind::from_name(s.get_ref()).ok_or_else(|| {
+                self.err(
+                    s.span(),
+                    format!(
+                        "unknown sampler `{}`; expected center, grid, random, jittered, halton or sobol",
+                        s.get_ref()
+                    ),
+                )
+            })?),
+        };
+        let spp = match &r.spp {
+            None => None,
+            Some(n) if (1..=sampling::MAX_SAMPLES_PER_PIXEL as i64).contains(n.get_ref()) => {
+                Some(*n.get_ref() as u32)
+            }
+            Some(n) => {
+                return Err(self.err(
+                    n.span(),
+                    format!(
+                        "expected spp between 1 and {}, found {}",
+                        sampling::MAX_SAMPLES_PER_PIXEL,
+                        n.get_ref()
+                    ),
+                ))
+            }
+        };
+        // More than one sample without a sampler named means jittered; one sample means centre.
+        let kind = kind.unwrap_or(match spp {
+            Some(n) if n > 1 => SamplerKind::Jittered,
+            _ => SamplerKind::Center,
+        });
+        let sampler = PixelSampler {
+            kind,
+            n_samples: spp.unwrap_or(1),
+        };
+        if let Err(msg) = sampler.validate() {
+            let span = r
+                .spp
+                .as_ref()
+                .map(|s| s.span())
+                .or(r.sampler.as_ref().map(|s| s.span()))
+                .unwrap_or(0..0);
+            return Err(self.err(span, msg));
+        }
+        cfg.sampler = sampler;
+        if let Some(a) = &r.adaptive {
+            let d = a.get_ref();
+            let mut adaptive = Adaptive::default();
+            if let Some(t) = d.threshold {
+                adaptive.threshold = t as f32;
+            }
+            if let Some(m) = d.max_depth {
+                adaptive.max_depth = m.clamp(0, u32::MAX as i64) as u32;
+                if m < 0 {
+                    return Err(self.err(a.span(), format!("expected max_depth ≥ 0, found {m}")));
+                }
+            }
+            adaptive.validate().map_err(|msg| self.err(a.span(), msg))?;
+            cfg.adaptive = Some(adaptive);
+        }
+        let kind = match &r.filter {
+            None => FilterKind::Box,
+            Some(f) => FilterKind::from_name(f.get_ref()).ok_or_else(|| {
+                self.err(
+                    f.span(),
+                    format!(
+                        "unknown filter `{}`; expected box, tent, gaussian, mitchell or lanczos",
+                        f.get_ref()
+                    ),
+                )
+            })?,
+        };
+        let radius = r
+            .filter_radius
+            .as_ref()
+            .map_or(kind.default_radius(), |v| *v.get_ref() as f32);
+        cfg.filter = Filter::new(kind, radius).map_err(|msg| {
+            let span = r
+                .filter_radius
+                .as_ref()
+                .map(|s| s.span())
+                .or(r.filter.as_ref().map(|s| s.span()))
+                .unwrap_or(0..0);
+            self.err(span, msg)
+        })?;
+        Ok(())
     }
 
     fn build_camera(&self, c: &Spanned<CameraDesc>) -> Result<Camera, LoadError> {

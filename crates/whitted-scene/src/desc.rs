@@ -59,6 +59,26 @@ pub struct RenderDesc {
     pub seed: Option<Spanned<i64>>,
     /// Tile side in pixels.
     pub tile_size: Option<Spanned<i64>>,
+    /// Samples per pixel.
+    pub spp: Option<Spanned<i64>>,
+    /// Sample pattern: center, grid, random, jittered, halton, sobol.
+    pub sampler: Option<Spanned<String>>,
+    /// Whitted's adaptive supersampling.
+    pub adaptive: Option<Spanned<AdaptiveDesc>>,
+    /// Reconstruction filter: box, tent, gaussian, mitchell, lanczos.
+    pub filter: Option<Spanned<String>>,
+    /// Filter radius in pixels.
+    pub filter_radius: Option<Spanned<f64>>,
+}
+
+/// `adaptive = { threshold = 0.1, max_depth = 2 }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AdaptiveDesc {
+    /// Subdivide where the corners' contrast exceeds this.
+    pub threshold: Option<f64>,
+    /// Most subdivision levels.
+    pub max_depth: Option<i64>,
 }
 
 /// Fresnel modes as written.
