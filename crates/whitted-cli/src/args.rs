@@ -25,6 +25,12 @@ pub(crate) enum Command {
     /// Print what a scene contains: objects, triangles, lights, materials, bounds.
     #[command(after_help = "Example:\n  whitted info scenes/whitted_1980.toml")]
     Info(InfoArgs),
+    /// Draw an anti-aliasing comparison sheet: one set of samples through every filter, the
+    /// samplers at equal ray budgets, adaptive supersampling, zoomed crops and sample patterns.
+    #[command(
+        after_help = "Example:\n  whitted compare-aa scenes/whitted_1980.toml -o sheet.png --spp 16"
+    )]
+    CompareAa(CompareAaArgs),
 }
 
 /// `whitted render`.
@@ -59,6 +65,30 @@ pub(crate) struct RenderArgs {
     /// Tile side in pixels (the image does not depend on it).
     #[arg(long, value_name = "N")]
     pub(crate) tile_size: Option<u32>,
+    /// Samples per pixel (a square number for grid and jittered). Without --sampler, more than one
+    /// means jittered.
+    #[arg(long, value_name = "N")]
+    pub(crate) spp: Option<u32>,
+    /// Where in each pixel the samples go.
+    #[arg(long, value_enum)]
+    pub(crate) sampler: Option<SamplerArg>,
+    /// Whitted's adaptive supersampling: subdivide where the corners' contrast exceeds THRESHOLD,
+    /// at most MAXDEPTH levels (default 2). Replaces --spp/--sampler.
+    #[arg(long, value_name = "THRESHOLD[:MAXDEPTH]", value_parser = parse_adaptive)]
+    pub(crate) adaptive: Option<whitted_core::Adaptive>,
+    /// Reconstruction filter and its radius in pixels (defaults: box 0.5, tent 1, gaussian 1,
+    /// mitchell 2, lanczos 2).
+    #[arg(long, value_name = "KIND[:RADIUS]", value_parser = parse_filter)]
+    pub(crate) filter: Option<whitted_core::Filter>,
+    /// Also draw where every sample fell (as the 6.837 course's -render_samples), PNG.
+    #[arg(long, value_name = "PNG")]
+    pub(crate) render_samples: Option<PathBuf>,
+    /// Also draw the filter kernel over the pixel grid (as the course's -render_filter), PNG.
+    #[arg(long, value_name = "PNG")]
+    pub(crate) render_filter: Option<PathBuf>,
+    /// Picture pixels per image pixel in --render-samples and --render-filter.
+    #[arg(long, value_name = "Z", default_value_t = 20)]
+    pub(crate) picture_zoom: u32,
     /// Extra outputs, written beside OUT as OUT-STEM.<aov>.<ext>: depth, normal, albedo, rays.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "LIST")]
     pub(crate) aov: Vec<AovArg>,
@@ -108,6 +138,123 @@ pub(crate) enum AovArg {
     Albedo,
     /// Rays traced per pixel (a heat map in PNG).
     Rays,
+    /// Camera samples spent per pixel (a heat map in PNG; shows adaptive sampling at work).
+    Samples,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub(crate) enum SamplerArg {
+    /// One ray through the pixel centre.
+    Center,
+    /// Regular n×n grid.
+    Grid,
+    /// Uniform random.
+    Random,
+    /// One random sample per stratum of an n×n grid.
+    Jittered,
+    /// Scrambled Halton sequence.
+    Halton,
+    /// Owen-scrambled Sobol sequence.
+    Sobol,
+}
+
+impl SamplerArg {
+    pub(crate) fn kind(self) -> whitted_core::SamplerKind {
+        use whitted_core::SamplerKind as K;
+        match self {
+            SamplerArg::Center => K::Center,
+            SamplerArg::Grid => K::Grid,
+            SamplerArg::Random => K::Random,
+            SamplerArg::Jittered => K::Jittered,
+            SamplerArg::Halton => K::Halton,
+            SamplerArg::Sobol => K::Sobol,
+        }
+    }
+}
+
+/// `whitted compare-aa`.
+#[derive(Debug, Args)]
+pub(crate) struct CompareAaArgs {
+    /// The scene file (.toml).
+    pub(crate) scene: PathBuf,
+    /// The sheet: a PNG.
+    #[arg(short, long, value_name = "PNG")]
+    pub(crate) output: PathBuf,
+    /// Samples per pixel of every panel (a square number, so that the grid can take part).
+    #[arg(long, value_name = "N", default_value_t = 16)]
+    pub(crate) spp: u32,
+    /// Width of each panel in pixels; the height follows the scene's aspect ratio.
+    #[arg(long, value_name = "W", default_value_t = 320)]
+    pub(crate) panel_width: u32,
+    /// The adaptive panel's THRESHOLD[:MAXDEPTH].
+    #[arg(long, value_name = "THRESHOLD[:MAXDEPTH]", value_parser = parse_adaptive, default_value = "0.1:2")]
+    pub(crate) adaptive: whitted_core::Adaptive,
+    /// Samples per pixel of the reference the errors are measured against (0: no reference).
+    #[arg(long, value_name = "N", default_value_t = 256)]
+    pub(crate) reference_spp: u32,
+    /// The zoomed region, in panel pixels: X,Y (its top-left corner); default: the region of
+    /// most detail.
+    #[arg(long, value_name = "X,Y", value_parser = parse_point)]
+    pub(crate) crop: Option<(u32, u32)>,
+    /// Worker threads (default: all cores).
+    #[arg(long, value_name = "N")]
+    pub(crate) threads: Option<usize>,
+    /// Seed of all randomness.
+    #[arg(long, value_name = "S")]
+    pub(crate) seed: Option<u64>,
+    /// No summary line.
+    #[arg(short, long)]
+    pub(crate) quiet: bool,
+}
+
+fn parse_adaptive(s: &str) -> Result<whitted_core::Adaptive, String> {
+    let (t, d) = match s.split_once(':') {
+        Some((t, d)) => (t, Some(d)),
+        None => (s, None),
+    };
+    let mut a = whitted_core::Adaptive::default();
+    a.threshold = t
+        .trim()
+        .parse()
+        .map_err(|_| format!("expected a contrast threshold such as 0.1, found `{t}`"))?;
+    if let Some(d) = d {
+        a.max_depth = d
+            .trim()
+            .parse()
+            .map_err(|_| format!("expected a whole number of levels after `:`, found `{d}`"))?;
+    }
+    a.validate()?;
+    Ok(a)
+}
+
+fn parse_filter(s: &str) -> Result<whitted_core::Filter, String> {
+    let (k, r) = match s.split_once(':') {
+        Some((k, r)) => (k, Some(r)),
+        None => (s, None),
+    };
+    let kind = whitted_core::FilterKind::from_name(k.trim()).ok_or_else(|| {
+        format!("unknown filter `{k}`; expected box, tent, gaussian, mitchell or lanczos")
+    })?;
+    let radius = match r {
+        Some(r) => r
+            .trim()
+            .parse()
+            .map_err(|_| format!("expected a radius in pixels after `:`, found `{r}`"))?,
+        None => kind.default_radius(),
+    };
+    whitted_core::Filter::new(kind, radius)
+}
+
+fn parse_point(s: &str) -> Result<(u32, u32), String> {
+    let (x, y) = s
+        .split_once(',')
+        .ok_or_else(|| format!("expected X,Y such as 40,30, found `{s}`"))?;
+    let n = |v: &str| {
+        v.trim()
+            .parse::<u32>()
+            .map_err(|_| format!("expected a whole number, found `{v}`"))
+    };
+    Ok((n(x)?, n(y)?))
 }
 
 fn parse_size(s: &str) -> Result<(u32, u32), String> {

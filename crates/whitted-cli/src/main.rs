@@ -3,9 +3,11 @@
 //! failure, such as an output file that cannot be written.
 
 mod args;
+mod compare_aa;
 mod info;
 mod output;
 mod render;
+mod sheet;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -23,6 +25,7 @@ fn main() -> ExitCode {
     let result = match cli.command {
         args::Command::Render(a) => render::run(&a),
         args::Command::Info(a) => info::run(&a),
+        args::Command::CompareAa(a) => compare_aa::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -12,7 +12,7 @@ use crate::Failure;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use whitted_core::{render, Fresnel, RenderConfig, ShadowMode};
+use whitted_core::{render, Fresnel, PixelSampler, RenderConfig, SamplerKind, ShadowMode};
 
 pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
     let loaded =
@@ -41,6 +41,7 @@ pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
     bar.finish_and_clear();
 
     write_outputs(&out, &result.image, &opts)?;
+    write_pictures(args, &loaded.scene, &cfg)?;
     if !args.quiet {
         let s = result.stats;
         let secs = result.elapsed.as_secs_f64();
@@ -95,12 +96,31 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
     if let Some(t) = args.tile_size {
         cfg.tile_size = t;
     }
+    if args.spp.is_some() || args.sampler.is_some() {
+        let n_samples = args.spp.unwrap_or(cfg.sampler.n_samples);
+        // More samples without a pattern named means jittered, as in the scene file.
+        let kind = match args.sampler {
+            Some(s) => s.kind(),
+            None if n_samples > 1 && cfg.sampler.kind == SamplerKind::Center => {
+                SamplerKind::Jittered
+            }
+            None => cfg.sampler.kind,
+        };
+        cfg.sampler = PixelSampler { kind, n_samples };
+    }
+    if let Some(a) = args.adaptive {
+        cfg.adaptive = Some(a);
+    }
+    if let Some(f) = args.filter {
+        cfg.filter = f;
+    }
     for aov in &args.aov {
         match aov {
             AovArg::Depth => cfg.aovs.depth = true,
             AovArg::Normal => cfg.aovs.normal = true,
             AovArg::Albedo => cfg.aovs.albedo = true,
             AovArg::Rays => cfg.aovs.rays = true,
+            AovArg::Samples => cfg.aovs.samples = true,
         }
     }
     cfg.validate().map_err(Failure::Input)?;
@@ -196,6 +216,19 @@ fn write_outputs(
         )
         .map_err(fail)?;
     }
+    if let Some(samples) = &image.samples {
+        output::write_aov_gray(
+            &aov_path(out, "samples"),
+            AovKind::Rays,
+            &GrayImage {
+                width,
+                height,
+                data: samples,
+            },
+            opts,
+        )
+        .map_err(fail)?;
+    }
     if let Some(rays) = &image.rays {
         let data: Vec<f32> = rays.iter().map(|&r| r as f32).collect();
         output::write_aov_gray(
@@ -209,6 +242,58 @@ fn write_outputs(
             opts,
         )
         .map_err(fail)?;
+    }
+    Ok(())
+}
+
+/// The sample-pattern and filter-kernel pictures, if asked for.
+fn write_pictures(
+    args: &RenderArgs,
+    scene: &whitted_core::Scene,
+    cfg: &RenderConfig,
+) -> Result<(), Failure> {
+    let zoom = args.picture_zoom.max(1);
+    let too_big = |w: u32, h: u32| w as u64 * zoom as u64 > 16384 || h as u64 * zoom as u64 > 16384;
+    let write = |path: &Path, pic: &whitted_core::Picture| -> Result<(), Failure> {
+        let flat: Vec<f32> = pic.pixels.iter().flat_map(|c| c.to_array()).collect();
+        let img = RgbImage {
+            width: pic.width,
+            height: pic.height,
+            data: &flat,
+        };
+        output::write_color(path, &img, &OutputOptions::default())
+            .map_err(|e| Failure::Other(e.to_string()))
+    };
+    if let Some(path) = &args.render_samples {
+        if too_big(cfg.width, cfg.height) {
+            return Err(Failure::Input(format!(
+                "--render-samples would draw {}x{} pixels; lower --size or --picture-zoom",
+                cfg.width as u64 * zoom as u64,
+                cfg.height as u64 * zoom as u64
+            )));
+        }
+        let (samples, _) = whitted_core::trace_samples(scene, cfg);
+        let all = whitted_core::TileRect {
+            x0: 0,
+            y0: 0,
+            x1: cfg.width,
+            y1: cfg.height,
+        };
+        write(
+            path,
+            &whitted_core::film::sample_pattern(&samples, all, zoom),
+        )?;
+    }
+    if let Some(path) = &args.render_filter {
+        if too_big(cfg.width, cfg.height) {
+            return Err(Failure::Input(format!(
+                "--render-filter would draw {}x{} pixels; lower --size or --picture-zoom",
+                cfg.width as u64 * zoom as u64,
+                cfg.height as u64 * zoom as u64
+            )));
+        }
+        let pic = whitted_core::film::filter_kernel(&cfg.filter, cfg.width, cfg.height, zoom);
+        write(path, &pic)?;
     }
     Ok(())
 }

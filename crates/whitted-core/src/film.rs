@@ -17,8 +17,10 @@
 //! cannot overflow.
 
 pub mod filter;
+pub mod picture;
 
 pub use filter::{Filter, FilterKind};
+pub use picture::{filter_kernel, sample_pattern, Picture};
 
 use crate::color::Rgb;
 use crate::math::Vec3;

@@ -54,7 +54,7 @@ pub mod texture;
 pub use accel::{Aabb, Accel};
 pub use camera::{Camera, CameraFrame};
 pub use color::Rgb;
-pub use film::{reconstruct, FilmTile, Filter, FilterKind, Sample};
+pub use film::{reconstruct, FilmTile, Filter, FilterKind, Picture, Sample};
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
 pub use light::{Attenuation, DirectionalLight, Light, PointLight, SpotLight};
@@ -62,8 +62,8 @@ pub use material::{Fresnel, Material, SpecularModel};
 pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
 pub use render::{
-    assemble, render, render_tile, tiles, trace_samples, Adaptive, AovSet, Image, RayStats,
-    RenderConfig, RenderOutput, ShadowMode, TileRect,
+    assemble, render, render_tile, tiles, trace_samples, trace_tile_samples, Adaptive, AovSet,
+    Image, RayStats, RenderConfig, RenderOutput, ShadowMode, TileRect,
 };
 pub use sampling::{PixelSampler, SamplerKind};
 pub use scene::{

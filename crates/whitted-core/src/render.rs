@@ -281,18 +281,29 @@ fn trace_rect(
     }
 }
 
+/// The traced samples of `rect`'s pixels with the rays they took (as [`render_tile`] traces
+/// them, before any filter).
+pub fn trace_tile_samples(
+    scene: &Scene,
+    cfg: &RenderConfig,
+    rect: TileRect,
+) -> (Vec<Sample>, RayStats) {
+    let mut ctx = TraceCtx::new(scene, cfg);
+    let mut samples = Vec::new();
+    trace_rect(&mut ctx, cfg, rect, &mut |s| samples.push(s));
+    (samples, ctx.stats)
+}
+
 /// The traced samples of a whole image, in tile order, with the rays they took; develop them
 /// with [`crate::film::reconstruct`] and any filter. `cfg.filter` is not used.
 pub fn trace_samples(scene: &Scene, cfg: &RenderConfig) -> (Vec<Sample>, RayStats) {
     let rects = tiles(cfg);
-    let per_tile = |rect: TileRect| {
-        let mut ctx = TraceCtx::new(scene, cfg);
-        let mut samples = Vec::new();
-        trace_rect(&mut ctx, cfg, rect, &mut |s| samples.push(s));
-        (samples, ctx.stats)
-    };
-    let parts: Vec<(Vec<Sample>, RayStats)> =
-        in_pool(cfg, || rects.par_iter().map(|&r| per_tile(r)).collect());
+    let parts: Vec<(Vec<Sample>, RayStats)> = in_pool(cfg, || {
+        rects
+            .par_iter()
+            .map(|&r| trace_tile_samples(scene, cfg, r))
+            .collect()
+    });
     let mut stats = RayStats::default();
     let mut all = Vec::new();
     for (samples, s) in parts {
