@@ -212,11 +212,13 @@ fn parse_adaptive(s: &str) -> Result<whitted_core::Adaptive, String> {
         Some((t, d)) => (t, Some(d)),
         None => (s, None),
     };
-    let mut a = whitted_core::Adaptive::default();
-    a.threshold = t
-        .trim()
-        .parse()
-        .map_err(|_| format!("expected a contrast threshold such as 0.1, found `{t}`"))?;
+    let mut a = whitted_core::Adaptive {
+        threshold: t
+            .trim()
+            .parse()
+            .map_err(|_| format!("expected a contrast threshold such as 0.1, found `{t}`"))?,
+        ..Default::default()
+    };
     if let Some(d) = d {
         a.max_depth = d
             .trim()
