@@ -23,6 +23,7 @@ pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
         None => PathBuf::from(args.scene.file_stem().unwrap_or_default()).with_extension("png"),
     };
     check_output(&out)?;
+    check_pictures(args, &cfg)?;
     let opts = OutputOptions {
         png_depth: if args.png16 {
             PngDepth::Sixteen
@@ -246,6 +247,28 @@ fn write_outputs(
     Ok(())
 }
 
+/// Largest side of a --render-samples or --render-filter picture.
+const MAX_PICTURE_SIDE: u64 = 16384;
+
+/// Fails fast, before rendering, on pictures too large to draw, and on pictures without a PNG name.
+fn check_pictures(args: &RenderArgs, cfg: &RenderConfig) -> Result<(), Failure> {
+    let zoom = args.picture_zoom.max(1) as u64;
+    for (flag, path) in [
+        ("--render-samples", &args.render_samples),
+        ("--render-filter", &args.render_filter),
+    ] {
+        let Some(path) = path else { continue };
+        let (w, h) = (cfg.width as u64 * zoom, cfg.height as u64 * zoom);
+        if w > MAX_PICTURE_SIDE || h > MAX_PICTURE_SIDE {
+            return Err(Failure::Input(format!(
+                "{flag} would draw {w}x{h} pixels (at most {MAX_PICTURE_SIDE} per side); lower --size or --picture-zoom"
+            )));
+        }
+        check_output(path)?;
+    }
+    Ok(())
+}
+
 /// The sample-pattern and filter-kernel pictures, if asked for.
 fn write_pictures(
     args: &RenderArgs,
@@ -253,7 +276,6 @@ fn write_pictures(
     cfg: &RenderConfig,
 ) -> Result<(), Failure> {
     let zoom = args.picture_zoom.max(1);
-    let too_big = |w: u32, h: u32| w as u64 * zoom as u64 > 16384 || h as u64 * zoom as u64 > 16384;
     let write = |path: &Path, pic: &whitted_core::Picture| -> Result<(), Failure> {
         let flat: Vec<f32> = pic.pixels.iter().flat_map(|c| c.to_array()).collect();
         let img = RgbImage {
@@ -265,13 +287,6 @@ fn write_pictures(
             .map_err(|e| Failure::Other(e.to_string()))
     };
     if let Some(path) = &args.render_samples {
-        if too_big(cfg.width, cfg.height) {
-            return Err(Failure::Input(format!(
-                "--render-samples would draw {}x{} pixels; lower --size or --picture-zoom",
-                cfg.width as u64 * zoom as u64,
-                cfg.height as u64 * zoom as u64
-            )));
-        }
         let (samples, _) = whitted_core::trace_samples(scene, cfg);
         let all = whitted_core::TileRect {
             x0: 0,
@@ -285,13 +300,6 @@ fn write_pictures(
         )?;
     }
     if let Some(path) = &args.render_filter {
-        if too_big(cfg.width, cfg.height) {
-            return Err(Failure::Input(format!(
-                "--render-filter would draw {}x{} pixels; lower --size or --picture-zoom",
-                cfg.width as u64 * zoom as u64,
-                cfg.height as u64 * zoom as u64
-            )));
-        }
         let pic = whitted_core::film::filter_kernel(&cfg.filter, cfg.width, cfg.height, zoom);
         write(path, &pic)?;
     }

@@ -89,7 +89,7 @@ pub fn sample_pattern(samples: &[Sample], region: TileRect, zoom: u32) -> Pictur
     // Dots shrink as samples crowd, so that 64 samples in a pixel still read as separate dots.
     let n_inside = samples.iter().filter(|s| inside(s)).count().max(1);
     let per_pixel = n_inside as f64 / region.area().max(1) as f64;
-    let radius = (0.12 * zoom as f64 / per_pixel.sqrt()).clamp(1.0, 4.0);
+    let radius = (0.15 * zoom as f64 / per_pixel.sqrt()).clamp(1.2, 4.0);
     for s in samples.iter().filter(|s| inside(s)) {
         let (cx, cy) = (to_pic(s.x, region.x0), to_pic(s.y, region.y0));
         let colour = s.l.map(|c| c.clamp(0.0, 1.0));
@@ -98,7 +98,8 @@ pub fn sample_pattern(samples: &[Sample], region: TileRect, zoom: u32) -> Pictur
         } else {
             Rgb::splat(0.8)
         };
-        let r_out = radius + 1.0;
+        // Small dots go without a ring, which would outweigh them.
+        let r_out = if radius >= 2.0 { radius + 1.0 } else { radius };
         for dy in -(r_out.ceil() as i64)..=(r_out.ceil() as i64) {
             for dx in -(r_out.ceil() as i64)..=(r_out.ceil() as i64) {
                 let (x, y) = (cx.floor() as i64 + dx, cy.floor() as i64 + dy);
