@@ -13,6 +13,7 @@
 pub mod adaptive;
 pub mod supersample;
 
+pub use crate::film::FilmTile;
 pub use adaptive::Adaptive;
 
 use crate::color::Rgb;
