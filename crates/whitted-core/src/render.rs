@@ -17,7 +17,7 @@ pub use crate::film::FilmTile;
 pub use adaptive::Adaptive;
 
 use crate::color::Rgb;
-use crate::film::{FilmTile, Filter, PixelRecord, Sample};
+use crate::film::{Filter, PixelRecord, Sample};
 use crate::integrator::{PrimaryHit, TraceCtx};
 use crate::material::Fresnel;
 use crate::math::Vec3;
