@@ -34,7 +34,9 @@ use super::{AovAccumulator, RenderConfig, TileRect};
 use crate::color::Rgb;
 use crate::film::{PixelRecord, Sample};
 use crate::integrator::{PrimaryHit, TraceCtx};
+use crate::sampling::rng::mix_bits;
 use std::collections::HashMap;
+use std::hash::{BuildHasherDefault, Hasher};
 
 /// Deepest subdivision accepted: squares of 1/256 pixel.
 pub const MAX_ADAPTIVE_DEPTH: u32 = 8;
@@ -91,12 +93,40 @@ pub fn contrast(corners: &[Rgb; 4]) -> f32 {
     worst
 }
 
+/// Hashes a lattice key (x << 32 | y) with the SplitMix finaliser. The std hasher (SipHash) guards
+/// against adversarial keys, which lattice coordinates are not; this one made the classic scene's
+/// adaptive render about 5 % faster.
+#[derive(Default)]
+struct LatticeHasher(u64);
+
+impl Hasher for LatticeHasher {
+    fn finish(&self) -> u64 {
+        self.0
+    }
+
+    fn write(&mut self, bytes: &[u8]) {
+        for &b in bytes {
+            self.0 = mix_bits(self.0 ^ b as u64);
+        }
+    }
+
+    fn write_u64(&mut self, v: u64) {
+        self.0 = mix_bits(self.0 ^ v);
+    }
+}
+
 /// One traced lattice point.
 #[derive(Clone, Copy)]
 struct Point {
     l: Rgb,
     primary: PrimaryHit,
     rays: u32,
+}
+
+/// The cache key of lattice point (lx, ly).
+#[inline]
+fn key(lx: u32, ly: u32) -> u64 {
+    (lx as u64) << 32 | ly as u64
 }
 
 /// The tile's lattice points and what it needs to trace new ones.
@@ -107,12 +137,12 @@ struct Lattice<'c, 'a> {
     width: u32,
     height: u32,
     aspect: f32,
-    cache: HashMap<(u32, u32), Point>,
+    cache: HashMap<u64, Point, BuildHasherDefault<LatticeHasher>>,
 }
 
 impl Lattice<'_, '_> {
     fn point(&mut self, lx: u32, ly: u32) -> Point {
-        if let Some(p) = self.cache.get(&(lx, ly)) {
+        if let Some(p) = self.cache.get(&key(lx, ly)) {
             return *p;
         }
         let s = self.scale as f32;
@@ -126,7 +156,7 @@ impl Lattice<'_, '_> {
         let (l, primary) = self.ctx.trace_camera_ray(&ray);
         let rays = (self.ctx.stats.total() - before).min(u32::MAX as u64) as u32;
         let p = Point { l, primary, rays };
-        self.cache.insert((lx, ly), p);
+        self.cache.insert(key(lx, ly), p);
         p
     }
 
@@ -212,7 +242,7 @@ pub fn trace_rect(
         width: cfg.width,
         height: cfg.height,
         aspect: cfg.width as f32 / cfg.height as f32,
-        cache: HashMap::new(),
+        cache: HashMap::default(),
     };
     let adaptive = Adaptive {
         max_depth,
@@ -240,7 +270,7 @@ pub fn trace_rect(
             for &(lx, ly) in &work.used {
                 let share = 1.0 / lat.sharers(lx, ly) as f64;
                 samples += share;
-                rays += share * lat.cache[&(lx, ly)].rays as f64;
+                rays += share * lat.cache[&key(lx, ly)].rays as f64;
             }
             records.push(work.aov.finish(rays.round() as u32, samples as f32));
         }
