@@ -76,6 +76,7 @@ run_once() {
 
 median() { sort -g | awk '{a[NR]=$1} END {print (NR%2 ? a[(NR+1)/2] : (a[NR/2]+a[NR/2+1])/2)}'; }
 
+LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo unknown)"
 declare -A SECS MRAYS CAMERA RATE
 for mode in grid adaptive; do
   run_once "$mode" > /dev/null  # warm-up
@@ -86,6 +87,8 @@ for mode in grid adaptive; do
   CAMERA[$mode]=$(cut -d' ' -f3 "$OUT/$mode.runs" | median)
   RATE[$mode]=$(cut -d' ' -f4 "$OUT/$mode.runs" | median)
 done
+
+LOAD_AFTER="$(cut -d' ' -f1-3 /proc/loadavg 2>/dev/null || echo unknown)"
 
 saving() { awk -v a="$1" -v g="$2" 'BEGIN {printf "%.1f", 100 * (1 - a / g)}'; }
 ratio() { awk -v a="$1" -v g="$2" 'BEGIN {printf "%.2f", g / a}'; }
@@ -100,6 +103,7 @@ REPORT="$OUT/report.md"
   echo "- date: $(date -u +%Y-%m-%dT%H:%MZ)"
   echo "- commit: $(git rev-parse --short HEAD 2>/dev/null || echo unknown)"
   echo "- scene: \`$SCENE\` ${SIZE:-at its own size}, $THREADS threads, median of $RUNS runs after a warm-up"
+  echo "- load average (1, 5, 15 min) before: $LOAD_BEFORE; after: $LOAD_AFTER (times are only comparable on an idle machine; ray counts are exact)"
   echo "- commands:"
   echo "  - grid: \`whitted render $SCENE ${SIZE_ARGS[*]} ${MODE_ARGS[grid]} --threads $THREADS\`"
   echo "  - adaptive: \`whitted render $SCENE ${SIZE_ARGS[*]} ${MODE_ARGS[adaptive]} --threads $THREADS\`"
@@ -111,6 +115,10 @@ REPORT="$OUT/report.md"
   done
   echo
   echo "Adaptive saving against the grid: $SAVE_ALL % of all rays, $SAVE_CAM % of camera rays; ${SPEEDUP}x faster."
+  echo
+  echo "Mrays/s differ between the modes because the ray mix differs: adaptive sampling spends its extra"
+  echo "rays where the image changes (edges, the glass and mirror spheres), whose camera rays spawn"
+  echo "more shadow, reflection and refraction rays than the average grid ray."
   echo
   echo "## Machine"
   echo

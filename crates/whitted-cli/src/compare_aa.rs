@@ -412,6 +412,22 @@ pub(crate) fn run(args: &CompareAaArgs) -> Result<(), Failure> {
             100.0 * adaptive.stats.camera as f64 / grid_camera as f64,
             args.output.display()
         );
+        if let Some(r) = &reference {
+            for (kind, shot) in &sampler_shots {
+                eprintln!(
+                    "  {:<9} rmse {:.4}  {}",
+                    kind.name(),
+                    rmse(&shot.color, &r.color),
+                    rays_text(&shot.stats)
+                );
+            }
+            eprintln!(
+                "  {:<9} rmse {:.4}  {}",
+                "adaptive",
+                rmse(&adaptive.color, &r.color),
+                rays_text(&adaptive.stats)
+            );
+        }
     }
     Ok(())
 }
