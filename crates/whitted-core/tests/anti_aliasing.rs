@@ -554,7 +554,7 @@ fn every_tiling_thread_count_and_tile_order_gives_the_same_bytes() {
             aovs: AovSet {
                 depth: true,
                 rays: true,
-                samples: adaptive.is_none(),
+                samples: true,
                 ..Default::default()
             },
             ..Default::default()
@@ -611,4 +611,72 @@ fn every_tiling_thread_count_and_tile_order_gives_the_same_bytes() {
             );
         }
     }
+}
+
+#[test]
+fn one_centre_sample_through_the_half_pixel_box_is_the_plain_ray_through_each_centre() {
+    // The default configuration must stay the lecture's one ray per pixel: the film's fixed point
+    // may round each value to a multiple of 2⁻³², and nothing more.
+    let (w, h) = (23, 17);
+    let scene = busy_scene();
+    let cfg = RenderConfig {
+        width: w,
+        height: h,
+        tile_size: 8,
+        ..Default::default()
+    };
+    let out = render(&scene, &cfg, &|_, _| {});
+    let mut ctx = TraceCtx::new(&scene, &cfg);
+    // The film position exactly as the one-ray renderer computed it: centre times 1/size.
+    let aspect = w as f32 / h as f32;
+    let (inv_w, inv_h) = (1.0 / w as f32, 1.0 / h as f32);
+    for y in 0..h {
+        for x in 0..w {
+            let ray = scene.camera.generate_ray(
+                (x as f32 + 0.5) * inv_w,
+                (y as f32 + 0.5) * inv_h,
+                aspect,
+            );
+            let (l, _) = ctx.trace_camera_ray(&ray);
+            let got = out.image.color[(y * w + x) as usize];
+            for (g, e) in got.to_array().into_iter().zip(l.to_array()) {
+                // Rounding to a multiple of 2⁻³² errs by at most 2⁻³³, and that multiple converts
+                // to f32 exactly (below 2⁻⁸ it has at most 24 significant bits; above, it is L).
+                assert!((g - e).abs() <= 2f32.powi(-33), "({x}, {y}): {g} vs {e}");
+            }
+        }
+    }
+    assert_eq!(out.stats.camera, (w * h) as u64);
+}
+
+#[test]
+fn adaptive_traces_each_corner_once_within_a_tile() {
+    // An empty scene is flat everywhere: one ray per lattice corner, (W+1)(H+1) in one tile;
+    // with 8-pixel tiles the shared borders are traced once per tile that touches them.
+    let (w, h) = (40u32, 24u32);
+    let scene = ambient_scene(Geometry::default(), vec![Material::matte(Rgb::WHITE)], h);
+    let cfg = RenderConfig {
+        adaptive: Some(Adaptive::default()),
+        ..config(w, h, PixelSampler::CENTER)
+    };
+    let one_tile = render(
+        &scene,
+        &RenderConfig {
+            tile_size: 64,
+            ..cfg.clone()
+        },
+        &|_, _| {},
+    );
+    assert_eq!(one_tile.stats.camera, ((w + 1) * (h + 1)) as u64);
+    let tiled = render(
+        &scene,
+        &RenderConfig {
+            tile_size: 8,
+            ..cfg
+        },
+        &|_, _| {},
+    );
+    let (tx, ty) = (w / 8, h / 8);
+    assert_eq!(tiled.stats.camera, (tx * ty * 9 * 9) as u64);
+    assert_eq!(tiled.image.color, one_tile.image.color);
 }
