@@ -29,6 +29,9 @@ use crate::render::{AovSet, RayStats, TileRect};
 /// Fixed-point units per unit of radiance·weight in the film sums: 2³².
 pub const FIXED_POINT_ONE: f64 = 4_294_967_296.0;
 
+/// Pixels per row a sample can reach: 2·⌈MAX_FILTER_RADIUS⌉ + 2, with room to spare.
+const SPAN_CAPACITY: usize = 2 * filter::MAX_FILTER_RADIUS as usize + 2;
+
 /// Largest |w·L| one sample adds to a pixel, so that sums cannot overflow.
 pub const MAX_SAMPLE_CONTRIBUTION: f32 = 1.0e4;
 
@@ -70,7 +73,10 @@ fn to_fixed(v: f32) -> i64 {
     } else {
         v.clamp(-MAX_SAMPLE_CONTRIBUTION, MAX_SAMPLE_CONTRIBUTION)
     };
-    (v as f64 * FIXED_POINT_ONE).round() as i64
+    // Round half away from zero by truncating t ± ½: `f64::round` is a libm call on baseline
+    // x86-64 (no SSE4.1), and this runs 4 times per sample and pixel reached.
+    let t = v as f64 * FIXED_POINT_ONE;
+    (t + 0.5f64.copysign(t)) as i64
 }
 
 /// A rectangle of film: the padded sums of the samples traced for `rect`, and the output
@@ -143,11 +149,36 @@ impl FilmTile {
         };
         let (x_first, x_end) = span(s.x, p.x0, p.x1);
         let (y_first, y_end) = span(s.y, p.y0, p.y1);
+        // Separable filters: the 1-D factors once per column and row, not once per pixel. The
+        // weight is the same f32 that `Filter::eval` computes.
+        let mut fx = [0.0f32; SPAN_CAPACITY];
+        let mut separable = x_end - x_first <= SPAN_CAPACITY as u32;
+        if separable {
+            for (i, px) in (x_first..x_end).enumerate() {
+                match filter.separable_factor(s.x - (px as f32 + 0.5)) {
+                    Some(f) => fx[i] = f,
+                    None => {
+                        separable = false;
+                        break;
+                    }
+                }
+            }
+        }
         let width = p.width() as usize;
         for py in y_first..y_end {
             let dy = s.y - (py as f32 + 0.5);
-            for px in x_first..x_end {
-                let w = s.weight * filter.eval(s.x - (px as f32 + 0.5), dy);
+            let fy = if separable {
+                filter.separable_factor(dy).unwrap_or(0.0)
+            } else {
+                0.0
+            };
+            for (i, px) in (x_first..x_end).enumerate() {
+                let f = if separable {
+                    (fx[i] * fy) * filter.norm()
+                } else {
+                    filter.eval(s.x - (px as f32 + 0.5), dy)
+                };
+                let w = s.weight * f;
                 if w == 0.0 {
                     continue;
                 }

@@ -206,6 +206,26 @@ impl Filter {
         w * self.norm
     }
 
+    /// For the separable filters (box, Mitchell, Lanczos), the unnormalised 1-D factor at `d`, so
+    /// that `eval(dx, dy) == (factor(dx) * factor(dy)) * norm` bit for bit; `None` for the radial
+    /// ones. The film uses it to evaluate 2r + 2r factors per sample instead of (2r)² weights.
+    #[inline]
+    pub(crate) fn separable_factor(&self, d: f32) -> Option<f32> {
+        let r = self.radius;
+        match self.kind {
+            FilterKind::Box => Some(if (-r..r).contains(&d) { 1.0 } else { 0.0 }),
+            FilterKind::Mitchell => Some(self.mitchell_1d(d)),
+            FilterKind::Lanczos => Some(self.lanczos_1d(d)),
+            FilterKind::Tent | FilterKind::Gaussian => None,
+        }
+    }
+
+    /// The factor that makes the integral 1.
+    #[inline]
+    pub(crate) fn norm(&self) -> f32 {
+        self.norm
+    }
+
     /// Mitchell–Netravali's cubic, stretched from its natural support (−2, 2) to (−r, r).
     fn mitchell_1d(&self, x: f32) -> f32 {
         let (b, c) = (self.param, 0.5 * (1.0 - self.param));
@@ -365,6 +385,23 @@ mod tests {
         assert!(m.eval(1.5, 0.0) < 0.0);
         let l = Filter::with_default_radius(FilterKind::Lanczos);
         assert!(l.eval(1.5, 0.0) < 0.0);
+    }
+
+    #[test]
+    fn separable_factors_reproduce_eval_bit_for_bit() {
+        for f in filters() {
+            for (dx, dy) in [
+                (0.0f32, 0.0f32),
+                (0.3, -0.7),
+                (-1.2, 0.45),
+                (1.9, 1.9),
+                (0.5, -0.5),
+            ] {
+                if let (Some(a), Some(b)) = (f.separable_factor(dx), f.separable_factor(dy)) {
+                    assert_eq!((a * b) * f.norm(), f.eval(dx, dy), "{:?}", f.kind());
+                }
+            }
+        }
     }
 
     #[test]
