@@ -101,7 +101,11 @@ pub fn sample_pattern(samples: &[Sample], region: TileRect, zoom: u32) -> Pictur
         // Small dots go without a ring, which would outweigh them, unless they are too dark to
         // see on the grey pixels.
         let dark = colour.luminance() < 0.1;
-        let r_out = if radius >= 2.0 || dark { radius + 1.0 } else { radius };
+        let r_out = if radius >= 2.0 || dark {
+            radius + 1.0
+        } else {
+            radius
+        };
         for dy in -(r_out.ceil() as i64)..=(r_out.ceil() as i64) {
             for dx in -(r_out.ceil() as i64)..=(r_out.ceil() as i64) {
                 let (x, y) = (cx.floor() as i64 + dx, cy.floor() as i64 + dy);
