@@ -3,10 +3,12 @@
 //! failure, such as an output file that cannot be written.
 
 mod args;
+mod compare_aa;
 mod diff;
 mod info;
 mod output;
 mod render;
+mod sheet;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -25,6 +27,7 @@ fn main() -> ExitCode {
         args::Command::Render(a) => render::run(&a),
         args::Command::Info(a) => info::run(&a),
         args::Command::Diff(a) => diff::run(&a),
+        args::Command::CompareAa(a) => compare_aa::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

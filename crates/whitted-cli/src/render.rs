@@ -12,7 +12,7 @@ use crate::Failure;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use whitted_core::{render, Fresnel, RenderConfig, ShadowMode};
+use whitted_core::{render, Fresnel, PixelSampler, RenderConfig, SamplerKind, ShadowMode};
 
 pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
     let loaded =
@@ -23,6 +23,7 @@ pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
         None => PathBuf::from(args.scene.file_stem().unwrap_or_default()).with_extension("png"),
     };
     check_output(&out)?;
+    check_pictures(args, &cfg)?;
     let opts = OutputOptions {
         png_depth: if args.png16 {
             PngDepth::Sixteen
@@ -41,6 +42,7 @@ pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
     bar.finish_and_clear();
 
     write_outputs(&out, &result.image, &opts)?;
+    write_pictures(args, &loaded.scene, &cfg)?;
     if !args.quiet {
         let s = result.stats;
         let secs = result.elapsed.as_secs_f64();
@@ -95,12 +97,31 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
     if let Some(t) = args.tile_size {
         cfg.tile_size = t;
     }
+    if args.spp.is_some() || args.sampler.is_some() {
+        let n_samples = args.spp.unwrap_or(cfg.sampler.n_samples);
+        // More samples without a pattern named means jittered, as in the scene file.
+        let kind = match args.sampler {
+            Some(s) => s.kind(),
+            None if n_samples > 1 && cfg.sampler.kind == SamplerKind::Center => {
+                SamplerKind::Jittered
+            }
+            None => cfg.sampler.kind,
+        };
+        cfg.sampler = PixelSampler { kind, n_samples };
+    }
+    if let Some(a) = args.adaptive {
+        cfg.adaptive = Some(a);
+    }
+    if let Some(f) = args.filter {
+        cfg.filter = f;
+    }
     for aov in &args.aov {
         match aov {
             AovArg::Depth => cfg.aovs.depth = true,
             AovArg::Normal => cfg.aovs.normal = true,
             AovArg::Albedo => cfg.aovs.albedo = true,
             AovArg::Rays => cfg.aovs.rays = true,
+            AovArg::Samples => cfg.aovs.samples = true,
         }
     }
     cfg.validate().map_err(Failure::Input)?;
@@ -196,6 +217,19 @@ fn write_outputs(
         )
         .map_err(fail)?;
     }
+    if let Some(samples) = &image.samples {
+        output::write_aov_gray(
+            &aov_path(out, "samples"),
+            AovKind::Rays,
+            &GrayImage {
+                width,
+                height,
+                data: samples,
+            },
+            opts,
+        )
+        .map_err(fail)?;
+    }
     if let Some(rays) = &image.rays {
         let data: Vec<f32> = rays.iter().map(|&r| r as f32).collect();
         output::write_aov_gray(
@@ -209,6 +243,65 @@ fn write_outputs(
             opts,
         )
         .map_err(fail)?;
+    }
+    Ok(())
+}
+
+/// Largest side of a --render-samples or --render-filter picture.
+const MAX_PICTURE_SIDE: u64 = 16384;
+
+/// Fails fast, before rendering, on pictures too large to draw, and on pictures without a PNG name.
+fn check_pictures(args: &RenderArgs, cfg: &RenderConfig) -> Result<(), Failure> {
+    let zoom = args.picture_zoom.max(1) as u64;
+    for (flag, path) in [
+        ("--render-samples", &args.render_samples),
+        ("--render-filter", &args.render_filter),
+    ] {
+        let Some(path) = path else { continue };
+        let (w, h) = (cfg.width as u64 * zoom, cfg.height as u64 * zoom);
+        if w > MAX_PICTURE_SIDE || h > MAX_PICTURE_SIDE {
+            return Err(Failure::Input(format!(
+                "{flag} would draw {w}x{h} pixels (at most {MAX_PICTURE_SIDE} per side); lower --size or --picture-zoom"
+            )));
+        }
+        check_output(path)?;
+    }
+    Ok(())
+}
+
+/// The sample-pattern and filter-kernel pictures, if asked for.
+fn write_pictures(
+    args: &RenderArgs,
+    scene: &whitted_core::Scene,
+    cfg: &RenderConfig,
+) -> Result<(), Failure> {
+    let zoom = args.picture_zoom.max(1);
+    let write = |path: &Path, pic: &whitted_core::Picture| -> Result<(), Failure> {
+        let flat: Vec<f32> = pic.pixels.iter().flat_map(|c| c.to_array()).collect();
+        let img = RgbImage {
+            width: pic.width,
+            height: pic.height,
+            data: &flat,
+        };
+        output::write_color(path, &img, &OutputOptions::default())
+            .map_err(|e| Failure::Other(e.to_string()))
+    };
+    if let Some(path) = &args.render_samples {
+        let (samples, _) = whitted_core::trace_samples(scene, cfg);
+        let all = whitted_core::TileRect {
+            x0: 0,
+            y0: 0,
+            x1: cfg.width,
+            y1: cfg.height,
+        };
+        write(
+            path,
+            &whitted_core::film::sample_pattern(&samples, all, zoom),
+        )?;
+    }
+    if let Some(path) = &args.render_filter {
+        let pic = whitted_core::film::filter_kernel(&cfg.filter, cfg.width, cfg.height, zoom);
+        write(path, &pic)?;
     }
     Ok(())
 }

@@ -207,6 +207,7 @@ fn the_image_does_not_depend_on_threads_or_tile_size() {
             normal: true,
             albedo: true,
             rays: true,
+            samples: true,
         },
         ..config(77, 53)
     };
