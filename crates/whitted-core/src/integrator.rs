@@ -22,6 +22,9 @@ pub struct TraceCtx<'a> {
     pub cfg: &'a RenderConfig,
     /// Rays traced so far, by kind.
     pub stats: RayStats,
+    /// The product of the magnitudes of the branch weights from the camera to the ray being
+    /// traced, for [`crate::PruneMeasure::Magnitude`]; 1 for camera rays.
+    pub path_magnitude: f32,
 }
 
 /// What the first hit of a camera ray looked like, for the arbitrary output variables.
@@ -51,6 +54,7 @@ impl<'a> TraceCtx<'a> {
             scene,
             cfg,
             stats: RayStats::default(),
+            path_magnitude: 1.0,
         }
     }
 }

@@ -55,15 +55,15 @@ pub use color::Rgb;
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
 pub use light::{Attenuation, DirectionalLight, Light, PointLight, SpotLight};
-pub use material::{Fresnel, Material, SpecularModel};
+pub use material::{Fresnel, Material, MaterialMix, SpecularModel};
 pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
 pub use render::{
-    assemble, render, render_tile, tiles, AovSet, FilmTile, Image, RayStats, RenderConfig,
-    RenderOutput, ShadowMode, TileRect,
+    assemble, render, render_tile, tiles, AovSet, BackFaces, FilmTile, Image, PruneMeasure,
+    RayStats, RenderConfig, RenderOutput, ShadowMode, TileRect,
 };
 pub use scene::{
     Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
 };
 pub use shape::{Cuboid, Instance, Mesh, Plane, Shape, Sphere, Triangle};
-pub use texture::{Checker, Texture};
+pub use texture::{Checker, SolidPattern, SolidTexture, Texture};

@@ -19,8 +19,10 @@
 
 pub mod fresnel;
 pub mod ior;
+pub mod mix;
 
 pub use fresnel::Fresnel;
+pub use mix::MaterialMix;
 
 use crate::color::Rgb;
 use crate::texture::Texture;
@@ -33,6 +35,10 @@ pub enum SpecularModel {
     Phong,
     /// Blinn: (N · H)^n with H the half vector between light and viewer.
     Blinn,
+    /// Blinn's lobe as the 6.837 course's `PhongMaterial::Shade` writes it,
+    /// `ks·max(0, N·H)^n`, added for every light, also where N·L ≤ 0 (only the diffuse term is
+    /// clamped), so a light just behind a surface still puts a highlight on it at grazing angles.
+    BlinnUngated,
 }
 
 /// A Whitted material.
@@ -58,6 +64,9 @@ pub struct Material {
     pub absorption: Rgb,
     /// Fresnel weighting; `None` uses the render's default.
     pub fresnel: Option<Fresnel>,
+    /// When set, this material is a blend of two other materials by a solid pattern, and the
+    /// fields above are ignored (see [`MaterialMix`]).
+    pub mix: Option<MaterialMix>,
 }
 
 impl Default for Material {
@@ -80,6 +89,7 @@ impl Material {
             ior: 1.0,
             absorption: Rgb::BLACK,
             fresnel: None,
+            mix: None,
         }
     }
 
@@ -107,6 +117,14 @@ impl Material {
             reflective: Rgb::WHITE,
             transparent: Rgb::WHITE,
             ior,
+            ..Material::matte(Rgb::BLACK)
+        }
+    }
+
+    /// A blend of materials `a` and `b` (both defined before this one) by `mix`'s pattern.
+    pub fn mixed(mix: MaterialMix) -> Material {
+        Material {
+            mix: Some(mix),
             ..Material::matte(Rgb::BLACK)
         }
     }

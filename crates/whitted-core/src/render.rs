@@ -25,6 +25,32 @@ pub enum ShadowMode {
     Opaque,
     /// Transparent surfaces let light through, tinted by their transparent colour.
     Tinted,
+    /// No shadow rays at all: every light reaches every point facing it (the 6.837 course
+    /// without `-shadows`).
+    None,
+}
+
+/// How surfaces seen from behind (the ray arrives against the geometric normal) are shaded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BackFaces {
+    /// Flip the normal towards the ray and shade normally.
+    #[default]
+    Shade,
+    /// Return black for the ray, as the 6.837 course does without `-shade_back`. The first hit is
+    /// still recorded for the depth and normal outputs.
+    Black,
+}
+
+/// The measure of a branch's accumulated weight that is compared with
+/// [`RenderConfig::min_weight`] to decide whether to trace it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PruneMeasure {
+    /// The largest component of the product of the colour weights along the path.
+    #[default]
+    MaxComponent,
+    /// The product, along the path, of the Euclidean lengths of the colour weights: the 6.837
+    /// course's scalar weight (`weight · |reflectiveColor|`). A white mirror has weight √3.
+    Magnitude,
 }
 
 /// Which arbitrary output variables to produce besides the colour.
@@ -66,6 +92,15 @@ pub struct RenderConfig {
     pub seed: u64,
     /// Output variables to produce.
     pub aovs: AovSet,
+    /// What rays hitting a surface from behind see.
+    pub back_faces: BackFaces,
+    /// How a branch's weight is measured against `min_weight`.
+    pub prune: PruneMeasure,
+    /// Orthographic camera rays see geometry on both sides of the image plane (t from −∞, the
+    /// 6.837 course's orthographic camera). They start behind the scene's finite bounds instead,
+    /// and reported depths are measured from the image plane, so they may be negative. Planes
+    /// crossed behind those bounds are not seen. Perspective cameras are unaffected.
+    pub unbounded_orthographic: bool,
 }
 
 impl Default for RenderConfig {
@@ -82,6 +117,9 @@ impl Default for RenderConfig {
             threads: None,
             seed: 0,
             aovs: AovSet::default(),
+            back_faces: BackFaces::Shade,
+            prune: PruneMeasure::MaxComponent,
+            unbounded_orthographic: false,
         }
     }
 }
@@ -251,18 +289,21 @@ pub fn render_tile(scene: &Scene, cfg: &RenderConfig, rect: TileRect) -> FilmTil
         stats: RayStats::default(),
     };
     let mut ctx = TraceCtx::new(scene, cfg);
+    let back_off = orthographic_back_off(scene, cfg);
     let aspect = cfg.width as f32 / cfg.height as f32;
     let (inv_w, inv_h) = (1.0 / cfg.width as f32, 1.0 / cfg.height as f32);
     for y in rect.y0..rect.y1 {
         for x in rect.x0..rect.x1 {
             let before = ctx.stats.total();
             // One sample at the pixel centre, with weight 1.
-            let ray = scene.camera.generate_ray(
+            let mut ray = scene.camera.generate_ray(
                 (x as f32 + 0.5) * inv_w,
                 (y as f32 + 0.5) * inv_h,
                 aspect,
             );
-            let (l, primary): (Rgb, PrimaryHit) = ctx.trace_camera_ray(&ray);
+            ray.origin -= back_off * ray.dir;
+            let (l, mut primary): (Rgb, PrimaryHit) = ctx.trace_camera_ray(&ray);
+            primary.depth -= back_off;
             tile.weighted_sum.push(l);
             tile.weight_sum.push(1.0);
             if aovs.depth {
@@ -282,6 +323,28 @@ pub fn render_tile(scene: &Scene, cfg: &RenderConfig, rect: TileRect) -> FilmTil
     }
     tile.stats = ctx.stats;
     tile
+}
+
+/// How far behind its image plane an orthographic camera ray starts so that it sees all finite
+/// geometry, when [`RenderConfig::unbounded_orthographic`] asks for it; 0 otherwise.
+pub fn orthographic_back_off(scene: &Scene, cfg: &RenderConfig) -> f32 {
+    let crate::camera::Camera::Orthographic { frame, .. } = &scene.camera else {
+        return 0.0;
+    };
+    if !cfg.unbounded_orthographic {
+        return 0.0;
+    }
+    let bounds = scene.geometry.finite_bounds();
+    if bounds.is_empty() {
+        return 0.0;
+    }
+    let behind = bounds
+        .corners()
+        .iter()
+        .map(|&c| (frame.origin - c).dot(frame.forward))
+        .fold(0.0_f32, f32::max);
+    // A margin of a thousandth of the extent keeps the nearest surface strictly in front.
+    behind * 1.001 + f32::EPSILON
 }
 
 /// A finished image with its output variables, row 0 at the top.

@@ -336,6 +336,15 @@ impl Scene {
             }
         }
         for (i, m) in materials.iter().enumerate() {
+            if let Some(mix) = &m.mix {
+                // Only earlier materials, so that resolving a mix always terminates.
+                if mix.a.0 as usize >= i || mix.b.0 as usize >= i {
+                    return Err(SceneError::Invalid(format!(
+                        "material {i} blends materials {} and {}; a mix may only use materials defined before it",
+                        mix.a.0, mix.b.0
+                    )));
+                }
+            }
             let colours = [
                 m.specular,
                 m.reflective,
@@ -371,6 +380,26 @@ impl Scene {
     #[inline]
     pub fn material(&self, id: MaterialId) -> &Material {
         &self.materials[id.0 as usize]
+    }
+
+    /// The material to shade with at point `p` (texture coordinates `uv`): material `id` itself,
+    /// or, for a [`crate::MaterialMix`], the blend of its two materials there.
+    pub fn shading_material(
+        &self,
+        id: MaterialId,
+        uv: [f32; 2],
+        p: crate::math::Point3,
+    ) -> std::borrow::Cow<'_, Material> {
+        let m = self.material(id);
+        match &m.mix {
+            None => std::borrow::Cow::Borrowed(m),
+            Some(mix) => {
+                let t = mix.pattern.eval(mix.texture_from_world.point(p));
+                let a = self.shading_material(mix.a, uv, p);
+                let b = self.shading_material(mix.b, uv, p);
+                std::borrow::Cow::Owned(crate::material::mix::blend(&a, &b, t, uv, p))
+            }
+        }
     }
 
     /// Counts for `whitted info`.

@@ -9,6 +9,11 @@
 //! diffuse = { checker = { even = [1, 1, 1], odd = [0, 0, 0], size = 0.5, solid = true } }  # 3-D
 //! ```
 
+pub mod perlin;
+pub mod solid;
+
+pub use solid::{SolidPattern, SolidTexture};
+
 use crate::color::Rgb;
 use crate::math::Point3;
 
@@ -19,6 +24,8 @@ pub enum Texture {
     Constant(Rgb),
     /// Alternating squares (or cubes) of two colours.
     Checker(Checker),
+    /// Two colours blended by a solid procedural pattern (checkerboard, noise, marble, wood).
+    Solid(SolidTexture),
 }
 
 /// A checkerboard of squares of side `size` in texture coordinates, or of cubes in world space.
@@ -53,6 +60,7 @@ impl Texture {
                     c.odd
                 }
             }
+            Texture::Solid(s) => s.eval(p),
         }
     }
 
@@ -61,6 +69,7 @@ impl Texture {
         match self {
             Texture::Constant(c) => *c,
             Texture::Checker(c) => (c.even + c.odd) * 0.5,
+            Texture::Solid(s) => (s.a + s.b) * 0.5,
         }
     }
 }

@@ -39,7 +39,7 @@ use crate::light::LightSample;
 use crate::material::fresnel::{dielectric, reflect, refract, schlick, schlick_rgb};
 use crate::material::{Fresnel, SpecularModel};
 use crate::ray::{Ray, RayKind};
-use crate::render::ShadowMode;
+use crate::render::{BackFaces, PruneMeasure, ShadowMode};
 
 /// Most transparent surfaces a tinted shadow ray passes through before it counts as blocked.
 const MAX_TINTED_SHADOW_CROSSINGS: u32 = 32;
@@ -78,7 +78,8 @@ impl TraceCtx<'_> {
             return scene.background * medium.absorption.beer_lambert(f32::INFINITY);
         };
         let si = scene.geometry.interaction(ray, &hit);
-        let material = scene.material(si.material);
+        let material = scene.shading_material(si.material, si.uv, si.p);
+        let material = material.as_ref();
         let wo = si.wo;
         // Normals on the side the ray came from. Interpolated shading normals can tilt past wo;
         // then the geometric one is used, so that N·I > 0 always holds for the Snell computation.
@@ -95,6 +96,9 @@ impl TraceCtx<'_> {
                 albedo: kd,
             };
         }
+        if !si.front_face && self.cfg.back_faces == BackFaces::Black {
+            return Rgb::BLACK;
+        }
 
         let mut color = scene.ambient * material.ambient.unwrap_or(kd);
         for light in &scene.lights {
@@ -102,19 +106,24 @@ impl TraceCtx<'_> {
                 continue;
             };
             let cos_theta = n.dot(ls.wi);
-            // A light below the geometric surface cannot reach it, whatever the shading normal says.
-            if cos_theta <= 0.0 || ng.dot(ls.wi) <= 0.0 || ls.li.is_black() {
+            // A light below the geometric surface cannot reach it, whatever the shading normal
+            // says; only the course's ungated Blinn lobe still adds a highlight from there.
+            let ungated = material.specular_model == SpecularModel::BlinnUngated;
+            let below = cos_theta <= 0.0 || ng.dot(ls.wi) <= 0.0;
+            if (below && !ungated) || ls.li.is_black() {
                 continue;
             }
             let visibility = self.visibility(&si, &ls);
             if visibility.is_black() {
                 continue;
             }
-            let mut reflected = kd * cos_theta;
+            let mut reflected = kd * cos_theta.max(0.0);
             if !material.specular.is_black() {
                 let lobe = match material.specular_model {
                     SpecularModel::Phong => reflect(ls.wi, n).dot(wo),
-                    SpecularModel::Blinn => n.dot((ls.wi + wo).normalize()),
+                    SpecularModel::Blinn | SpecularModel::BlinnUngated => {
+                        n.dot((ls.wi + wo).normalize_or_zero())
+                    }
                 };
                 reflected += material.specular * lobe.max(0.0).powf(material.shininess);
             }
@@ -145,29 +154,54 @@ impl TraceCtx<'_> {
                         Some(f) => material.transparent * (1.0 - f),
                         None => material.transparent,
                     };
-                    if (throughput * w_transmit).max_component() >= self.cfg.min_weight {
+                    if self.worth_tracing(throughput, w_transmit) {
                         let ray_t = si.spawn_ray(wt_dir);
                         let child = throughput * w_transmit;
+                        let parent = self.enter_branch(w_transmit);
                         color += w_transmit
                             * self.li(&ray_t, RayKind::Refraction, depth + 1, child, &inside, None);
+                        self.path_magnitude = parent;
                     }
                 }
             } else if fresnel != Fresnel::None && !material.reflective.is_black() {
                 w_reflect = schlick_rgb(cos_theta_i, material.reflective);
             }
-            if (throughput * w_reflect).max_component() >= self.cfg.min_weight {
+            if self.worth_tracing(throughput, w_reflect) {
                 let ray_r = si.spawn_ray(reflect(wo, n));
                 let child = throughput * w_reflect;
+                let parent = self.enter_branch(w_reflect);
                 color +=
                     w_reflect * self.li(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
+                self.path_magnitude = parent;
             }
         }
         color * medium.absorption.beer_lambert(si.distance)
     }
 
+    /// Whether a branch of weight `w` below a path of weight `throughput` is traced, by the
+    /// configured [`PruneMeasure`].
+    fn worth_tracing(&self, throughput: Rgb, w: Rgb) -> bool {
+        match self.cfg.prune {
+            PruneMeasure::MaxComponent => (throughput * w).max_component() >= self.cfg.min_weight,
+            PruneMeasure::Magnitude => {
+                !w.is_black() && self.path_magnitude * w.magnitude() >= self.cfg.min_weight
+            }
+        }
+    }
+
+    /// Multiplies the path's magnitude by the branch weight's, returning the old value to restore.
+    fn enter_branch(&mut self, w: Rgb) -> f32 {
+        let parent = self.path_magnitude;
+        self.path_magnitude = parent * w.magnitude();
+        parent
+    }
+
     /// How much of a light's sample reaches the shading point: 0 or 1 with opaque shadows, the
-    /// product of the transparent colours crossed with tinted shadows.
+    /// product of the transparent colours crossed with tinted shadows, 1 without shadow rays.
     fn visibility(&mut self, si: &SurfaceInteraction, ls: &LightSample) -> Rgb {
+        if self.cfg.shadows == ShadowMode::None {
+            return Rgb::WHITE;
+        }
         self.stats.count(RayKind::Shadow);
         let scene = self.scene;
         let shadow_ray = |from: &SurfaceInteraction| match ls.position {
@@ -183,6 +217,7 @@ impl TraceCtx<'_> {
                     Rgb::WHITE
                 }
             }
+            ShadowMode::None => Rgb::WHITE,
             ShadowMode::Tinted => {
                 let mut tint = Rgb::WHITE;
                 let mut ray = ray;

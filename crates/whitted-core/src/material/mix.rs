@@ -1,0 +1,66 @@
+//! Materials that blend two other materials by a solid pattern: the 6.837 course's procedural
+//! materials (`Checkerboard`, `Noise`, `Marble`, `Wood`), which choose between, or interpolate,
+//! two whole materials (diffuse, specular, reflective, transparent colours and all) rather than
+//! only a colour.
+//!
+//! At a hit point p the scene evaluates t = pattern(texture_from_world · p) and shades with
+//! lerp(a, b, t), each of a and b resolved at p in turn (they may be mixes themselves). A mix may
+//! only refer to materials listed before it, which [`crate::Scene::new`] checks, so resolution
+//! always terminates.
+
+use crate::color::Rgb;
+use crate::material::Material;
+use crate::math::{Point3, Transform};
+use crate::scene::MaterialId;
+use crate::texture::{SolidPattern, Texture};
+
+/// Two materials blended by a solid pattern.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct MaterialMix {
+    /// The blend factor as a function of texture-space position.
+    pub pattern: SolidPattern,
+    /// World space to texture space.
+    pub texture_from_world: Transform,
+    /// The material where the pattern is 0.
+    pub a: MaterialId,
+    /// The material where the pattern is 1.
+    pub b: MaterialId,
+}
+
+/// (1 − t)·x + t·y.
+fn lerp_rgb(x: Rgb, y: Rgb, t: f32) -> Rgb {
+    x * (1.0 - t) + y * t
+}
+
+/// The material `(1 − t)·a + t·b` at point `p`, field by field. For t exactly 0 or 1 (a
+/// checkerboard) this is `a` or `b` unchanged, apart from the diffuse texture, which is
+/// evaluated at `p`.
+pub fn blend(a: &Material, b: &Material, t: f32, uv: [f32; 2], p: Point3) -> Material {
+    if t <= 0.0 {
+        return a.clone();
+    }
+    if t >= 1.0 {
+        return b.clone();
+    }
+    let lerp = |x: f32, y: f32| x * (1.0 - t) + y * t;
+    Material {
+        ambient: match (a.ambient, b.ambient) {
+            (None, None) => None,
+            (x, y) => Some(lerp_rgb(
+                x.unwrap_or(a.diffuse.eval(uv, p)),
+                y.unwrap_or(b.diffuse.eval(uv, p)),
+                t,
+            )),
+        },
+        diffuse: Texture::Constant(lerp_rgb(a.diffuse.eval(uv, p), b.diffuse.eval(uv, p), t)),
+        specular: lerp_rgb(a.specular, b.specular, t),
+        shininess: lerp(a.shininess, b.shininess),
+        specular_model: a.specular_model,
+        reflective: lerp_rgb(a.reflective, b.reflective, t),
+        transparent: lerp_rgb(a.transparent, b.transparent, t),
+        ior: lerp(a.ior, b.ior),
+        absorption: lerp_rgb(a.absorption, b.absorption, t),
+        fresnel: a.fresnel,
+        mix: None,
+    }
+}
