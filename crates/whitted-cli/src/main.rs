@@ -3,9 +3,11 @@
 //! failure, such as an output file that cannot be written.
 
 mod args;
+mod course;
 mod info;
 mod output;
 mod render;
+mod tga;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -19,10 +21,12 @@ pub(crate) enum Failure {
 }
 
 fn main() -> ExitCode {
-    let cli = args::Cli::parse();
-    let result = match cli.command {
-        args::Command::Render(a) => render::run(&a),
-        args::Command::Info(a) => info::run(&a),
+    let argv: Vec<String> = std::env::args().collect();
+    // The course's single-dash flags (`-input F`) are beyond clap, so `6837` has its own parser.
+    let result = if argv.get(1).map(String::as_str) == Some("6837") {
+        course::run(&argv[2..])
+    } else {
+        run_clap()
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -34,5 +38,13 @@ fn main() -> ExitCode {
             eprintln!("error: {msg}");
             ExitCode::from(1)
         }
+    }
+}
+
+fn run_clap() -> Result<(), Failure> {
+    let cli = args::Cli::parse();
+    match cli.command {
+        args::Command::Render(a) => render::run(&a),
+        args::Command::Info(a) => info::run(&a),
     }
 }

@@ -528,7 +528,7 @@ impl Drop for TempGuard {
 /// temporary file beside the target, which is flushed, fsynced and renamed
 /// over the target. On any failure the temporary file is removed and the
 /// target is untouched.
-fn write_atomic<F>(path: &Path, encode: F) -> Result<(), OutputError>
+pub(crate) fn write_atomic<F>(path: &Path, encode: F) -> Result<(), OutputError>
 where
     F: FnOnce(&mut BufWriter<File>) -> Result<(), String>,
 {
@@ -651,7 +651,7 @@ fn sync_directory(dir: &Path) {
 }
 
 /// Writes an already encoded file body.
-fn write_bytes(w: &mut impl Write, bytes: &[u8]) -> Result<(), String> {
+pub(crate) fn write_bytes(w: &mut impl Write, bytes: &[u8]) -> Result<(), String> {
     w.write_all(bytes)
         .map_err(|e| format!("writing the image data failed: {e}"))
 }
@@ -761,7 +761,7 @@ fn png_rays(img: &GrayImage, depth: PngDepth) -> Result<Vec<u8>, String> {
 /// The `image` encoder asserts on a wrong buffer length, so callers only
 /// pass buffers built from checked dimensions; the length is checked once
 /// more here to keep that assertion unreachable.
-fn encode_png(
+pub(crate) fn encode_png(
     samples: &[u8],
     width: u32,
     height: u32,

@@ -1,0 +1,454 @@
+//! The MIT 6.837 suite as a regression test: every row of `cases.tsv` is rendered by
+//! `whitted 6837` with the handout's flags, from the scene's folder, and compared with its
+//! reference image by the suite README's rule: the fraction of pixels differing by more than
+//! 8/255 in some channel must be at most max(0.02, 1.5 × pair_disagreement).
+//!
+//! - every `consensus` row must pass, except the rows of [`KNOWN_FAILURES`], each with the reason
+//!   shown by evidence; the test asserts that list is exactly the set that fails;
+//! - `loose`, `heldout` and `noref` rows must render without error;
+//! - rows whose flags need supersampling or filtering must be refused with exit code 2 and the
+//!   "not yet supported in this build" message, and are asserted to be exactly
+//!   [`PENDING_ON_ANTI_ALIASING`].
+//!
+//! The suite lives outside the repository, in `../shared/suites/mit6837` next to the checkout, or
+//! wherever `WHITTED_MIT6837_SUITE` points. The test writes a report, one HTML page per
+//! assignment with ours, the reference and their difference side by side, to
+//! `target/mit6837-report/index.html` (or `WHITTED_MIT6837_REPORT`):
+//!
+//! ```text
+//! cargo test -p whitted-cli --test mit6837_suite -- --nocapture
+//! ```
+
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+use std::process::Command;
+use std::time::Instant;
+
+/// Consensus rows that fail, with the evidence that the reference, not whitted, is wrong.
+const KNOWN_FAILURES: &[(&str, &str)] = &[];
+
+/// Rows that need the samplers and filters of the anti-aliasing work, refused until it lands.
+const PENDING_ON_ANTI_ALIASING: &[&str] = &[
+    "samples7_01a",
+    "samples7_01b",
+    "samples7_01c",
+    "samples7_01d",
+    "samples7_01e",
+    "samples7_01f",
+    "samples7_01g",
+    "samples7_01h",
+    "samples7_01i",
+    "filter7_01a",
+    "filter7_01b",
+    "filter7_01c",
+    "filter7_01d",
+    "filter7_01e",
+    "filter7_01f",
+    "filter7_01g",
+    "filter7_01h",
+    "filter7_01i",
+    "samples7_01a_low_res",
+    "samples7_01b_low_res",
+    "samples7_01c_low_res",
+    "filter7_01a_low_res",
+    "filter7_01b_low_res",
+    "filter7_01c_low_res",
+    "output7_01a_low_res",
+    "output7_01b_low_res",
+    "output7_01c_low_res",
+    "output7_01d_low_res",
+    "output7_01e_low_res",
+    "output7_01f_low_res",
+    "output7_01g_low_res",
+    "output7_01h_low_res",
+    "output7_01i_low_res",
+    "samples7_02a",
+    "samples7_02b",
+    "samples7_02c",
+    "filter7_02a",
+    "filter7_02b",
+    "filter7_02c",
+    "output7_02a",
+    "output7_02b",
+    "output7_02c",
+    "output7_02d",
+    "output7_02e",
+    "output7_02f",
+    "output7_02g",
+    "output7_02h",
+    "output7_02i",
+    "output7_03b",
+    "output7_03c",
+    "output7_03d",
+    "output7_04b",
+    "output7_05b",
+    "output7_05c",
+    "output7_06b",
+    "output8_10",
+    "output8_11",
+];
+
+/// A channel difference above this many 255ths makes a pixel count as different.
+const CHANNEL_TOLERANCE: i32 = 8;
+/// The smallest allowed fraction of differing pixels.
+const MIN_ALLOWED_FRACTION: f64 = 0.02;
+/// How many times the reference's own noise floor is allowed.
+const PAIR_FACTOR: f64 = 1.5;
+
+#[derive(Clone, Debug)]
+struct Case {
+    id: String,
+    scene: String,
+    args: String,
+    kind: String,
+    reference: String,
+    status: String,
+    pair_disagreement: f64,
+    concepts: String,
+}
+
+fn suite_dir() -> PathBuf {
+    if let Ok(p) = std::env::var("WHITTED_MIT6837_SUITE") {
+        return PathBuf::from(p);
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../../shared/suites/mit6837")
+}
+
+fn report_dir() -> PathBuf {
+    if let Ok(p) = std::env::var("WHITTED_MIT6837_REPORT") {
+        return PathBuf::from(p);
+    }
+    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/mit6837-report")
+}
+
+fn read_cases(suite: &Path) -> Vec<Case> {
+    let tsv = std::fs::read_to_string(suite.join("cases.tsv")).unwrap_or_else(|e| {
+        panic!(
+            "cannot read {}/cases.tsv ({e}); set WHITTED_MIT6837_SUITE to the suite folder",
+            suite.display()
+        )
+    });
+    let mut lines = tsv.lines();
+    let header: Vec<&str> = lines.next().expect("a header").split('\t').collect();
+    assert_eq!(
+        header,
+        [
+            "id",
+            "scene",
+            "args",
+            "kind",
+            "reference",
+            "status",
+            "pair_disagreement",
+            "concepts"
+        ]
+    );
+    lines
+        .filter(|l| !l.trim().is_empty())
+        .map(|l| {
+            let f: Vec<&str> = l.split('\t').collect();
+            assert_eq!(f.len(), 8, "row `{l}`");
+            Case {
+                id: f[0].into(),
+                scene: f[1].into(),
+                args: f[2].into(),
+                kind: f[3].into(),
+                reference: f[4].into(),
+                status: f[5].into(),
+                pair_disagreement: f[6].parse().expect("a number"),
+                concepts: f[7].into(),
+            }
+        })
+        .collect()
+}
+
+/// 8-bit RGB pixels, top row first.
+struct Rgb8 {
+    width: u32,
+    height: u32,
+    data: Vec<u8>,
+}
+
+fn read_png(path: &Path) -> Rgb8 {
+    let img = image::open(path)
+        .unwrap_or_else(|e| panic!("cannot read {}: {e}", path.display()))
+        .to_rgb8();
+    Rgb8 {
+        width: img.width(),
+        height: img.height(),
+        data: img.into_raw(),
+    }
+}
+
+/// The fraction of pixels that differ by more than the tolerance in some channel, and a
+/// difference picture (differing pixels red, the others a dim grey of the reference).
+fn compare(ours: &Rgb8, reference: &Rgb8) -> (f64, Vec<u8>) {
+    if (ours.width, ours.height) != (reference.width, reference.height) {
+        return (1.0, vec![255, 0, 255].repeat(reference.data.len() / 3));
+    }
+    let mut differing = 0usize;
+    let mut diff = Vec::with_capacity(ours.data.len());
+    for (a, b) in ours
+        .data
+        .chunks_exact(3)
+        .zip(reference.data.chunks_exact(3))
+    {
+        let bad = (0..3).any(|k| (a[k] as i32 - b[k] as i32).abs() > CHANNEL_TOLERANCE);
+        if bad {
+            differing += 1;
+            diff.extend_from_slice(&[255, 0, 0]);
+        } else {
+            let grey = ((b[0] as u32 + b[1] as u32 + b[2] as u32) / 9) as u8;
+            diff.extend_from_slice(&[grey, grey, grey]);
+        }
+    }
+    (differing as f64 / (ours.data.len() / 3) as f64, diff)
+}
+
+fn allowed(case: &Case) -> f64 {
+    MIN_ALLOWED_FRACTION.max(PAIR_FACTOR * case.pair_disagreement)
+}
+
+#[derive(Debug)]
+enum Outcome {
+    /// Compared: the fraction of differing pixels.
+    Compared(f64),
+    /// Rendered; no reference to compare with.
+    Rendered,
+    /// Refused as needing anti-aliasing.
+    Pending,
+    /// Something went wrong.
+    Error(String),
+}
+
+#[test]
+fn every_row_of_the_suite() {
+    let suite = suite_dir();
+    let cases = read_cases(&suite);
+    let report = report_dir();
+    let images = report.join("images");
+    std::fs::create_dir_all(&images).expect("the report folder");
+    let exe = env!("CARGO_BIN_EXE_whitted");
+    let started = Instant::now();
+
+    // Rows sharing a scene and flags come from one run (its -output, -depth, -normals images).
+    let mut runs: BTreeMap<(String, String), Vec<Case>> = BTreeMap::new();
+    for c in &cases {
+        runs.entry((c.scene.clone(), c.args.clone()))
+            .or_default()
+            .push(c.clone());
+    }
+    let mut outcomes: BTreeMap<String, (Case, Outcome)> = BTreeMap::new();
+    for ((scene, args), rows) in &runs {
+        let scene_path = suite.join(scene);
+        let dir = scene_path.parent().expect("a folder").to_path_buf();
+        let stem = &rows[0].id;
+        let path_of = |kind: &str| -> PathBuf {
+            match rows.iter().find(|r| r.kind == kind) {
+                Some(r) => images.join(format!("{}.ours.png", r.id)),
+                None => images.join(format!("{stem}.{kind}.ours.png")),
+            }
+        };
+        let mut argv = vec![
+            "6837".to_string(),
+            "-input".to_string(),
+            scene_path
+                .file_name()
+                .expect("a file")
+                .to_string_lossy()
+                .into_owned(),
+        ];
+        for word in args.split_whitespace() {
+            let placeholder = ["out", "depth", "normals", "samples", "filter"]
+                .into_iter()
+                .find(|k| word == format!("{{{k}}}"));
+            argv.push(match placeholder {
+                Some("out") => path_of("output").display().to_string(),
+                Some(k) => path_of(k).display().to_string(),
+                None => word.to_string(),
+            });
+        }
+        let out = Command::new(exe)
+            .args(&argv)
+            .current_dir(&dir)
+            .output()
+            .expect("the whitted binary runs");
+        let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
+        for row in rows {
+            let outcome = if out.status.code() == Some(2)
+                && stderr.contains("not yet supported in this build")
+            {
+                Outcome::Pending
+            } else if !out.status.success() {
+                Outcome::Error(format!("exit {:?}: {}", out.status.code(), stderr.trim()))
+            } else if row.reference.is_empty() {
+                Outcome::Rendered
+            } else {
+                let ours = read_png(&path_of(&row.kind));
+                let reference = read_png(&suite.join(&row.reference));
+                let (fraction, diff) = compare(&ours, &reference);
+                std::fs::copy(
+                    suite.join(&row.reference),
+                    images.join(format!("{}.reference.png", row.id)),
+                )
+                .expect("copy the reference");
+                image::save_buffer(
+                    images.join(format!("{}.diff.png", row.id)),
+                    &diff,
+                    reference.width,
+                    reference.height,
+                    image::ExtendedColorType::Rgb8,
+                )
+                .expect("write the difference");
+                Outcome::Compared(fraction)
+            };
+            outcomes.insert(row.id.clone(), (row.clone(), outcome));
+        }
+    }
+    let elapsed = started.elapsed();
+
+    let mut failing_consensus = Vec::new();
+    let mut errors = Vec::new();
+    let mut pending = Vec::new();
+    let (mut consensus_total, mut consensus_passed) = (0, 0);
+    for (id, (case, outcome)) in &outcomes {
+        match outcome {
+            Outcome::Error(e) => errors.push(format!("{id}: {e}")),
+            Outcome::Pending => pending.push(id.clone()),
+            Outcome::Compared(f) if case.status == "consensus" => {
+                consensus_total += 1;
+                if *f <= allowed(case) {
+                    consensus_passed += 1;
+                } else {
+                    failing_consensus.push(id.clone());
+                }
+            }
+            _ => {}
+        }
+    }
+    write_report(&report, &outcomes, consensus_passed, consensus_total);
+    println!(
+        "mit6837 suite: {consensus_passed}/{consensus_total} renderable consensus rows pass, {} rows pending on anti-aliasing, {} errors, in {:.1} s; report: {}",
+        pending.len(),
+        errors.len(),
+        elapsed.as_secs_f64(),
+        report.join("index.html").display()
+    );
+    for id in &failing_consensus {
+        if let (case, Outcome::Compared(f)) = &outcomes[id] {
+            println!("  FAIL {id}: {f:.4} > {:.4}", allowed(case));
+        }
+    }
+    assert!(
+        errors.is_empty(),
+        "rows failed to render:\n{}",
+        errors.join("\n")
+    );
+    let mut expected_pending: Vec<String> = PENDING_ON_ANTI_ALIASING
+        .iter()
+        .map(|s| s.to_string())
+        .collect();
+    expected_pending.sort();
+    assert_eq!(
+        pending, expected_pending,
+        "the rows refused as needing anti-aliasing"
+    );
+    let known: Vec<String> = KNOWN_FAILURES.iter().map(|k| k.0.to_string()).collect();
+    assert_eq!(
+        failing_consensus, known,
+        "consensus rows that fail (a bug to find, or a wrong reference to document in KNOWN_FAILURES)"
+    );
+}
+
+fn write_report(
+    report: &Path,
+    outcomes: &BTreeMap<String, (Case, Outcome)>,
+    passed: usize,
+    total: usize,
+) {
+    let mut by_assignment: BTreeMap<String, Vec<&(Case, Outcome)>> = BTreeMap::new();
+    for entry in outcomes.values() {
+        let a = entry
+            .0
+            .scene
+            .split('/')
+            .nth(1)
+            .unwrap_or("other")
+            .to_string();
+        by_assignment.entry(a).or_default().push(entry);
+    }
+    let style = "<style>body{font-family:sans-serif;background:#222;color:#ddd}\
+        table{border-collapse:collapse}td{padding:4px;vertical-align:top;border-bottom:1px solid #444}\
+        img{image-rendering:pixelated;width:200px}.fail{color:#f66}.pass{color:#6f6}.look{color:#fc6}</style>";
+    let mut index = format!(
+        "<!doctype html><meta charset=utf-8><title>whitted: MIT 6.837 suite</title>{style}\
+         <h1>MIT 6.837 suite</h1><p>{passed}/{total} renderable consensus rows pass. \
+         A pixel differs when a channel is more than {CHANNEL_TOLERANCE}/255 off; a consensus row \
+         passes when at most max({MIN_ALLOWED_FRACTION}, {PAIR_FACTOR} × pair disagreement) of its \
+         pixels differ.</p><ul>"
+    );
+    for (a, entries) in &by_assignment {
+        let _ = write!(
+            index,
+            "<li><a href=\"{a}.html\">{a}</a> ({} rows)</li>",
+            entries.len()
+        );
+        let mut page = format!(
+            "<!doctype html><meta charset=utf-8><title>{a}</title>{style}<p><a href=index.html>all</a></p>\
+             <h1>{a}</h1><table><tr><th>case</th><th>ours</th><th>reference</th><th>difference (red: &gt; {CHANNEL_TOLERANCE}/255)</th></tr>"
+        );
+        for (case, outcome) in entries {
+            let (verdict, class) = match outcome {
+                Outcome::Compared(f) => {
+                    let limit = allowed(case);
+                    let ok = *f <= limit;
+                    let class = match (case.status.as_str(), ok) {
+                        ("consensus", true) => "pass",
+                        ("consensus", false) => "fail",
+                        _ => "look",
+                    };
+                    (
+                        format!(
+                            "{:.2}% of pixels differ (limit {:.2}%)",
+                            100.0 * f,
+                            100.0 * limit
+                        ),
+                        class,
+                    )
+                }
+                Outcome::Rendered => ("rendered; no reference shipped".into(), "look"),
+                Outcome::Pending => (
+                    "pending on anti-aliasing (samplers, filters)".into(),
+                    "look",
+                ),
+                Outcome::Error(e) => (format!("error: {e}"), "fail"),
+            };
+            let img = |suffix: &str| {
+                let name = format!("{}.{suffix}.png", case.id);
+                if report.join("images").join(&name).is_file() {
+                    format!("<img src=\"images/{name}\">")
+                } else {
+                    "—".to_string()
+                }
+            };
+            let _ = write!(
+                page,
+                "<tr><td><b>{}</b><br>{}<br><code>{}</code><br>{} (pair disagreement {:.2}%)<br><span class={class}>{verdict}</span><br><small>{}</small></td><td>{}</td><td>{}</td><td>{}</td></tr>",
+                case.id,
+                case.scene,
+                case.args,
+                case.status,
+                100.0 * case.pair_disagreement,
+                case.concepts,
+                img("ours"),
+                img("reference"),
+                img("diff"),
+            );
+        }
+        page.push_str("</table>");
+        std::fs::write(report.join(format!("{a}.html")), page).expect("write a report page");
+    }
+    index.push_str("</ul>");
+    std::fs::write(report.join("index.html"), index).expect("write the report index");
+}
