@@ -20,7 +20,9 @@ pub(crate) enum Command {
     #[command(after_help = "Examples:\n  \
         whitted render scenes/whitted_1980.toml -o whitted.png\n  \
         whitted render scenes/depth_sweep.toml --max-depth 0 -o depth0.png\n  \
-        whitted render scenes/whitted_1980.toml --size 1920x1080 --fresnel exact --aov depth,normal,rays -o out.exr")]
+        whitted render scenes/whitted_1980.toml --size 1920x1080 --fresnel exact --aov depth,normal,rays -o out.exr\n  \
+        whitted render scene4_04_reflective_sphere.txt --size 400x400 -o sphere.png   (a 6.837 course scene)\n\n\
+        The MIT 6.837 course's own command line is `whitted 6837 -input ... -size W H -output ...` (see `whitted 6837 --help`).")]
     Render(RenderArgs),
     /// Print what a scene contains: objects, triangles, lights, materials, bounds.
     #[command(after_help = "Example:\n  whitted info scenes/whitted_1980.toml")]
@@ -30,7 +32,7 @@ pub(crate) enum Command {
 /// `whitted render`.
 #[derive(Debug, Args)]
 pub(crate) struct RenderArgs {
-    /// The scene file (.toml).
+    /// The scene file: .toml, or an MIT 6.837 course scene (.txt).
     pub(crate) scene: PathBuf,
     /// Output image: .png (8-bit sRGB), .exr (linear) or .pfm (linear). Default: SCENE's name with .png, in the current directory.
     #[arg(short, long, value_name = "OUT")]
@@ -76,7 +78,7 @@ pub(crate) struct RenderArgs {
 /// `whitted info`.
 #[derive(Debug, Args)]
 pub(crate) struct InfoArgs {
-    /// The scene file (.toml).
+    /// The scene file: .toml, or an MIT 6.837 course scene (.txt).
     pub(crate) scene: PathBuf,
 }
 

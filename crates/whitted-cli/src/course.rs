@@ -27,7 +27,7 @@ use crate::tga::write_course_image;
 use crate::Failure;
 use std::path::{Path, PathBuf};
 use whitted_core::{
-    render, BackFaces, Fresnel, PruneMeasure, RenderConfig, RenderOutput, ShadowMode,
+    render, BackFaces, Camera, Fresnel, PruneMeasure, RenderConfig, RenderOutput, ShadowMode,
 };
 
 mod grid;
@@ -267,8 +267,9 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
             "-visualize_grid needs -grid NX NY NZ".into(),
         ));
     }
-    let loaded =
+    let mut loaded =
         whitted_scene::mit6837::load_file(input).map_err(|e| Failure::Input(e.to_string()))?;
+    fit_larger_side(&mut loaded.scene.camera, width, height);
     let cfg = config(&a, width, height);
     cfg.validate().map_err(Failure::Input)?;
     let result = match (a.visualize_grid, a.grid) {
@@ -291,6 +292,20 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// The course's camera `angle` (or orthographic `size`) spans the larger side of the image, as
+/// the student references of the 400×200 scenes (6_18, 7_04) show; whitted's cameras give the
+/// vertical extent, so for a wide image that extent shrinks by the aspect ratio.
+pub(crate) fn fit_larger_side(camera: &mut Camera, width: u32, height: u32) {
+    let aspect = width as f32 / height as f32;
+    if aspect <= 1.0 {
+        return;
+    }
+    match camera {
+        Camera::Perspective { tan_half_fov, .. } => *tan_half_fov /= aspect,
+        Camera::Orthographic { size, .. } => *size /= aspect,
+    }
 }
 
 fn check_course_output(out: &Path) -> Result<(), Failure> {

@@ -3,10 +3,11 @@
 //! failure, such as an output file that cannot be written.
 
 mod args;
-mod course;
 mod info;
 mod output;
 mod render;
+// The MIT 6.837 course's command line and image files.
+mod course;
 mod tga;
 
 use clap::Parser;
@@ -21,12 +22,15 @@ pub(crate) enum Failure {
 }
 
 fn main() -> ExitCode {
-    let argv: Vec<String> = std::env::args().collect();
     // The course's single-dash flags (`-input F`) are beyond clap, so `6837` has its own parser.
-    let result = if argv.get(1).map(String::as_str) == Some("6837") {
-        course::run(&argv[2..])
-    } else {
-        run_clap()
+    if std::env::args().nth(1).as_deref() == Some("6837") {
+        let argv: Vec<String> = std::env::args().skip(2).collect();
+        return exit_code(course::run(&argv));
+    }
+    let cli = args::Cli::parse();
+    let result = match cli.command {
+        args::Command::Render(a) => render::run(&a),
+        args::Command::Info(a) => info::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
@@ -41,10 +45,17 @@ fn main() -> ExitCode {
     }
 }
 
-fn run_clap() -> Result<(), Failure> {
-    let cli = args::Cli::parse();
-    match cli.command {
-        args::Command::Render(a) => render::run(&a),
-        args::Command::Info(a) => info::run(&a),
+// TODO(#3): `main` maps its result the same way; share this once the branches have merged.
+fn exit_code(result: Result<(), Failure>) -> ExitCode {
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Other(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(1)
+        }
     }
 }

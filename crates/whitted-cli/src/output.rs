@@ -21,6 +21,9 @@
 //! * **Floating-point formats are raw.** EXR and PFM store the values as
 //!   given, including NaN and infinities; only PNG clamps and quantises.
 
+// The readers are used by `whitted diff`, which is on main but not on this branch yet.
+#![cfg_attr(not(test), allow(dead_code))]
+
 use std::fmt;
 use std::fs::{self, File, OpenOptions};
 use std::io::{self, BufWriter, Cursor, Seek, Write};

@@ -17,6 +17,7 @@
 //!
 //! ```text
 //! cargo test -p whitted-cli --test mit6837_suite -- --nocapture
+//! WHITTED_MIT6837_ONLY=output4_,depth1_ cargo test -p whitted-cli --test mit6837_suite   # some rows
 //! ```
 
 use std::collections::BTreeMap;
@@ -93,6 +94,8 @@ const PENDING_ON_ANTI_ALIASING: &[&str] = &[
 const CHANNEL_TOLERANCE: i32 = 8;
 /// The smallest allowed fraction of differing pixels.
 const MIN_ALLOWED_FRACTION: f64 = 0.02;
+/// Runs longer than this are named in the output, to see where the suite's time goes.
+const SLOW_RUN_SECONDS: f64 = 5.0;
 /// How many times the reference's own noise floor is allowed.
 const PAIR_FACTOR: f64 = 1.5;
 
@@ -185,7 +188,7 @@ fn read_png(path: &Path) -> Rgb8 {
 /// difference picture (differing pixels red, the others a dim grey of the reference).
 fn compare(ours: &Rgb8, reference: &Rgb8) -> (f64, Vec<u8>) {
     if (ours.width, ours.height) != (reference.width, reference.height) {
-        return (1.0, vec![255, 0, 255].repeat(reference.data.len() / 3));
+        return (1.0, [255, 0, 255].repeat(reference.data.len() / 3));
     }
     let mut differing = 0usize;
     let mut diff = Vec::with_capacity(ours.data.len());
@@ -225,7 +228,17 @@ enum Outcome {
 #[test]
 fn every_row_of_the_suite() {
     let suite = suite_dir();
-    let cases = read_cases(&suite);
+    let mut cases = read_cases(&suite);
+    // `WHITTED_MIT6837_ONLY=output4_,depth1_01` restricts the run to the rows whose id starts
+    // with one of the prefixes, for quick iteration; the assertions then cover those rows only.
+    let only: Option<Vec<String>> = std::env::var("WHITTED_MIT6837_ONLY")
+        .ok()
+        .map(|v| v.split(',').map(|p| p.trim().to_string()).collect());
+    let selected = |id: &str| {
+        only.as_ref()
+            .is_none_or(|o| o.iter().any(|p| id.starts_with(p.as_str())))
+    };
+    cases.retain(|c| selected(&c.id));
     let report = report_dir();
     let images = report.join("images");
     std::fs::create_dir_all(&images).expect("the report folder");
@@ -269,11 +282,16 @@ fn every_row_of_the_suite() {
                 None => word.to_string(),
             });
         }
+        let run_started = Instant::now();
         let out = Command::new(exe)
             .args(&argv)
             .current_dir(&dir)
             .output()
             .expect("the whitted binary runs");
+        let secs = run_started.elapsed().as_secs_f64();
+        if secs > SLOW_RUN_SECONDS {
+            println!("  slow: {} took {secs:.1} s", rows[0].id);
+        }
         let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
         for row in rows {
             let outcome = if out.status.code() == Some(2)
@@ -347,6 +365,7 @@ fn every_row_of_the_suite() {
     );
     let mut expected_pending: Vec<String> = PENDING_ON_ANTI_ALIASING
         .iter()
+        .filter(|id| selected(id))
         .map(|s| s.to_string())
         .collect();
     expected_pending.sort();
@@ -354,7 +373,11 @@ fn every_row_of_the_suite() {
         pending, expected_pending,
         "the rows refused as needing anti-aliasing"
     );
-    let known: Vec<String> = KNOWN_FAILURES.iter().map(|k| k.0.to_string()).collect();
+    let known: Vec<String> = KNOWN_FAILURES
+        .iter()
+        .filter(|k| selected(k.0))
+        .map(|k| k.0.to_string())
+        .collect();
     assert_eq!(
         failing_consensus, known,
         "consensus rows that fail (a bug to find, or a wrong reference to document in KNOWN_FAILURES)"

@@ -97,6 +97,9 @@ impl Geometry {
             .intersect(root.prims.len(), ray, |prim_idx, ray, t_max| {
                 match &root.prims[prim_idx as usize].shape {
                     Shape::Instance(inst) => {
+                        if !inst.may_hit(ray, t_max) {
+                            return None;
+                        }
                         let mut local = inst.ray_to_object(ray);
                         local.t_max = t_max;
                         let group = &self.groups[inst.group.0 as usize];
@@ -135,6 +138,9 @@ impl Geometry {
         root.accel.occluded(root.prims.len(), ray, |prim_idx, ray| {
             match &root.prims[prim_idx as usize].shape {
                 Shape::Instance(inst) => {
+                    if !inst.may_hit(ray, ray.t_max) {
+                        return false;
+                    }
                     let local = inst.ray_to_object(ray);
                     let group = &self.groups[inst.group.0 as usize];
                     group.accel.occluded(group.prims.len(), &local, |i, local| {
@@ -352,10 +358,11 @@ impl Scene {
                 m.absorption,
                 m.ambient.unwrap_or_default(),
             ];
-            if !colours.iter().all(Rgb::is_finite)
-                || !m.shininess.is_finite()
-                || !(m.ior > 0.0 && m.ior.is_finite())
-            {
+            let usable = colours.iter().all(Rgb::is_finite)
+                && m.shininess.is_finite()
+                && m.ior > 0.0
+                && m.ior.is_finite();
+            if !usable {
                 return Err(SceneError::Invalid(format!(
                     "material {i} has a NaN, infinite or non-positive value"
                 )));

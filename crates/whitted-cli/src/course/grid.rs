@@ -1,9 +1,10 @@
 //! `-visualize_grid` (assignment 5): a uniform grid of NX × NY × NZ cells over the scene's finite
 //! bounds, each cell marked by the objects that may touch it, drawn as opaque cubes.
 //!
-//! A cell is occupied by a sphere when it overlaps the ball; by anything else (triangles, and
-//! every shape under a transform) when it overlaps the shape's world-space bounding box, the
-//! conservative rule the course's handout allows. Planes are unbounded and left out. Rays march
+//! A cell is occupied by a sphere when its centre is within the radius plus half the cell's
+//! diagonal (a conservative test: it keeps every cell the sphere meets and a few it does not);
+//! by anything else (triangles, and every shape under a transform) when it overlaps or touches the
+//! shape's world-space bounding box. Planes are unbounded and left out. Rays march
 //! the cells in order (Amanatides and Woo, "A Fast Voxel Traversal Algorithm for Ray Tracing",
 //! Eurographics 1987) and the first occupied cell's entry face is shaded with the scene's lights
 //! and the material of the first object that occupied the cell (ambient, diffuse and the
@@ -18,6 +19,9 @@ use whitted_core::{
     Aabb, Image, MaterialId, Point3, RayStats, RenderConfig, RenderOutput, Rgb, Scene, Shape,
     Sphere, Vec3,
 };
+
+/// How close, as a fraction of a cell side, a cell must come to a sphere to count as touching it.
+const TOUCH_SLACK: f32 = 1e-4;
 
 /// Occupied cells and what occupies them.
 pub(crate) struct VoxelGrid {
@@ -80,9 +84,12 @@ impl VoxelGrid {
             if b.max[k] < self.bounds.min[k] || b.min[k] > self.bounds.max[k] {
                 return None;
             }
-            let f = |x: f32| ((x - self.bounds.min[k]) / self.cell[k]).floor();
-            lo[k] = f(b.min[k]).clamp(0.0, (self.n[k] - 1) as f32) as u32;
-            hi[k] = f(b.max[k]).clamp(0.0, (self.n[k] - 1) as f32) as u32;
+            // Boxes that end exactly on a cell boundary also reach the cell beyond it; the slack
+            // keeps that decision independent of the rounding of the division.
+            let f = |x: f32| (x - self.bounds.min[k]) / self.cell[k];
+            let top = (self.n[k] - 1) as f32;
+            lo[k] = (f(b.min[k]) - TOUCH_SLACK).floor().clamp(0.0, top) as u32;
+            hi[k] = (f(b.max[k]) + TOUCH_SLACK).floor().clamp(0.0, top) as u32;
         }
         Some((lo, hi))
     }
@@ -106,15 +113,27 @@ impl VoxelGrid {
     }
 
     fn insert_sphere(&mut self, s: &Sphere, m: MaterialId) {
-        let Some((lo, hi)) = self.cell_range(&s.bounds()) else {
+        // Cells up to half a diagonal beyond the sphere's bounds may pass the test below.
+        let half_diagonal = 0.5 * self.cell.length();
+        let reach = Aabb {
+            min: s.center - Vec3::splat(s.radius + half_diagonal),
+            max: s.center + Vec3::splat(s.radius + half_diagonal),
+        };
+        let Some((lo, hi)) = self.cell_range(&reach) else {
             return;
         };
+        let touch = TOUCH_SLACK * self.cell.min_element();
         for z in lo[2]..=hi[2] {
             for y in lo[1]..=hi[1] {
                 for x in lo[0]..=hi[0] {
                     let b = self.cell_box([x, y, z]);
-                    let closest = s.center.clamp(b.min, b.max);
-                    if (closest - s.center).length() < s.radius {
+                    let centre = (b.min + b.max) * 0.5;
+                    // The course's conservative test: the cell's centre is within the radius
+                    // plus half the cell's diagonal. It keeps every cell the sphere meets, and
+                    // a few it does not, exactly as the references output5_01c, output5_02a
+                    // and output5_02b (long cells, where the test reaches well beyond the
+                    // sphere's bounds) show; the slack absorbs the rounding of the cell corners.
+                    if (centre - s.center).length() <= s.radius + half_diagonal + touch {
                         self.mark([x, y, z], m);
                     }
                 }
@@ -338,7 +357,8 @@ mod tests {
         assert_eq!(one.count(), 1);
         let mut five = VoxelGrid::new(s.bounds(), [5, 5, 5]);
         five.insert_sphere(&s, MaterialId(0));
-        // The eight corner cells' nearest points are √3·0.6 ≈ 1.04 from the centre: outside.
+        // The eight corner cells' centres are √3·0.8 ≈ 1.39 from the sphere's centre, more than
+        // the radius plus half a cell diagonal (1 + 0.35): outside. All others are inside.
         assert!(five.get([0, 0, 0]).is_none() && five.get([4, 4, 4]).is_none());
         assert!(five.get([2, 2, 2]).is_some() && five.get([0, 2, 2]).is_some());
         assert_eq!(five.count(), 125 - 8);
