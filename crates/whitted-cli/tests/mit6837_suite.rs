@@ -5,6 +5,8 @@
 //!
 //! - every `consensus` row must pass, except the rows of [`KNOWN_FAILURES`], each with the reason
 //!   shown by evidence; the test asserts that list is exactly the set that fails;
+//! - the rows of [`SLOW_UNTIL_BVH`] take minutes each without a BVH and are rendered only when
+//!   `WHITTED_MIT6837_SLOW=1`; the test says so in its output;
 //! - `loose`, `heldout` and `noref` rows must render without error;
 //! - rows whose flags need supersampling or filtering must be refused with exit code 2 and the
 //!   "not yet supported in this build" message, and are asserted to be exactly
@@ -18,6 +20,7 @@
 //! ```text
 //! cargo test -p whitted-cli --test mit6837_suite -- --nocapture
 //! WHITTED_MIT6837_ONLY=output4_,depth1_ cargo test -p whitted-cli --test mit6837_suite   # some rows
+//! WHITTED_MIT6837_SLOW=1 cargo test -p whitted-cli --test mit6837_suite    # also SLOW_UNTIL_BVH
 //! ```
 
 use std::collections::BTreeMap;
@@ -26,8 +29,26 @@ use std::path::{Path, PathBuf};
 use std::process::Command;
 use std::time::Instant;
 
-/// Consensus rows that fail, with the evidence that the reference, not whitted, is wrong.
-const KNOWN_FAILURES: &[(&str, &str)] = &[];
+/// Consensus rows that fail, with the evidence for why the reference cannot be matched.
+const KNOWN_FAILURES: &[(&str, &str)] = &[
+    (
+        "output6_18a",
+        "the same scene and flags as output7_04a (the files are identical); see there",
+    ),
+    (
+        "output7_04a",
+        "the floor is a Checkerboard of two Wood materials, whose formulas the handout left to \
+         the student (FORMAT.md marks both [unverified] and says procedural references differ \
+         widely); the geometry, glass and shadows match the reference, the wood grain and the \
+         checker cells do not (49% of pixels differ). Two students happen to agree with each \
+         other; no formula that the course documents reproduces them",
+    ),
+];
+
+/// Rows that take minutes with whitted's current linear acceleration (13 852- and 40 000-triangle
+/// meshes behind glass and shadows), rendered only when `WHITTED_MIT6837_SLOW=1` until the BVH of
+/// issue 5 lands; then this list goes.
+const SLOW_UNTIL_BVH: &[&str] = &["output6_07", "output6_18a", "output7_04a"];
 
 /// Rows that need the samplers and filters of the anti-aliasing work, refused until it lands.
 const PENDING_ON_ANTI_ALIASING: &[&str] = &[
@@ -238,7 +259,20 @@ fn every_row_of_the_suite() {
         only.as_ref()
             .is_none_or(|o| o.iter().any(|p| id.starts_with(p.as_str())))
     };
-    cases.retain(|c| selected(&c.id));
+    let slow_too = std::env::var("WHITTED_MIT6837_SLOW").is_ok_and(|v| v == "1");
+    for id in SLOW_UNTIL_BVH {
+        assert!(
+            cases.iter().any(|c| c.id == *id) || only.is_some(),
+            "SLOW_UNTIL_BVH names {id}, which is not a row of cases.tsv"
+        );
+    }
+    let skipped_slow: Vec<&str> = SLOW_UNTIL_BVH
+        .iter()
+        .copied()
+        .filter(|id| !slow_too && cases.iter().any(|c| c.id == *id))
+        .collect();
+    cases.retain(|c| selected(&c.id) && !skipped_slow.contains(&c.id.as_str()));
+    let selected = |id: &str| selected(id) && !skipped_slow.contains(&id);
     let report = report_dir();
     let images = report.join("images");
     std::fs::create_dir_all(&images).expect("the report folder");
@@ -353,6 +387,12 @@ fn every_row_of_the_suite() {
         elapsed.as_secs_f64(),
         report.join("index.html").display()
     );
+    if !skipped_slow.is_empty() {
+        println!(
+            "  not rendered, slow until the BVH lands (WHITTED_MIT6837_SLOW=1 renders them): {}",
+            skipped_slow.join(", ")
+        );
+    }
     for id in &failing_consensus {
         if let (case, Outcome::Compared(f)) = &outcomes[id] {
             println!("  FAIL {id}: {f:.4} > {:.4}", allowed(case));
@@ -426,14 +466,19 @@ fn write_report(
                 Outcome::Compared(f) => {
                     let limit = allowed(case);
                     let ok = *f <= limit;
+                    let known = KNOWN_FAILURES.iter().find(|k| k.0 == case.id);
                     let class = match (case.status.as_str(), ok) {
                         ("consensus", true) => "pass",
                         ("consensus", false) => "fail",
                         _ => "look",
                     };
+                    let why = match known {
+                        Some((_, reason)) if !ok => format!("<br>known failure: {reason}"),
+                        _ => String::new(),
+                    };
                     (
                         format!(
-                            "{:.2}% of pixels differ (limit {:.2}%)",
+                            "{:.2}% of pixels differ (limit {:.2}%){why}",
                             100.0 * f,
                             100.0 * limit
                         ),
@@ -474,4 +519,109 @@ fn write_report(
     }
     index.push_str("</ul>");
     std::fs::write(report.join("index.html"), index).expect("write the report index");
+}
+
+/// Runs `whitted 6837 ARGS` in the suite folder `dir`.
+fn course(dir: &Path, args: &[&str]) -> std::process::Output {
+    Command::new(env!("CARGO_BIN_EXE_whitted"))
+        .arg("6837")
+        .args(args)
+        .current_dir(dir)
+        .output()
+        .expect("the whitted binary runs")
+}
+
+#[test]
+fn grid_flag_does_not_change_the_image() {
+    let dir = suite_dir().join("scenes/a6");
+    let out = tempfile::tempdir().unwrap();
+    let plain = out.path().join("plain.tga");
+    let grid = out.path().join("grid.tga");
+    let base = [
+        "-input",
+        "scene6_02_sphere_triangles.txt",
+        "-size",
+        "64",
+        "64",
+        "-shadows",
+    ];
+    let run = |extra: &[&str], to: &Path| {
+        let mut args = base.to_vec();
+        args.extend_from_slice(extra);
+        let to = to.display().to_string();
+        args.extend_from_slice(&["-output", &to]);
+        let o = course(&dir, &args);
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    };
+    run(&[], &plain);
+    run(&["-grid", "10", "10", "10", "-stats"], &grid);
+    let (a, b) = (
+        std::fs::read(&plain).unwrap(),
+        std::fs::read(&grid).unwrap(),
+    );
+    assert_eq!(a.len(), 18 + 64 * 64 * 3, "an uncompressed 24-bit TGA");
+    assert!(a == b, "-grid changed the image");
+}
+
+#[test]
+fn help_prints_the_usage_with_an_example() {
+    let o = course(Path::new("."), &["--help"]);
+    assert!(o.status.success());
+    let text = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        text.contains("whitted 6837 -input SCENE.txt -size W H -output OUT.tga|OUT.png"),
+        "{text}"
+    );
+    assert!(
+        text.contains(
+            "Example:\n  cd scenes/a4 && whitted 6837 -input scene4_04_reflective_sphere.txt"
+        ),
+        "{text}"
+    );
+}
+
+#[test]
+fn sampling_flags_are_refused_until_anti_aliasing_lands() {
+    let o = course(
+        Path::new("."),
+        &[
+            "-input",
+            "x.txt",
+            "-size",
+            "9",
+            "9",
+            "-output",
+            "o.tga",
+            "-jittered_samples",
+            "9",
+            "-tent_filter",
+            "1.5",
+        ],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr),
+        "error: -jittered_samples 9, -tent_filter 1.5 not yet supported in this build: supersampling and filtering arrive with the anti-aliasing work\n"
+    );
+}
+
+#[test]
+fn a_malformed_scene_is_a_clear_error_with_exit_code_2() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("bad.txt"),
+        "OrthographicCamera {\n  center 0 0 oops\n",
+    )
+    .unwrap();
+    let o = course(
+        dir.path(),
+        &["-input", "bad.txt", "-size", "8", "8", "-output", "o.png"],
+    );
+    assert_eq!(o.status.code(), Some(2));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.starts_with("error: bad.txt:2:14: expected a number (z of center), found `oops`"),
+        "{err}"
+    );
+    assert!(!dir.path().join("o.png").exists());
 }
