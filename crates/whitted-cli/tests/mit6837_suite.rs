@@ -625,3 +625,26 @@ fn a_malformed_scene_is_a_clear_error_with_exit_code_2() {
     );
     assert!(!dir.path().join("o.png").exists());
 }
+
+#[test]
+fn course_scenes_also_render_through_whitted_render() {
+    let dir = suite_dir().join("scenes/a4");
+    let out = tempfile::tempdir().unwrap();
+    let png = out.path().join("glass.png");
+    let o = Command::new(env!("CARGO_BIN_EXE_whitted"))
+        .args([
+            "render",
+            "scene4_07_transparent_sphere_1.0.txt",
+            "--size",
+            "32x32",
+        ])
+        .args(["--fresnel", "exact", "--quiet", "-o"])
+        .arg(&png)
+        .current_dir(&dir)
+        .output()
+        .expect("the whitted binary runs");
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = read_png(&png);
+    assert_eq!((img.width, img.height), (32, 32));
+    assert!(img.data.iter().any(|&v| v > 0), "not a black image");
+}
