@@ -20,7 +20,9 @@
 //!   for metals) in both Fresnel modes.
 //!
 //! Recursion stops at `max_depth` bounces, and a branch is not traced when the largest component of
-//! its accumulated weight falls below `min_weight`. Entering and leaving are decided by the sign of
+//! its accumulated weight falls below `min_weight` (or, with `PruneMeasure::Magnitude`, the product
+//! of the weights' lengths, the 6.837 course's measure). `ShadowMode::None` traces no shadow rays,
+//! and `BackFaces::Black` makes every ray that hits a surface from behind return black. Entering and leaving are decided by the sign of
 //! N·I (`front_face`); the normal is flipped to the incident side for the Snell computation, and
 //! the pair of indices comes from the [`MediumStack`].
 //!
