@@ -33,7 +33,8 @@ use std::time::Instant;
 const KNOWN_FAILURES: &[(&str, &str)] = &[
     (
         "output6_18a",
-        "the same scene and flags as output7_04a (the files are identical); see there",
+        "the same scene and flags as output7_04a (the scene files are identical; 51% of pixels \
+         differ from this row's reference); see there",
     ),
     (
         "output7_04a",
