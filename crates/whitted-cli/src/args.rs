@@ -61,7 +61,7 @@ pub(crate) struct RenderArgs {
     /// Tile side in pixels (the image does not depend on it).
     #[arg(long, value_name = "N")]
     pub(crate) tile_size: Option<u32>,
-    /// Extra outputs, written beside OUT as `STEM.AOV.EXT` (out.png gives out.depth.png): depth, normal, albedo, rays.
+    /// Extra outputs, written beside OUT as OUT-STEM.<aov>.<ext>: depth, normal, albedo, rays.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "LIST")]
     pub(crate) aov: Vec<AovArg>,
     /// Write 16-bit PNGs instead of 8-bit.

@@ -17,7 +17,7 @@
 //! | `-bounces N` (default 0), `-weight W`          | `max_depth`, `min_weight`                 |
 //! | weight is the colour vector's magnitude        | `prune: PruneMeasure::Magnitude`          |
 //! | reflection/transmission weights without Fresnel| `force_fresnel: Some(Fresnel::None)`      |
-//! | orthographic rays with t from −∞               | `unbounded_orthographic: true`            |
+//! | orthographic rays with t from −∞               | `Camera::see_behind` on the scene bounds  |
 //!
 //! The scene-side rules (white ambient without lights, the course's Blinn highlight, material
 //! blends) belong to the course parser, `whitted_scene::mit6837`. Images are written as the
@@ -218,7 +218,6 @@ pub(crate) fn config(a: &CourseArgs, width: u32, height: u32) -> RenderConfig {
             BackFaces::Black
         },
         prune: PruneMeasure::Magnitude,
-        unbounded_orthographic: true,
         ..RenderConfig::default()
     };
     cfg.aovs.depth = a.depth.is_some();
@@ -270,12 +269,19 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
     let mut loaded =
         whitted_scene::mit6837::load_file(input).map_err(|e| Failure::Input(e.to_string()))?;
     fit_larger_side(&mut loaded.scene.camera, width, height);
+    // The course's orthographic rays run from t = −∞: the camera steps back behind the scene, and
+    // depths are measured from where it was.
+    let bounds = loaded.scene.geometry.finite_bounds();
+    let back_off = loaded.scene.camera.see_behind(&bounds);
     let cfg = config(&a, width, height);
     cfg.validate().map_err(Failure::Input)?;
-    let result = match (a.visualize_grid, a.grid) {
+    let mut result = match (a.visualize_grid, a.grid) {
         (true, Some(n)) => grid::render_grid(&loaded.scene, &cfg, n),
         _ => render(&loaded.scene, &cfg, &|_, _| {}),
     };
+    if let Some(depth) = &mut result.image.depth {
+        depth.iter_mut().for_each(|d| *d -= back_off);
+    }
     write(&a, &result)?;
     if a.stats {
         let s = result.stats;
@@ -386,7 +392,6 @@ mod tests {
         assert_eq!(cfg.max_depth, 0);
         assert_eq!(cfg.prune, PruneMeasure::Magnitude);
         assert_eq!(cfg.force_fresnel, Some(Fresnel::None));
-        assert!(cfg.unbounded_orthographic);
     }
 
     #[test]

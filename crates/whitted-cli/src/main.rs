@@ -2,13 +2,14 @@
 //! code. Exit codes: 0 success; 2 a bad scene or bad arguments (nothing written); 1 any other
 //! failure, such as an output file that cannot be written.
 
+// The MIT 6.837 course's command line and image files.
+mod course;
+mod tga;
+
 mod args;
 mod info;
 mod output;
 mod render;
-// The MIT 6.837 course's command line and image files.
-mod course;
-mod tga;
 
 use clap::Parser;
 use std::process::ExitCode;

@@ -104,6 +104,35 @@ impl Camera {
     }
 }
 
+impl Camera {
+    /// Lets an orthographic camera see everything inside `bounds`, also what lies behind its
+    /// image plane (the 6.837 course's orthographic rays run from t = −∞): moves the camera back
+    /// along its view direction until every point of `bounds` is in front of it, and returns the
+    /// distance moved, which a caller subtracts from depths to measure them from the original
+    /// image plane (they may then be negative). Perspective cameras, cameras already behind
+    /// `bounds` and empty or unbounded boxes are left alone, and the result is 0.
+    pub fn see_behind(&mut self, bounds: &crate::accel::Aabb) -> Float {
+        let Camera::Orthographic { frame, .. } = self else {
+            return 0.0;
+        };
+        if bounds.is_empty() || !bounds.is_finite() {
+            return 0.0;
+        }
+        let behind = bounds
+            .corners()
+            .iter()
+            .map(|&c| (frame.origin - c).dot(frame.forward))
+            .fold(0.0, Float::max);
+        if behind <= 0.0 {
+            return 0.0;
+        }
+        // A margin of a thousandth keeps the farthest-back surface strictly in front.
+        let back_off = behind * 1.001;
+        frame.origin -= back_off * frame.forward;
+        back_off
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

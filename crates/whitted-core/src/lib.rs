@@ -59,9 +59,10 @@ pub use material::{Fresnel, Material, MaterialMix, SpecularModel};
 pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
 pub use render::{
-    assemble, render, render_tile, tiles, AovSet, BackFaces, FilmTile, Image, PruneMeasure,
-    RayStats, RenderConfig, RenderOutput, ShadowMode, TileRect,
+    assemble, render, render_tile, tiles, AovSet, FilmTile, Image, RayStats, RenderConfig,
+    RenderOutput, ShadowMode, TileRect,
 };
+pub use render::{BackFaces, PruneMeasure};
 pub use scene::{
     Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
 };

@@ -96,11 +96,6 @@ pub struct RenderConfig {
     pub back_faces: BackFaces,
     /// How a branch's weight is measured against `min_weight`.
     pub prune: PruneMeasure,
-    /// Orthographic camera rays see geometry on both sides of the image plane (t from −∞, the
-    /// 6.837 course's orthographic camera). They start behind the scene's finite bounds instead,
-    /// and reported depths are measured from the image plane, so they may be negative. Planes
-    /// crossed behind those bounds are not seen. Perspective cameras are unaffected.
-    pub unbounded_orthographic: bool,
 }
 
 impl Default for RenderConfig {
@@ -119,7 +114,6 @@ impl Default for RenderConfig {
             aovs: AovSet::default(),
             back_faces: BackFaces::Shade,
             prune: PruneMeasure::MaxComponent,
-            unbounded_orthographic: false,
         }
     }
 }
@@ -289,21 +283,18 @@ pub fn render_tile(scene: &Scene, cfg: &RenderConfig, rect: TileRect) -> FilmTil
         stats: RayStats::default(),
     };
     let mut ctx = TraceCtx::new(scene, cfg);
-    let back_off = orthographic_back_off(scene, cfg);
     let aspect = cfg.width as f32 / cfg.height as f32;
     let (inv_w, inv_h) = (1.0 / cfg.width as f32, 1.0 / cfg.height as f32);
     for y in rect.y0..rect.y1 {
         for x in rect.x0..rect.x1 {
             let before = ctx.stats.total();
             // One sample at the pixel centre, with weight 1.
-            let mut ray = scene.camera.generate_ray(
+            let ray = scene.camera.generate_ray(
                 (x as f32 + 0.5) * inv_w,
                 (y as f32 + 0.5) * inv_h,
                 aspect,
             );
-            ray.origin -= back_off * ray.dir;
-            let (l, mut primary): (Rgb, PrimaryHit) = ctx.trace_camera_ray(&ray);
-            primary.depth -= back_off;
+            let (l, primary): (Rgb, PrimaryHit) = ctx.trace_camera_ray(&ray);
             tile.weighted_sum.push(l);
             tile.weight_sum.push(1.0);
             if aovs.depth {
@@ -323,28 +314,6 @@ pub fn render_tile(scene: &Scene, cfg: &RenderConfig, rect: TileRect) -> FilmTil
     }
     tile.stats = ctx.stats;
     tile
-}
-
-/// How far behind its image plane an orthographic camera ray starts so that it sees all finite
-/// geometry, when [`RenderConfig::unbounded_orthographic`] asks for it; 0 otherwise.
-pub fn orthographic_back_off(scene: &Scene, cfg: &RenderConfig) -> f32 {
-    let crate::camera::Camera::Orthographic { frame, .. } = &scene.camera else {
-        return 0.0;
-    };
-    if !cfg.unbounded_orthographic {
-        return 0.0;
-    }
-    let bounds = scene.geometry.finite_bounds();
-    if bounds.is_empty() {
-        return 0.0;
-    }
-    let behind = bounds
-        .corners()
-        .iter()
-        .map(|&c| (frame.origin - c).dot(frame.forward))
-        .fold(0.0_f32, f32::max);
-    // A margin of a thousandth of the extent keeps the nearest surface strictly in front.
-    behind * 1.001 + f32::EPSILON
 }
 
 /// A finished image with its output variables, row 0 at the top.

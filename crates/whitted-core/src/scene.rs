@@ -389,26 +389,6 @@ impl Scene {
         &self.materials[id.0 as usize]
     }
 
-    /// The material to shade with at point `p` (texture coordinates `uv`): material `id` itself,
-    /// or, for a [`crate::MaterialMix`], the blend of its two materials there.
-    pub fn shading_material(
-        &self,
-        id: MaterialId,
-        uv: [f32; 2],
-        p: crate::math::Point3,
-    ) -> std::borrow::Cow<'_, Material> {
-        let m = self.material(id);
-        match &m.mix {
-            None => std::borrow::Cow::Borrowed(m),
-            Some(mix) => {
-                let t = mix.pattern.eval(mix.texture_from_world.point(p));
-                let a = self.shading_material(mix.a, uv, p);
-                let b = self.shading_material(mix.b, uv, p);
-                std::borrow::Cow::Owned(crate::material::mix::blend(&a, &b, t, uv, p))
-            }
-        }
-    }
-
     /// Counts for `whitted info`.
     pub fn stats(&self) -> SceneStats {
         let mut s = SceneStats {

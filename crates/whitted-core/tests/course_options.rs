@@ -1,6 +1,6 @@
 //! The general render options that the 6.837 course's rules select: back faces drawn black,
-//! no shadow rays, pruning by the magnitude of the weight, and orthographic rays that see behind
-//! the image plane. Each is checked on a one-pixel scene whose answer is known.
+//! no shadow rays, pruning by the magnitude of the weight, and orthographic cameras that see
+//! behind their image plane. Each is checked on a one-pixel scene whose answer is known.
 
 use whitted_core::*;
 
@@ -143,9 +143,9 @@ fn magnitude_pruning_follows_the_product_of_colour_lengths() {
 }
 
 #[test]
-fn unbounded_orthographic_rays_see_behind_the_image_plane() {
+fn an_orthographic_camera_can_see_behind_its_image_plane() {
     // The sphere is centred 3 units behind the camera.
-    let scene = sphere_scene(
+    let mut scene = sphere_scene(
         Vec3::new(0.0, 0.0, -3.0),
         Material::matte(Rgb::WHITE),
         vec![],
@@ -154,7 +154,7 @@ fn unbounded_orthographic_rays_see_behind_the_image_plane() {
             size: 0.01,
         },
     );
-    let mut cfg = RenderConfig {
+    let cfg = RenderConfig {
         aovs: AovSet {
             depth: true,
             ..Default::default()
@@ -164,9 +164,16 @@ fn unbounded_orthographic_rays_see_behind_the_image_plane() {
     let (c, _, depth) = pixel(&scene, &cfg);
     assert_eq!(c, Rgb::BLACK, "nothing in front of the camera");
     assert_eq!(depth, Some(f32::INFINITY));
-    cfg.unbounded_orthographic = true;
+    let bounds = scene.geometry.finite_bounds();
+    let back_off = scene.camera.see_behind(&bounds);
+    // The back of the sphere's bounds is at z = -4.
+    assert!((back_off - 4.004).abs() < 1e-4, "{back_off}");
     let (c, _, depth) = pixel(&scene, &cfg);
     assert_eq!(c, Rgb::splat(0.25));
-    // The near side of the sphere, at z = -4, is 4 units behind the image plane.
-    assert!((depth.unwrap() + 4.0).abs() < 1e-4, "{depth:?}");
+    // The near side of the sphere, at z = -4, is 4 units behind the original image plane.
+    assert!((depth.unwrap() - back_off + 4.0).abs() < 1e-4, "{depth:?}");
+    // Perspective cameras are left alone.
+    let mut persp = Camera::perspective(looking_down_z(Vec3::ZERO), 30.0);
+    assert_eq!(persp.see_behind(&bounds), 0.0);
+    assert_eq!(persp, Camera::perspective(looking_down_z(Vec3::ZERO), 30.0));
 }

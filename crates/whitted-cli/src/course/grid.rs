@@ -14,7 +14,6 @@
 //! This is a visualisation, not an acceleration structure: the ordinary render never uses it.
 
 use std::time::Instant;
-use whitted_core::render::orthographic_back_off;
 use whitted_core::{
     Aabb, Image, MaterialId, Point3, RayStats, RenderConfig, RenderOutput, Rgb, Scene, Shape,
     Sphere, Vec3,
@@ -284,7 +283,6 @@ pub(crate) fn render_grid(scene: &Scene, cfg: &RenderConfig, n: [u32; 3]) -> Ren
         albedo: None,
         rays: None,
     };
-    let back_off = orthographic_back_off(scene, cfg);
     let aspect = w as f32 / h as f32;
     for y in 0..h {
         for x in 0..w {
@@ -293,7 +291,7 @@ pub(crate) fn render_grid(scene: &Scene, cfg: &RenderConfig, n: [u32; 3]) -> Ren
                 (y as f32 + 0.5) / h as f32,
                 aspect,
             );
-            let o = ray.origin - back_off * ray.dir;
+            let o = ray.origin;
             let hit = if bounds_ok {
                 grid.march(o, ray.dir)
             } else {
@@ -303,7 +301,7 @@ pub(crate) fn render_grid(scene: &Scene, cfg: &RenderConfig, n: [u32; 3]) -> Ren
                 None => (scene.background, f32::INFINITY, Vec3::ZERO),
                 Some((t, nrm, m)) => {
                     let p = o + ray.dir * t;
-                    (shade(scene, m, p, nrm, -ray.dir), t - back_off, nrm)
+                    (shade(scene, m, p, nrm, -ray.dir), t, nrm)
                 }
             };
             image.color.push(color);

@@ -11,8 +11,9 @@
 use crate::color::Rgb;
 use crate::material::Material;
 use crate::math::{Point3, Transform};
-use crate::scene::MaterialId;
+use crate::scene::{MaterialId, Scene};
 use crate::texture::{SolidPattern, Texture};
+use std::borrow::Cow;
 
 /// Two materials blended by a solid pattern.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -62,5 +63,22 @@ pub fn blend(a: &Material, b: &Material, t: f32, uv: [f32; 2], p: Point3) -> Mat
         absorption: lerp_rgb(a.absorption, b.absorption, t),
         fresnel: a.fresnel,
         mix: None,
+    }
+}
+
+impl Scene {
+    /// The material to shade with at point `p` (texture coordinates `uv`): material `id` itself,
+    /// or, for a [`MaterialMix`], the blend of its two materials there.
+    pub fn shading_material(&self, id: MaterialId, uv: [f32; 2], p: Point3) -> Cow<'_, Material> {
+        let m = self.material(id);
+        match &m.mix {
+            None => Cow::Borrowed(m),
+            Some(mix) => {
+                let t = mix.pattern.eval(mix.texture_from_world.point(p));
+                let a = self.shading_material(mix.a, uv, p);
+                let b = self.shading_material(mix.b, uv, p);
+                Cow::Owned(blend(&a, &b, t, uv, p))
+            }
+        }
     }
 }
