@@ -26,9 +26,8 @@
 use crate::tga::write_course_image;
 use crate::Failure;
 use std::path::{Path, PathBuf};
-use whitted_core::{
-    render, BackFaces, Camera, Fresnel, PruneMeasure, RenderConfig, RenderOutput, ShadowMode,
-};
+use whitted_core::render::{BackFaces, PruneMeasure};
+use whitted_core::{render, Camera, Fresnel, RenderConfig, RenderOutput, ShadowMode};
 
 mod grid;
 

@@ -23,7 +23,7 @@ pub struct TraceCtx<'a> {
     /// Rays traced so far, by kind.
     pub stats: RayStats,
     /// The product of the magnitudes of the branch weights from the camera to the ray being
-    /// traced, for [`crate::PruneMeasure::Magnitude`]; 1 for camera rays.
+    /// traced, for [`crate::render::PruneMeasure::Magnitude`]; 1 for camera rays.
     pub path_magnitude: f32,
 }
 

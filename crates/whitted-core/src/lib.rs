@@ -62,7 +62,6 @@ pub use render::{
     assemble, render, render_tile, tiles, AovSet, FilmTile, Image, RayStats, RenderConfig,
     RenderOutput, ShadowMode, TileRect,
 };
-pub use render::{BackFaces, PruneMeasure};
 pub use scene::{
     Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
 };

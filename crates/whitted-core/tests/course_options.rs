@@ -2,6 +2,7 @@
 //! no shadow rays, pruning by the magnitude of the weight, and orthographic cameras that see
 //! behind their image plane. Each is checked on a one-pixel scene whose answer is known.
 
+use whitted_core::render::{BackFaces, PruneMeasure};
 use whitted_core::*;
 
 fn sphere_scene(center: Vec3, material: Material, lights: Vec<Light>, camera: Camera) -> Scene {
