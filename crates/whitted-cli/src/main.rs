@@ -2,6 +2,10 @@
 //! code. Exit codes: 0 success; 2 a bad scene or bad arguments (nothing written); 1 any other
 //! failure, such as an output file that cannot be written.
 
+// The MIT 6.837 course's command line and image files.
+mod course;
+mod tga;
+
 mod args;
 mod compare_aa;
 mod diff;
@@ -22,6 +26,11 @@ pub(crate) enum Failure {
 }
 
 fn main() -> ExitCode {
+    // The course's single-dash flags (`-input F`) are beyond clap, so `6837` has its own parser.
+    if std::env::args().nth(1).as_deref() == Some("6837") {
+        let argv: Vec<String> = std::env::args().skip(2).collect();
+        return exit_code(course::run(&argv));
+    }
     let cli = args::Cli::parse();
     let result = match cli.command {
         args::Command::Render(a) => render::run(&a),
@@ -29,6 +38,21 @@ fn main() -> ExitCode {
         args::Command::Diff(a) => diff::run(&a),
         args::Command::CompareAa(a) => compare_aa::run(&a),
     };
+    match result {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(Failure::Input(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(2)
+        }
+        Err(Failure::Other(msg)) => {
+            eprintln!("error: {msg}");
+            ExitCode::from(1)
+        }
+    }
+}
+
+// TODO(#3): `main` maps its result the same way; share this once the branches have merged.
+fn exit_code(result: Result<(), Failure>) -> ExitCode {
     match result {
         Ok(()) => ExitCode::SUCCESS,
         Err(Failure::Input(msg)) => {

@@ -400,7 +400,7 @@ fn missing_scene_file() {
     let o = t.whitted(&["render", "nope.toml"]);
     assert_eq!(o.status.code(), Some(2));
     assert!(
-        stderr(&o).contains("nope.toml: cannot read the scene file"),
+        stderr(&o).contains("nope.toml: cannot read the file: No such file"),
         "{}",
         stderr(&o)
     );

@@ -36,6 +36,32 @@ pub enum ShadowMode {
     Opaque,
     /// Transparent surfaces let light through, tinted by their transparent colour.
     Tinted,
+    /// No shadow rays at all: every light reaches every point facing it (the 6.837 course
+    /// without `-shadows`).
+    None,
+}
+
+/// How surfaces seen from behind (the ray arrives against the geometric normal) are shaded.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum BackFaces {
+    /// Flip the normal towards the ray and shade normally.
+    #[default]
+    Shade,
+    /// Return black for the ray, as the 6.837 course does without `-shade_back`. The first hit is
+    /// still recorded for the depth and normal outputs.
+    Black,
+}
+
+/// The measure of a branch's accumulated weight that is compared with
+/// [`RenderConfig::min_weight`] to decide whether to trace it.
+#[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
+pub enum PruneMeasure {
+    /// The largest component of the product of the colour weights along the path.
+    #[default]
+    MaxComponent,
+    /// The product, along the path, of the Euclidean lengths of the colour weights: the 6.837
+    /// course's scalar weight (`weight · |reflectiveColor|`). A white mirror has weight √3.
+    Magnitude,
 }
 
 /// Which arbitrary output variables to produce besides the colour.
@@ -84,6 +110,10 @@ pub struct RenderConfig {
     pub filter: Filter,
     /// Output variables to produce.
     pub aovs: AovSet,
+    /// What rays hitting a surface from behind see.
+    pub back_faces: BackFaces,
+    /// How a branch's weight is measured against `min_weight`.
+    pub prune: PruneMeasure,
 }
 
 impl Default for RenderConfig {
@@ -103,6 +133,8 @@ impl Default for RenderConfig {
             adaptive: None,
             filter: Filter::default(),
             aovs: AovSet::default(),
+            back_faces: BackFaces::Shade,
+            prune: PruneMeasure::MaxComponent,
         }
     }
 }

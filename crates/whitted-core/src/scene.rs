@@ -97,6 +97,9 @@ impl Geometry {
             .intersect(root.prims.len(), ray, |prim_idx, ray, t_max| {
                 match &root.prims[prim_idx as usize].shape {
                     Shape::Instance(inst) => {
+                        if !inst.may_hit(ray, t_max) {
+                            return None;
+                        }
                         let mut local = inst.ray_to_object(ray);
                         local.t_max = t_max;
                         let group = &self.groups[inst.group.0 as usize];
@@ -135,6 +138,9 @@ impl Geometry {
         root.accel.occluded(root.prims.len(), ray, |prim_idx, ray| {
             match &root.prims[prim_idx as usize].shape {
                 Shape::Instance(inst) => {
+                    if !inst.may_hit(ray, ray.t_max) {
+                        return false;
+                    }
                     let local = inst.ray_to_object(ray);
                     let group = &self.groups[inst.group.0 as usize];
                     group.accel.occluded(group.prims.len(), &local, |i, local| {
@@ -350,6 +356,15 @@ impl Scene {
             }
         }
         for (i, m) in materials.iter().enumerate() {
+            if let Some(mix) = &m.mix {
+                // Only earlier materials, so that resolving a mix always terminates.
+                if mix.a.0 as usize >= i || mix.b.0 as usize >= i {
+                    return Err(SceneError::Invalid(format!(
+                        "material {i} blends materials {} and {}; a mix may only use materials defined before it",
+                        mix.a.0, mix.b.0
+                    )));
+                }
+            }
             let colours = [
                 m.specular,
                 m.reflective,
@@ -393,7 +408,17 @@ impl Scene {
     #[inline]
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         self.geometry
-            .interaction_with(ray, hit, |m| self.material(m).diffuse.needs_uv())
+            .interaction_with(ray, hit, |m| self.material_needs_uv(m))
+    }
+
+    /// Whether shading material `id` (or, for a mix, either of its materials) reads texture
+    /// coordinates.
+    pub fn material_needs_uv(&self, id: MaterialId) -> bool {
+        let m = self.material(id);
+        m.diffuse.needs_uv()
+            || m.mix
+                .as_ref()
+                .is_some_and(|mix| self.material_needs_uv(mix.a) || self.material_needs_uv(mix.b))
     }
 
     /// Counts for `whitted info`.
