@@ -4,6 +4,8 @@
 
 mod args;
 mod info;
+// The image readers in `output` serve the planned `whitted diff` and have no caller yet.
+#[allow(dead_code)]
 mod output;
 mod render;
 

@@ -1,12 +1,14 @@
 //! Acceleration structures: what finds the closest hit among many primitives.
 //!
-//! [`Accel`] is the interface the rest of the renderer sees. Its only implementation so far is
-//! [`Accel::Linear`], which tests every primitive; a BVH drops in as another variant without any
-//! caller changing, because callers hand it a closure that intersects one primitive by index.
+//! [`Accel`] is the interface the rest of the renderer sees: [`Accel::Linear`] tests every
+//! primitive, [`Accel::Bvh`] searches a [`Bvh`]. Callers hand either a closure that intersects one
+//! primitive by index, so neither knows what a primitive is. [`Accel::build`] picks the variant.
 
 pub mod aabb;
+pub mod bvh;
 
 pub use aabb::Aabb;
+pub use bvh::{Bvh, BvhStats};
 
 use crate::math::Float;
 use crate::ray::Ray;
@@ -17,9 +19,33 @@ pub enum Accel {
     /// Test every primitive in order. Exact, and fine for scenes of a few dozen primitives.
     #[default]
     Linear,
+    /// Search a bounding volume hierarchy.
+    Bvh(Bvh),
 }
 
+/// Groups with at most this many primitives are searched linearly: a tree over a handful of
+/// primitives costs more box tests than it saves.
+pub const LINEAR_MAX_PRIMS: usize = 4;
+
 impl Accel {
+    /// The structure for primitives with the given boxes: a BVH for more than
+    /// [`LINEAR_MAX_PRIMS`], else a linear search.
+    pub fn build(bounds: &[Aabb]) -> Accel {
+        if bounds.len() <= LINEAR_MAX_PRIMS {
+            Accel::Linear
+        } else {
+            Accel::Bvh(Bvh::build(bounds))
+        }
+    }
+
+    /// The tree's numbers, if it is a tree.
+    pub fn bvh_stats(&self) -> Option<BvhStats> {
+        match self {
+            Accel::Linear => None,
+            Accel::Bvh(bvh) => Some(bvh.stats()),
+        }
+    }
+
     /// Finds the closest hit. `hit_prim(prim_idx, ray, t_max)` intersects one primitive and
     /// returns its hit parameter and payload if it lies in `(0, t_max)`.
     #[inline]
@@ -41,6 +67,7 @@ impl Accel {
                 }
                 closest
             }
+            Accel::Bvh(bvh) => bvh.intersect(ray, hit_prim),
         }
     }
 
@@ -54,6 +81,7 @@ impl Accel {
     ) -> bool {
         match self {
             Accel::Linear => (0..n_prims as u32).any(|prim_idx| blocks(prim_idx, ray)),
+            Accel::Bvh(bvh) => bvh.occluded(ray, blocks),
         }
     }
 }

@@ -34,6 +34,9 @@
 //! ```
 #![warn(missing_docs)]
 #![forbid(unsafe_code)]
+// Negated comparisons such as `!(d > 0.0)` are how this crate says "not positive, or NaN"; the
+// rewrite clippy proposes would hide that NaN is meant to take the rejecting branch.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
 
 pub mod accel;
 pub mod camera;

@@ -78,6 +78,55 @@ impl Geometry {
         GroupId(self.groups.len() as u32 - 1)
     }
 
+    /// Builds the acceleration structure of every group and of the root, replacing what they
+    /// had. Instance bounds are recomputed from their groups first, so the top-level tree can
+    /// trust them. Groups are built in parallel, and large trees build in parallel inside.
+    pub fn build_accel(&mut self) {
+        use rayon::prelude::*;
+        let accels: Vec<Accel> = self
+            .groups
+            .par_iter()
+            .map(|g| Accel::build(&self.prim_bounds(g)))
+            .collect();
+        for (g, accel) in self.groups.iter_mut().zip(accels) {
+            g.accel = accel;
+        }
+        let group_bounds: Vec<Aabb> = self
+            .groups
+            .iter()
+            .map(|g| match &g.accel {
+                Accel::Bvh(bvh) => bvh.bounds(),
+                Accel::Linear => self
+                    .prim_bounds(g)
+                    .iter()
+                    .fold(Aabb::EMPTY, |a, b| a.union(b)),
+            })
+            .collect();
+        for p in &mut self.root.prims {
+            if let Shape::Instance(inst) = &mut p.shape {
+                let local = group_bounds[inst.group.0 as usize];
+                inst.bounds = instance_world_bounds(&local, &inst.world_from_object);
+            }
+        }
+        self.root.accel = Accel::build(&self.prim_bounds(&self.root));
+    }
+
+    /// Bounds of the primitives of `group`, in its own space.
+    fn prim_bounds(&self, group: &Group) -> Vec<Aabb> {
+        group.prims.iter().map(|p| p.shape.bounds(self)).collect()
+    }
+
+    /// Numbers of all trees: the root's and each group's (once, however often it is instanced).
+    pub fn bvh_stats(&self) -> crate::accel::BvhStats {
+        let mut s = crate::accel::BvhStats::default();
+        for g in std::iter::once(&self.root).chain(&self.groups) {
+            if let Some(gs) = g.accel.bvh_stats() {
+                s.accumulate(&gs);
+            }
+        }
+        s
+    }
+
     fn intersect_group(&self, group: &Group, ray: &Ray) -> Option<(Float, (u32, [Float; 2]))> {
         group
             .accel
@@ -206,6 +255,23 @@ impl Geometry {
             .map(|p| p.shape.bounds(self))
             .filter(|b| b.is_finite())
             .fold(Aabb::EMPTY, |a, b| a.union(&b))
+    }
+}
+
+/// World bounds of a box placed by `world_from_object`: the box of its transformed corners, grown
+/// by a relative margin that covers the rounding of transforming rays the other way, so that the
+/// top-level tree never culls a hit the instance's own tree would find. Empty stays empty.
+pub fn instance_world_bounds(local: &Aabb, world_from_object: &crate::math::Transform) -> Aabb {
+    if local.is_empty() || !local.is_finite() {
+        return *local;
+    }
+    let b = local.corners().iter().fold(Aabb::EMPTY, |b, &c| {
+        b.with_point(world_from_object.point(c))
+    });
+    let margin = crate::math::gamma(16) * b.min.abs().max(b.max.abs()).max_element();
+    Aabb {
+        min: b.min - Vec3::splat(margin),
+        max: b.max + Vec3::splat(margin),
     }
 }
 
@@ -343,10 +409,11 @@ impl Scene {
                 m.absorption,
                 m.ambient.unwrap_or_default(),
             ];
-            if !colours.iter().all(Rgb::is_finite)
-                || !m.shininess.is_finite()
-                || !(m.ior > 0.0 && m.ior.is_finite())
-            {
+            let usable = colours.iter().all(Rgb::is_finite)
+                && m.shininess.is_finite()
+                && m.ior > 0.0
+                && m.ior.is_finite();
+            if !usable {
                 return Err(SceneError::Invalid(format!(
                     "material {i} has a NaN, infinite or non-positive value"
                 )));
@@ -357,6 +424,8 @@ impl Scene {
                 "ambient or background colour is not finite".into(),
             ));
         }
+        let mut geometry = geometry;
+        geometry.build_accel();
         Ok(Scene {
             geometry,
             materials,

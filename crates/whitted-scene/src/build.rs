@@ -262,7 +262,7 @@ impl<'a> Builder<'a> {
                     }
                 },
             };
-            if !(value >= 1.0 && value <= 10.0) {
+            if !(1.0..=10.0).contains(&value) {
                 return Err(self.err(
                     ior.span(),
                     format!("expected an index of refraction between 1 and 10, found {value}"),

@@ -120,7 +120,7 @@ mod tests {
         /// The angle of reflection equals the angle of incidence, in the plane of incidence, and
         /// the result equals the lecture's V − 2(V·N)N.
         #[test]
-        fn reflection_is_the_lecture_formula(theta in 0.0f32..1.5, phi in 0.0f32..6.28) {
+        fn reflection_is_the_lecture_formula(theta in 0.0f32..1.5, phi in 0.0f32..std::f32::consts::TAU) {
             let n = Vec3::Y;
             let wo = unit(theta, phi);
             let r = reflect(wo, n);
@@ -134,7 +134,7 @@ mod tests {
 
         /// Snell: η_i sin θ_i = η_t sin θ_t, T is unit, in the plane of incidence, on the other side.
         #[test]
-        fn refraction_obeys_snell(theta in 0.0f32..1.55, phi in 0.0f32..6.28, eta_i in 1.0f32..2.5, eta_t in 1.0f32..2.5) {
+        fn refraction_obeys_snell(theta in 0.0f32..1.55, phi in 0.0f32..std::f32::consts::TAU, eta_i in 1.0f32..2.5, eta_t in 1.0f32..2.5) {
             let n = Vec3::Y;
             let wo = unit(theta, phi);
             let eta = eta_i / eta_t;

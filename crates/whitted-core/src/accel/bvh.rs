@@ -1,0 +1,372 @@
+//! A bounding volume hierarchy over the primitives of one group.
+//!
+//! [`Bvh`] is a binary tree of axis-aligned boxes built with the surface area heuristic over
+//! binned centroids (Wald, "On fast Construction of SAH-based Bounding Volume Hierarchies", IEEE
+//! RT 2007; Tungsten's `BinnedSahSplitter`). The tree is flattened into one array of 64-byte
+//! [`Node`]s, each holding the boxes of *both* its children, so that one cache line answers which
+//! children a ray enters and in what order. Leaves are not nodes: a child slot refers either to
+//! another node or to a run of primitive indices.
+//!
+//! Traversal ([`Bvh::intersect`]) visits the nearer child first and skips any subtree whose entry
+//! distance lies beyond the closest hit so far; [`Bvh::occluded`] stops at the first blocker.
+//! Primitives with unbounded or empty boxes (infinite planes) are kept out of the tree and tested
+//! linearly on every query.
+//!
+//! *Invariants:*
+//! - every primitive index appears exactly once, either in a leaf or in the unbounded list;
+//! - every node's child box contains the boxes of all primitives below that child;
+//! - the depth is at most [`MAX_DEPTH`], so the fixed-size traversal stack can never overflow
+//!   (below [`SAH_MAX_DEPTH`] levels the builder splits by SAH, deeper it splits at the median).
+//!
+//! The queries take the same closures as [`crate::Accel::Linear`], which makes the two-level
+//! scene work unchanged: the top-level closure for an instance transforms the ray and queries the
+//! instanced group's own BVH, shared by every instance of it.
+
+mod build;
+mod traverse;
+
+use crate::accel::Aabb;
+use crate::math::{Float, Vec3};
+
+/// Cost of visiting one node, relative to [`SAH_INTERSECTION_COST`].
+pub const SAH_TRAVERSAL_COST: Float = 1.0;
+/// Cost of intersecting one primitive.
+pub const SAH_INTERSECTION_COST: Float = 1.0;
+/// Number of centroid bins per axis the SAH is evaluated over.
+pub const SAH_BINS: usize = 16;
+/// Largest number of primitives in one leaf.
+pub const MAX_LEAF_PRIMS: usize = 8;
+/// Depth below which splits follow the SAH; deeper splits are at the median, which halves the
+/// primitive count at each level and so bounds the depth.
+pub const SAH_MAX_DEPTH: u32 = 64;
+/// Bound on the depth of any tree: [`SAH_MAX_DEPTH`] levels plus at most 32 median halvings of a
+/// `u32` count of primitives.
+pub const MAX_DEPTH: u32 = SAH_MAX_DEPTH + 33;
+
+/// What a child slot of a node refers to.
+///
+/// `count == 0` means an inner node at index `index`; otherwise a leaf holding the `count`
+/// primitives `prim_indices[index..index + count]`.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+pub(crate) struct ChildRef {
+    pub(crate) index: u32,
+    pub(crate) count: u32,
+}
+
+impl ChildRef {
+    #[inline]
+    pub(crate) fn is_leaf(self) -> bool {
+        self.count != 0
+    }
+}
+
+/// An inner node: the boxes of its two children and what they are. 64 bytes, one cache line.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct Node {
+    /// Lower corners of the two children's boxes, per axis: `lo[axis][child]`.
+    pub(crate) lo: [[Float; 2]; 3],
+    /// Upper corners, `hi[axis][child]`.
+    pub(crate) hi: [[Float; 2]; 3],
+    pub(crate) child: [ChildRef; 2],
+}
+
+impl Node {
+    /// The box of child `c`.
+    pub(crate) fn child_bounds(&self, c: usize) -> Aabb {
+        Aabb {
+            min: Vec3::new(self.lo[0][c], self.lo[1][c], self.lo[2][c]),
+            max: Vec3::new(self.hi[0][c], self.hi[1][c], self.hi[2][c]),
+        }
+    }
+
+    fn set_child(&mut self, c: usize, bounds: &Aabb, child: ChildRef) {
+        for axis in 0..3 {
+            self.lo[axis][c] = bounds.min[axis];
+            self.hi[axis][c] = bounds.max[axis];
+        }
+        self.child[c] = child;
+    }
+
+    const EMPTY: Node = Node {
+        lo: [[0.0; 2]; 3],
+        hi: [[0.0; 2]; 3],
+        child: [ChildRef { index: 0, count: 0 }; 2],
+    };
+}
+
+/// A BVH over primitives `0..n`, built from their boxes.
+#[derive(Clone, Debug, Default)]
+pub struct Bvh {
+    /// The inner nodes, root first, each subtree contiguous in depth-first order.
+    pub(crate) nodes: Vec<Node>,
+    /// Primitive indices in leaf order.
+    pub(crate) prim_indices: Vec<u32>,
+    /// The box of everything in the tree and what the root is (a node, or a single leaf).
+    pub(crate) root_bounds: Aabb,
+    pub(crate) root: ChildRef,
+    /// Primitives whose boxes are unbounded or empty, tested on every query.
+    pub(crate) unbounded: Vec<u32>,
+}
+
+/// Numbers describing a built BVH, for `whitted info` and the benchmarks.
+#[derive(Clone, Copy, Debug, Default, PartialEq)]
+pub struct BvhStats {
+    /// Inner nodes.
+    pub nodes: usize,
+    /// Leaves.
+    pub leaves: usize,
+    /// Primitives in leaves.
+    pub prims: usize,
+    /// Primitives kept out of the tree (unbounded).
+    pub unbounded: usize,
+    /// Most primitives in one leaf.
+    pub max_leaf_prims: usize,
+    /// Longest path from the root to a leaf, in edges (a tree that is one leaf has depth 0).
+    pub depth: u32,
+    /// SAH cost of the tree, normalised by the root's surface area:
+    /// Σ_inner SA(n)/SA(root)·C_trav + Σ_leaves SA(l)/SA(root)·count·C_isect.
+    pub sah_cost: f64,
+    /// Bytes of node and index storage (primitives themselves not counted).
+    pub bytes: usize,
+}
+
+impl BvhStats {
+    /// Adds the numbers of another tree (depth and leaf size take the maximum; SAH costs add,
+    /// which is only meaningful as a total).
+    pub fn accumulate(&mut self, o: &BvhStats) {
+        self.nodes += o.nodes;
+        self.leaves += o.leaves;
+        self.prims += o.prims;
+        self.unbounded += o.unbounded;
+        self.max_leaf_prims = self.max_leaf_prims.max(o.max_leaf_prims);
+        self.depth = self.depth.max(o.depth);
+        self.sah_cost += o.sah_cost;
+        self.bytes += o.bytes;
+    }
+}
+
+impl Bvh {
+    /// Builds the tree over primitives with the given boxes (primitive `i` has box `bounds[i]`).
+    /// Large trees are built in parallel on the rayon pool.
+    pub fn build(bounds: &[Aabb]) -> Bvh {
+        build::build(bounds)
+    }
+
+    /// Counts and costs of the tree.
+    pub fn stats(&self) -> BvhStats {
+        let mut s = BvhStats {
+            nodes: self.nodes.len(),
+            unbounded: self.unbounded.len(),
+            bytes: self.nodes.len() * std::mem::size_of::<Node>()
+                + (self.prim_indices.len() + self.unbounded.len()) * 4,
+            ..Default::default()
+        };
+        if self.prim_indices.is_empty() {
+            return s;
+        }
+        let root_area = surface_area(&self.root_bounds).max(Float::MIN_POSITIVE) as f64;
+        let mut stack = vec![(self.root, self.root_bounds, 0u32)];
+        while let Some((c, b, depth)) = stack.pop() {
+            let rel = surface_area(&b) as f64 / root_area;
+            if c.is_leaf() {
+                s.leaves += 1;
+                s.prims += c.count as usize;
+                s.max_leaf_prims = s.max_leaf_prims.max(c.count as usize);
+                s.depth = s.depth.max(depth);
+                s.sah_cost += rel * c.count as f64 * SAH_INTERSECTION_COST as f64;
+            } else {
+                s.sah_cost += rel * SAH_TRAVERSAL_COST as f64;
+                let node = &self.nodes[c.index as usize];
+                for k in 0..2 {
+                    stack.push((node.child[k], node.child_bounds(k), depth + 1));
+                }
+            }
+        }
+        s
+    }
+
+    /// The box of everything in the tree (unbounded primitives excluded).
+    pub fn bounds(&self) -> Aabb {
+        self.root_bounds
+    }
+}
+
+/// Surface area of a box (0 for an empty one).
+#[inline]
+pub(crate) fn surface_area(b: &Aabb) -> Float {
+    if b.is_empty() {
+        return 0.0;
+    }
+    let d = b.max - b.min;
+    2.0 * (d.x * d.y + d.y * d.z + d.z * d.x)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn unit_box_at(p: Vec3) -> Aabb {
+        Aabb {
+            min: p - Vec3::splat(0.5),
+            max: p + Vec3::splat(0.5),
+        }
+    }
+
+    /// Walks the tree checking that every primitive is reached exactly once and that each child
+    /// box contains the boxes of the primitives below it.
+    fn check_structure(bvh: &Bvh, bounds: &[Aabb]) {
+        let mut seen = vec![0u32; bounds.len()];
+        for &i in &bvh.unbounded {
+            seen[i as usize] += 1;
+        }
+        let mut stack = vec![(bvh.root, bvh.root_bounds, 0u32)];
+        while let Some((c, b, depth)) = stack.pop() {
+            assert!(depth <= MAX_DEPTH);
+            if bvh.prim_indices.is_empty() {
+                break;
+            }
+            if c.is_leaf() {
+                assert!(c.count as usize <= MAX_LEAF_PRIMS || depth == 0);
+                for &p in &bvh.prim_indices[c.index as usize..(c.index + c.count) as usize] {
+                    seen[p as usize] += 1;
+                    let pb = bounds[p as usize];
+                    assert!(
+                        b.min.cmple(pb.min).all() && b.max.cmpge(pb.max).all(),
+                        "leaf box {b:?} does not contain primitive {p} {pb:?}"
+                    );
+                }
+            } else {
+                let node = &bvh.nodes[c.index as usize];
+                for k in 0..2 {
+                    let cb = node.child_bounds(k);
+                    assert!(b.min.cmple(cb.min).all() && b.max.cmpge(cb.max).all());
+                    stack.push((node.child[k], cb, depth + 1));
+                }
+            }
+        }
+        assert!(seen.iter().all(|&n| n == 1), "primitives seen {seen:?}");
+    }
+
+    #[test]
+    fn node_is_one_cache_line() {
+        assert_eq!(std::mem::size_of::<Node>(), 64);
+        assert_eq!(std::mem::align_of::<Node>(), 64);
+    }
+
+    #[test]
+    fn every_primitive_is_in_exactly_one_leaf_inside_its_boxes() {
+        // A 20×20×20 grid jittered deterministically, plus unbounded and empty boxes.
+        let mut bounds = Vec::new();
+        let mut state = 12345u32;
+        let mut rnd = || {
+            state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+            (state >> 8) as Float / (1 << 24) as Float
+        };
+        for i in 0..8000 {
+            let p = Vec3::new(
+                (i % 20) as Float,
+                ((i / 20) % 20) as Float,
+                (i / 400) as Float,
+            );
+            let b = unit_box_at(p + Vec3::new(rnd(), rnd(), rnd()));
+            bounds.push(Aabb {
+                min: b.min,
+                max: b.max + Vec3::splat(3.0 * rnd()),
+            });
+        }
+        bounds.push(Aabb::INFINITE);
+        bounds.push(Aabb::EMPTY);
+        let bvh = Bvh::build(&bounds);
+        check_structure(&bvh, &bounds);
+        let s = bvh.stats();
+        assert_eq!(s.prims + s.unbounded, bounds.len());
+        assert_eq!(s.unbounded, 2);
+        // A binary tree with L leaves has L − 1 inner nodes.
+        assert_eq!(s.nodes + 1, s.leaves);
+        // Balanced-ish: far below the SAH depth limit for a uniform grid.
+        assert!(s.depth < 30, "depth {}", s.depth);
+    }
+
+    #[test]
+    fn coincident_boxes_are_split_at_the_median() {
+        // Centroids that cannot be binned must still give leaves of at most MAX_LEAF_PRIMS.
+        let bounds = vec![unit_box_at(Vec3::ZERO); 1000];
+        let bvh = Bvh::build(&bounds);
+        check_structure(&bvh, &bounds);
+        let s = bvh.stats();
+        assert!(s.max_leaf_prims <= MAX_LEAF_PRIMS);
+        assert!(s.depth <= 8, "depth {}", s.depth);
+    }
+
+    #[test]
+    fn past_the_sah_depth_median_splits_bound_the_depth() {
+        // Each box 16 times as far out as the last: every other centroid falls in the first bin,
+        // so the SAH peels one primitive off per level and the tree is as deep as the primitive
+        // count allows. Below the SAH depth, median splits must take over and halve the rest.
+        let bounds: Vec<Aabb> = (0..60)
+            .map(|i| {
+                let x = (16.0 as Float).powi(i - 30);
+                Aabb {
+                    min: Vec3::new(x, 0.0, 0.0),
+                    max: Vec3::new(x * 1.01, 1.0, 1.0),
+                }
+            })
+            .collect();
+        let deep = Bvh::build(&bounds);
+        check_structure(&deep, &bounds);
+        assert!(deep.stats().depth >= 50, "depth {}", deep.stats().depth);
+        let limited = build::build_with_sah_depth(&bounds, 8);
+        check_structure(&limited, &bounds);
+        // 8 SAH levels peel 8 primitives; 52 remain, and halving them down to leaves of at most
+        // MAX_LEAF_PRIMS takes ⌈log2(52 / 8)⌉ = 3 more levels.
+        assert!(
+            limited.stats().depth <= 8 + 3,
+            "depth {}",
+            limited.stats().depth
+        );
+        assert!(limited.stats().max_leaf_prims <= MAX_LEAF_PRIMS);
+    }
+
+    #[test]
+    fn sah_cost_of_two_far_apart_boxes() {
+        // Two unit cubes 10 apart: the root node (cost C_trav · 1) plus two leaves, each of area
+        // 6 against the root's 2(11·1 + 1·1 + 1·11) = 46.
+        let bounds = [
+            unit_box_at(Vec3::ZERO),
+            unit_box_at(Vec3::new(10.0, 0.0, 0.0)),
+        ];
+        let s = Bvh::build(&bounds).stats();
+        assert_eq!((s.nodes, s.leaves, s.depth), (1, 2, 1));
+        let expected = SAH_TRAVERSAL_COST as f64 + 2.0 * 6.0 / 46.0 * SAH_INTERSECTION_COST as f64;
+        assert!(
+            (s.sah_cost - expected).abs() < 1e-6,
+            "{} vs {expected}",
+            s.sah_cost
+        );
+    }
+
+    #[test]
+    fn parallel_and_sequential_builds_agree() {
+        // Above the parallel threshold the build runs as rayon tasks; the tree must not depend
+        // on how the tasks were scheduled.
+        let bounds: Vec<Aabb> = (0..20000)
+            .map(|i| {
+                let f = i as Float;
+                unit_box_at(Vec3::new(
+                    (f * 0.618).fract() * 100.0,
+                    (f * 0.414).fract() * 100.0,
+                    (f * 0.732).fract() * 100.0,
+                ))
+            })
+            .collect();
+        let a = Bvh::build(&bounds);
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(1)
+            .build()
+            .unwrap();
+        let b = pool.install(|| Bvh::build(&bounds));
+        assert_eq!(a.nodes, b.nodes);
+        assert_eq!(a.prim_indices, b.prim_indices);
+    }
+}

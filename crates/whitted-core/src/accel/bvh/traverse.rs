@@ -1,0 +1,227 @@
+//! Closest-hit and any-hit traversal.
+//!
+//! Both queries walk the tree with a fixed-size stack (no allocation per ray). At an inner node
+//! the ray is tested against both children's boxes at once; the closest-hit query descends into
+//! the nearer child and pushes the farther one with its entry distance, which it drops unvisited
+//! if a hit closer than that entry has been found by the time it is popped.
+//!
+//! The box test is the slab test with the exit distance enlarged by 1 + 2γ(3), which makes it
+//! conservative under rounding (pbrt-v4 §6.8.2): a primitive the ray hits is never culled because
+//! its box test rounded the wrong way. A zero direction component gives an infinite reciprocal;
+//! a 0·∞ NaN (origin exactly on a slab plane) is ignored by `min`/`max`, which counts the ray as
+//! inside that slab, again the conservative answer.
+
+use super::{Bvh, ChildRef, Node, MAX_DEPTH};
+use crate::accel::Aabb;
+use crate::math::{gamma, Float, Vec3};
+use crate::ray::Ray;
+
+const STACK_SIZE: usize = MAX_DEPTH as usize + 1;
+
+/// What the box test needs of a ray, computed once per query.
+struct RayBoxes {
+    origin: [Float; 3],
+    inv_dir: [Float; 3],
+    /// Per axis, whether the ray runs towards −axis (it then enters through the upper plane).
+    neg: [usize; 3],
+}
+
+/// Factor by which slab exit distances are enlarged to absorb rounding.
+#[inline]
+fn exit_scale() -> Float {
+    1.0 + 2.0 * gamma(3)
+}
+
+impl RayBoxes {
+    #[inline]
+    fn new(ray: &Ray) -> RayBoxes {
+        let inv = Vec3::ONE / ray.dir;
+        let inv_dir = inv.to_array();
+        let neg = [
+            inv_dir[0].is_sign_negative() as usize,
+            inv_dir[1].is_sign_negative() as usize,
+            inv_dir[2].is_sign_negative() as usize,
+        ];
+        RayBoxes {
+            origin: ray.origin.to_array(),
+            inv_dir,
+            neg,
+        }
+    }
+
+    /// Entry distances of the ray into the node's two children, `INFINITY` for a miss.
+    #[inline]
+    fn children(&self, node: &Node, t_max: Float) -> [Float; 2] {
+        let scale = exit_scale();
+        let mut entry = [0.0 as Float; 2];
+        let mut exit = [t_max; 2];
+        for axis in 0..3 {
+            let (lo, hi) = (&node.lo[axis], &node.hi[axis]);
+            let (near, far) = if self.neg[axis] == 1 {
+                (hi, lo)
+            } else {
+                (lo, hi)
+            };
+            for c in 0..2 {
+                let t_near = (near[c] - self.origin[axis]) * self.inv_dir[axis];
+                let t_far = (far[c] - self.origin[axis]) * self.inv_dir[axis] * scale;
+                entry[c] = entry[c].max(t_near);
+                exit[c] = exit[c].min(t_far);
+            }
+        }
+        [0, 1].map(|c| {
+            if entry[c] <= exit[c] {
+                entry[c]
+            } else {
+                Float::INFINITY
+            }
+        })
+    }
+
+    /// Entry distance into one box, `INFINITY` for a miss.
+    #[inline]
+    fn single(&self, b: &Aabb, t_max: Float) -> Float {
+        let scale = exit_scale();
+        let (mut entry, mut exit) = (0.0 as Float, t_max);
+        for axis in 0..3 {
+            let (near, far) = if self.neg[axis] == 1 {
+                (b.max[axis], b.min[axis])
+            } else {
+                (b.min[axis], b.max[axis])
+            };
+            entry = entry.max((near - self.origin[axis]) * self.inv_dir[axis]);
+            exit = exit.min((far - self.origin[axis]) * self.inv_dir[axis] * scale);
+        }
+        if entry <= exit {
+            entry
+        } else {
+            Float::INFINITY
+        }
+    }
+}
+
+impl Bvh {
+    /// The closest hit in `(0, ray.t_max)`. `hit_prim(prim_idx, ray, t_max)` intersects one
+    /// primitive and returns its hit parameter and payload if it lies in `(0, t_max)`; it is
+    /// called with a `t_max` that shrinks to the closest hit found so far.
+    #[inline]
+    pub fn intersect<H>(
+        &self,
+        ray: &Ray,
+        mut hit_prim: impl FnMut(u32, &Ray, Float) -> Option<(Float, H)>,
+    ) -> Option<(Float, H)> {
+        let mut closest = None;
+        let mut t_max = ray.t_max;
+        for &prim_idx in &self.unbounded {
+            if let Some((t, h)) = hit_prim(prim_idx, ray, t_max) {
+                t_max = t;
+                closest = Some((t, h));
+            }
+        }
+        if self.prim_indices.is_empty() {
+            return closest;
+        }
+        let rb = RayBoxes::new(ray);
+        if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
+            return closest;
+        }
+        let mut stack = [(ChildRef::default(), 0.0 as Float); STACK_SIZE];
+        let mut n_stack = 0;
+        let mut current = self.root;
+        loop {
+            if current.is_leaf() {
+                let start = current.index as usize;
+                for &prim_idx in &self.prim_indices[start..start + current.count as usize] {
+                    if let Some((t, h)) = hit_prim(prim_idx, ray, t_max) {
+                        t_max = t;
+                        closest = Some((t, h));
+                    }
+                }
+            } else {
+                let node = &self.nodes[current.index as usize];
+                let [t0, t1] = rb.children(node, t_max);
+                let hit0 = t0 != Float::INFINITY;
+                let hit1 = t1 != Float::INFINITY;
+                if hit0 && hit1 {
+                    let (near, far, t_far) = if t0 <= t1 {
+                        (node.child[0], node.child[1], t1)
+                    } else {
+                        (node.child[1], node.child[0], t0)
+                    };
+                    stack[n_stack] = (far, t_far);
+                    n_stack += 1;
+                    current = near;
+                    continue;
+                } else if hit0 {
+                    current = node.child[0];
+                    continue;
+                } else if hit1 {
+                    current = node.child[1];
+                    continue;
+                }
+            }
+            // Pop the next subtree that may still hold something closer than the best hit.
+            loop {
+                if n_stack == 0 {
+                    return closest;
+                }
+                n_stack -= 1;
+                let (child, t_entry) = stack[n_stack];
+                if t_entry <= t_max {
+                    current = child;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Whether any primitive blocks the ray in `(0, ray.t_max)`; stops at the first one found.
+    /// `blocks(prim_idx, ray)` answers for one primitive.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray, mut blocks: impl FnMut(u32, &Ray) -> bool) -> bool {
+        if self.unbounded.iter().any(|&prim_idx| blocks(prim_idx, ray)) {
+            return true;
+        }
+        if self.prim_indices.is_empty() {
+            return false;
+        }
+        let rb = RayBoxes::new(ray);
+        let t_max = ray.t_max;
+        if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
+            return false;
+        }
+        let mut stack = [ChildRef::default(); STACK_SIZE];
+        let mut n_stack = 0;
+        let mut current = self.root;
+        loop {
+            if current.is_leaf() {
+                let start = current.index as usize;
+                let prims = &self.prim_indices[start..start + current.count as usize];
+                if prims.iter().any(|&prim_idx| blocks(prim_idx, ray)) {
+                    return true;
+                }
+            } else {
+                let node = &self.nodes[current.index as usize];
+                let [t0, t1] = rb.children(node, t_max);
+                let hit0 = t0 != Float::INFINITY;
+                let hit1 = t1 != Float::INFINITY;
+                if hit0 {
+                    if hit1 {
+                        stack[n_stack] = node.child[1];
+                        n_stack += 1;
+                    }
+                    current = node.child[0];
+                    continue;
+                } else if hit1 {
+                    current = node.child[1];
+                    continue;
+                }
+            }
+            if n_stack == 0 {
+                return false;
+            }
+            n_stack -= 1;
+            current = stack[n_stack];
+        }
+    }
+}

@@ -1,0 +1,449 @@
+//! The BVH against brute force, and meshes that must be watertight under it.
+//!
+//! Every scene is built twice: once left with linear search everywhere (the reference, which
+//! tests every primitive) and once with [`Geometry::build_accel`]. Over random scenes of spheres,
+//! boxes, triangles, planes and instanced groups, and random rays, both must report the same
+//! closest hit (same primitive, same instance, bit-identical `t`) and the same any-hit answer.
+
+use proptest::prelude::*;
+use proptest::strategy::ValueTree;
+use std::collections::HashMap;
+use whitted_core::*;
+
+#[derive(Clone, Debug)]
+enum PrimDesc {
+    Sphere([f32; 3], f32),
+    Cuboid([f32; 3], [f32; 3]),
+    Triangle([f32; 3], [[f32; 3]; 3]),
+}
+
+fn v3(a: [f32; 3]) -> Vec3 {
+    Vec3::from_array(a)
+}
+
+fn coord(r: f32) -> impl Strategy<Value = [f32; 3]> {
+    [-r..r, -r..r, -r..r]
+}
+
+fn prim_desc() -> impl Strategy<Value = PrimDesc> {
+    prop_oneof![
+        (coord(10.0), 0.05f32..3.0).prop_map(|(c, r)| PrimDesc::Sphere(c, r)),
+        (coord(10.0), [0.05f32..4.0, 0.05f32..4.0, 0.05f32..4.0])
+            .prop_map(|(c, s)| PrimDesc::Cuboid(c, s)),
+        (coord(10.0), [coord(3.0), coord(3.0), coord(3.0)])
+            .prop_map(|(c, v)| PrimDesc::Triangle(c, v)),
+    ]
+}
+
+#[derive(Clone, Debug)]
+struct InstanceDesc {
+    group: usize,
+    translate: [f32; 3],
+    axis: [f32; 3],
+    degrees: f32,
+    scale: [f32; 3],
+}
+
+#[derive(Clone, Debug)]
+struct SceneDesc {
+    top: Vec<PrimDesc>,
+    plane: Option<([f32; 3], [f32; 3])>,
+    groups: Vec<Vec<PrimDesc>>,
+    instances: Vec<InstanceDesc>,
+}
+
+fn scene_desc() -> impl Strategy<Value = SceneDesc> {
+    let groups = prop::collection::vec(prop::collection::vec(prim_desc(), 1..40), 1..3);
+    (
+        prop::collection::vec(prim_desc(), 0..80),
+        prop::option::weighted(0.3, (coord(10.0), coord(1.0))),
+        groups,
+        prop::collection::vec(
+            (
+                0usize..8,
+                coord(10.0),
+                coord(1.0),
+                -180.0f32..180.0,
+                [0.3f32..3.0, 0.3f32..3.0, 0.3f32..3.0],
+            ),
+            0..6,
+        ),
+    )
+        .prop_map(|(top, plane, groups, inst)| {
+            let n_groups = groups.len();
+            SceneDesc {
+                top,
+                plane,
+                groups,
+                instances: inst
+                    .into_iter()
+                    .map(|(g, translate, axis, degrees, scale)| InstanceDesc {
+                        group: g % n_groups,
+                        translate,
+                        axis,
+                        degrees,
+                        scale,
+                    })
+                    .collect(),
+            }
+        })
+}
+
+/// Appends the primitives to `prims`, triangles into the mesh `mesh`.
+fn add_prims(geometry: &mut Geometry, mesh: MeshId, descs: &[PrimDesc]) -> Vec<Primitive> {
+    descs
+        .iter()
+        .map(|d| {
+            let shape = match *d {
+                PrimDesc::Sphere(c, r) => Shape::Sphere(Sphere {
+                    center: v3(c),
+                    radius: r,
+                }),
+                PrimDesc::Cuboid(c, s) => Shape::Cuboid(Cuboid {
+                    min: v3(c),
+                    max: v3(c) + v3(s),
+                }),
+                PrimDesc::Triangle(c, vs) => {
+                    let m = &mut geometry.meshes[mesh.0 as usize];
+                    let base = m.positions.len() as u32;
+                    m.positions.extend(vs.iter().map(|&p| v3(c) + v3(p)));
+                    m.indices.push([base, base + 1, base + 2]);
+                    Shape::Triangle(Triangle {
+                        mesh,
+                        index: m.indices.len() as u32 - 1,
+                    })
+                }
+            };
+            Primitive {
+                shape,
+                material: MaterialId(0),
+            }
+        })
+        .collect()
+}
+
+/// The scene with linear search everywhere (the reference).
+fn brute_force(desc: &SceneDesc) -> Geometry {
+    let mut g = Geometry::default();
+    let mesh = g.add_mesh(Mesh::default());
+    g.root.prims = add_prims(&mut g, mesh, &desc.top);
+    if let Some((p, n)) = desc.plane {
+        let n = v3(n) + Vec3::new(0.0, 0.0, 1.5);
+        g.root.prims.push(Primitive {
+            shape: Shape::Plane(Plane::new(v3(p), n)),
+            material: MaterialId(0),
+        });
+    }
+    for group in &desc.groups {
+        let prims = add_prims(&mut g, mesh, group);
+        g.add_group(Group {
+            prims,
+            accel: Accel::Linear,
+        });
+    }
+    for inst in &desc.instances {
+        let axis = v3(inst.axis) + Vec3::new(0.0, 1.5, 0.0);
+        let xf = Transform::translate(v3(inst.translate)).then_after(
+            &Transform::rotate(axis, inst.degrees)
+                .unwrap()
+                .then_after(&Transform::scale(v3(inst.scale)).unwrap()),
+        );
+        g.root.prims.push(Primitive {
+            shape: Shape::Instance(Instance {
+                group: GroupId(inst.group as u32),
+                world_from_object: xf,
+                // Linear search never looks at bounds; build_accel computes them.
+                bounds: Aabb::INFINITE,
+            }),
+            material: MaterialId(0),
+        });
+    }
+    g
+}
+
+#[derive(Clone, Debug)]
+struct RayDesc {
+    origin: [f32; 3],
+    /// Where the ray is aimed, so that most rays pass through the populated region.
+    target: [f32; 3],
+    t_max: Option<f32>,
+}
+
+fn ray_desc() -> impl Strategy<Value = RayDesc> {
+    (coord(18.0), coord(12.0), prop::option::of(0.01f32..2.0)).prop_map(
+        |(origin, target, t_max)| RayDesc {
+            origin,
+            target,
+            t_max,
+        },
+    )
+}
+
+fn ray_of(r: &RayDesc) -> Option<Ray> {
+    let dir = v3(r.target) - v3(r.origin);
+    (dir.length() > 1e-3).then(|| Ray {
+        origin: v3(r.origin),
+        dir,
+        t_max: r.t_max.unwrap_or(f32::INFINITY),
+    })
+}
+
+/// Asserts the accelerated answers equal the brute-force ones; returns how many rays hit.
+fn check_against_brute_force(
+    reference: &Geometry,
+    accelerated: &Geometry,
+    rays: &[RayDesc],
+) -> Result<usize, TestCaseError> {
+    let mut n_hits = 0;
+    for r in rays {
+        let Some(ray) = ray_of(r) else { continue };
+        let expected = reference.intersect(&ray);
+        let found = accelerated.intersect(&ray);
+        prop_assert_eq!(found, expected, "closest hit of {:?}", ray);
+        n_hits += expected.is_some() as usize;
+        prop_assert_eq!(
+            accelerated.occluded(&ray),
+            reference.occluded(&ray),
+            "any hit of {:?}",
+            ray
+        );
+    }
+    Ok(n_hits)
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 96, ..ProptestConfig::default() })]
+
+    #[test]
+    fn bvh_closest_and_any_hit_equal_brute_force(
+        desc in scene_desc(),
+        rays in prop::collection::vec(ray_desc(), 200),
+    ) {
+        let reference = brute_force(&desc);
+        let mut accelerated = reference.clone();
+        accelerated.build_accel();
+        check_against_brute_force(&reference, &accelerated, &rays)?;
+    }
+}
+
+#[test]
+fn random_scenes_are_not_trivially_empty() {
+    // Guards the property test against a generator that produces scenes the rays never hit, in
+    // which "equal to brute force" would hold vacuously: over a fixed sample, most scenes must
+    // yield hits, and the accelerated geometry must actually have BVHs.
+    let mut runner = proptest::test_runner::TestRunner::deterministic();
+    let (mut n_hits, mut n_rays, mut n_bvh) = (0, 0, 0);
+    for _ in 0..20 {
+        let desc = scene_desc().new_tree(&mut runner).unwrap().current();
+        let rays: Vec<RayDesc> = (0..200)
+            .map(|_| ray_desc().new_tree(&mut runner).unwrap().current())
+            .collect();
+        let reference = brute_force(&desc);
+        let mut accelerated = reference.clone();
+        accelerated.build_accel();
+        n_bvh += matches!(accelerated.root.accel, Accel::Bvh(_)) as usize;
+        n_hits += check_against_brute_force(&reference, &accelerated, &rays).unwrap();
+        n_rays += rays.len();
+    }
+    assert!(n_bvh >= 15, "only {n_bvh} of 20 scenes got a top-level BVH");
+    assert!(
+        n_hits * 4 > n_rays,
+        "only {n_hits} of {n_rays} rays hit anything"
+    );
+}
+
+/// A unit icosphere: the icosahedron with each triangle split into four `levels` times and the
+/// new vertices pushed onto the sphere. Closed, every edge shared by exactly two triangles.
+fn icosphere(levels: u32) -> Mesh {
+    let t = (1.0 + 5.0f32.sqrt()) / 2.0;
+    let mut positions: Vec<Vec3> = [
+        [-1.0, t, 0.0],
+        [1.0, t, 0.0],
+        [-1.0, -t, 0.0],
+        [1.0, -t, 0.0],
+        [0.0, -1.0, t],
+        [0.0, 1.0, t],
+        [0.0, -1.0, -t],
+        [0.0, 1.0, -t],
+        [t, 0.0, -1.0],
+        [t, 0.0, 1.0],
+        [-t, 0.0, -1.0],
+        [-t, 0.0, 1.0],
+    ]
+    .iter()
+    .map(|&p| v3(p).normalize())
+    .collect();
+    let mut indices: Vec<[u32; 3]> = vec![
+        [0, 11, 5],
+        [0, 5, 1],
+        [0, 1, 7],
+        [0, 7, 10],
+        [0, 10, 11],
+        [1, 5, 9],
+        [5, 11, 4],
+        [11, 10, 2],
+        [10, 7, 6],
+        [7, 1, 8],
+        [3, 9, 4],
+        [3, 4, 2],
+        [3, 2, 6],
+        [3, 6, 8],
+        [3, 8, 9],
+        [4, 9, 5],
+        [2, 4, 11],
+        [6, 2, 10],
+        [8, 6, 7],
+        [9, 8, 1],
+    ];
+    for _ in 0..levels {
+        let mut midpoint: HashMap<(u32, u32), u32> = HashMap::new();
+        let mut mid = |a: u32, b: u32, positions: &mut Vec<Vec3>| {
+            *midpoint.entry((a.min(b), a.max(b))).or_insert_with(|| {
+                let p = (positions[a as usize] + positions[b as usize]).normalize();
+                positions.push(p);
+                positions.len() as u32 - 1
+            })
+        };
+        indices = indices
+            .iter()
+            .flat_map(|&[a, b, c]| {
+                let ab = mid(a, b, &mut positions);
+                let bc = mid(b, c, &mut positions);
+                let ca = mid(c, a, &mut positions);
+                [[a, ab, ca], [b, bc, ab], [c, ca, bc], [ab, bc, ca]]
+            })
+            .collect();
+    }
+    Mesh {
+        positions,
+        indices,
+        ..Default::default()
+    }
+}
+
+/// The icosphere as one group, placed at the root directly (`xf` = None) or through an instance.
+fn closed_mesh_geometry(levels: u32, xf: Option<Transform>) -> Geometry {
+    let mut g = Geometry::default();
+    let mesh = g.add_mesh(icosphere(levels));
+    let prims: Vec<Primitive> = (0..g.meshes[0].indices.len() as u32)
+        .map(|index| Primitive {
+            shape: Shape::Triangle(Triangle { mesh, index }),
+            material: MaterialId(0),
+        })
+        .collect();
+    match xf {
+        None => g.root.prims = prims,
+        Some(xf) => {
+            let group = g.add_group(Group {
+                prims,
+                accel: Accel::Linear,
+            });
+            g.root.prims.push(Primitive {
+                shape: Shape::Instance(Instance {
+                    group,
+                    world_from_object: xf,
+                    bounds: Aabb::INFINITE,
+                }),
+                material: MaterialId(0),
+            });
+        }
+    }
+    g.build_accel();
+    g
+}
+
+fn unit_dir(d: [f32; 3]) -> Option<Vec3> {
+    v3(d).try_normalize()
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn no_ray_from_inside_a_closed_mesh_escapes(
+        origins in prop::collection::vec(coord(0.55), 50),
+        dirs in prop::collection::vec(coord(1.0), 50),
+    ) {
+        // The faces of the level-4 icosphere are more than 0.99 from its centre, so every origin
+        // in the ball of radius 0.9 is inside; origins of the cube outside that ball are skipped.
+        let geometry = closed_mesh_geometry(4, None);
+        for (o, d) in origins.iter().zip(&dirs) {
+            let Some(dir) = unit_dir(*d) else { continue };
+            let o = v3(*o);
+            if o.length() >= 0.9 {
+                continue;
+            }
+            let ray = Ray::new(o, dir);
+            let hit = geometry.intersect(&ray);
+            prop_assert!(hit.is_some(), "ray {:?} escaped the closed mesh", ray);
+            let p = ray.at(hit.unwrap().t);
+            // The hit lies on the mesh, which is within [cos(θ_max), 1] of the unit sphere.
+            prop_assert!(p.length() <= 1.0 + 1e-5 && p.length() >= 0.9, "hit at |p| = {}", p.length());
+            prop_assert!(geometry.occluded(&ray));
+        }
+    }
+}
+
+#[test]
+fn rays_through_every_edge_and_vertex_of_a_closed_mesh_hit_it() {
+    // The hard cases for watertightness: rays aimed exactly at shared edges and vertices, where
+    // a non-watertight test (or a BVH box test that rounds the wrong way) lets rays slip between
+    // the triangles. Done for the mesh at the root and for an instance of it under a rotation and
+    // non-uniform scale, so both BVH levels take part.
+    let xf = Transform::translate(Vec3::new(3.0, -1.0, 2.0)).then_after(
+        &Transform::rotate(Vec3::new(1.0, 2.0, 3.0), 37.0)
+            .unwrap()
+            .then_after(&Transform::scale(Vec3::new(2.0, 0.5, 1.3)).unwrap()),
+    );
+    for placement in [None, Some(xf)] {
+        let geometry = closed_mesh_geometry(3, placement);
+        let to_world = |p: Vec3| placement.map_or(p, |xf| xf.point(p));
+        let mesh = &geometry.meshes[0];
+        let mut targets: Vec<Vec3> = mesh.positions.clone();
+        for &[a, b, c] in &mesh.indices {
+            for (i, j) in [(a, b), (b, c), (c, a)] {
+                targets.push(0.5 * (mesh.positions[i as usize] + mesh.positions[j as usize]));
+            }
+        }
+        let origins = [
+            Vec3::ZERO,
+            Vec3::new(0.3, -0.2, 0.1),
+            Vec3::new(-0.5, 0.4, 0.2),
+        ];
+        let mut n_rays = 0;
+        for o in origins {
+            for &t in &targets {
+                let (o_w, t_w) = (to_world(o), to_world(t));
+                let ray = Ray::new(o_w, t_w - o_w);
+                assert!(
+                    geometry.intersect(&ray).is_some(),
+                    "ray from {o} to mesh point {t} escaped (placement {placement:?})"
+                );
+                assert!(geometry.occluded(&ray));
+                n_rays += 1;
+            }
+        }
+        assert!(n_rays > 3 * 3 * 640);
+    }
+}
+
+#[test]
+fn scene_new_builds_bvhs() {
+    let geometry = closed_mesh_geometry(2, None);
+    let frame = CameraFrame::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z, Vec3::Y).unwrap();
+    let mut unbuilt = geometry.clone();
+    unbuilt.root.accel = Accel::Linear;
+    let scene = Scene::new(
+        unbuilt,
+        vec![Material::matte(Rgb::WHITE)],
+        vec![],
+        Rgb::BLACK,
+        Rgb::BLACK,
+        Camera::perspective(frame, 45.0),
+    )
+    .unwrap();
+    let stats = scene.geometry.bvh_stats();
+    assert!(matches!(scene.geometry.root.accel, Accel::Bvh(_)));
+    assert_eq!(stats.prims, 320);
+    assert!(stats.nodes > 0 && stats.depth > 0);
+}
