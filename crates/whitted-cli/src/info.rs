@@ -28,6 +28,20 @@ pub(crate) fn run(args: &InfoArgs) -> Result<(), Failure> {
         "meshes     {} ({} unique triangles)",
         s.meshes, s.unique_triangles
     );
+    let bvh = scene.geometry.bvh_stats();
+    if bvh.nodes + bvh.leaves == 0 {
+        println!("bvh        none (few enough primitives for a linear search)");
+    } else {
+        println!(
+            "bvh        {} nodes, {} leaves (at most {} primitives), depth {}, SAH cost {:.2}, {:.1} KiB",
+            bvh.nodes,
+            bvh.leaves,
+            bvh.max_leaf_prims,
+            bvh.depth,
+            bvh.sah_cost,
+            bvh.bytes as f64 / 1024.0
+        );
+    }
     println!("lights     {}", s.lights);
     println!(
         "materials  {} ({})",

@@ -545,19 +545,27 @@ impl<'a> Builder<'a> {
             if let Some(&id) = self.mesh_cache.get(&key) {
                 return Ok(id);
             }
-            let ext = path
-                .extension()
+            let name = path
+                .file_name()
                 .and_then(|e| e.to_str())
-                .map(str::to_ascii_lowercase);
-            if ext.as_deref() != Some("obj") {
+                .map(str::to_ascii_lowercase)
+                .unwrap_or_default();
+            let loader: fn(&std::path::Path) -> Result<Mesh, LoadError> = if name.ends_with(".obj")
+            {
+                crate::obj::load_obj
+            } else if name.ends_with(".ply") || name.ends_with(".ply.gz") {
+                crate::ply::load_ply
+            } else if name.ends_with(".off") || name.ends_with(".off.gz") {
+                crate::ply::load_off
+            } else {
                 return Err(self.err(
                     file.span(),
                     format!(
-                        "unsupported mesh format `{}`: expected a Wavefront `.obj` file",
+                        "unsupported mesh format `{}`: expected `.obj`, `.ply`, `.ply.gz` or `.off`",
                         file.get_ref()
                     ),
                 ));
-            }
+            };
             if !path.is_file() {
                 return Err(self.err(
                     file.span(),
@@ -568,10 +576,10 @@ impl<'a> Builder<'a> {
                     ),
                 ));
             }
-            let mesh = crate::obj::load_obj(&path).map_err(|e| {
+            let mesh = loader(&path).map_err(|e| {
                 self.err(
                     file.span(),
-                    format!("cannot load mesh `{}`: {}", file.get_ref(), e.message),
+                    format!("cannot load mesh `{}`: {e}", file.get_ref()),
                 )
             })?;
             let id = self.geometry.add_mesh(finish(mesh));

@@ -12,6 +12,7 @@ pub mod build;
 pub mod desc;
 pub mod error;
 pub mod obj;
+pub mod ply;
 
 pub use build::{LoadedScene, DEFAULT_MATERIAL};
 pub use error::{LoadError, Location};

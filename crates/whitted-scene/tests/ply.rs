@@ -1,0 +1,206 @@
+//! PLY and OFF reading: the three encodings agree, polygons are triangulated, and malformed files
+//! are rejected with the place of the fault (line for text, byte offset and element for binary).
+
+use std::io::Write;
+use std::path::{Path, PathBuf};
+use whitted_core::{Mesh, Vec3};
+use whitted_scene::ply::{load_off, load_ply, parse_off, parse_ply};
+
+/// A unit square (a quad, split into two triangles) and one extra triangle, with normals, UVs
+/// and an ignored `confidence` property, in each encoding.
+const POSITIONS: [[f32; 3]; 5] = [
+    [0.0, 0.0, 0.0],
+    [1.0, 0.0, 0.0],
+    [1.0, 1.0, 0.0],
+    [0.0, 1.0, 0.0],
+    [0.5, 0.5, 1.0],
+];
+
+fn header(format: &str) -> String {
+    format!(
+        "ply\nformat {format} 1.0\ncomment made by a test\nelement vertex 5\nproperty float x\n\
+         property float y\nproperty float z\nproperty float nx\nproperty float ny\n\
+         property float nz\nproperty float s\nproperty float t\nproperty uchar confidence\n\
+         element face 2\nproperty list uchar int vertex_indices\nend_header\n"
+    )
+}
+
+fn ascii_ply() -> String {
+    let mut s = header("ascii");
+    for p in POSITIONS {
+        s += &format!("{} {} {} 0 0 1 {} {} 7\n", p[0], p[1], p[2], p[0], p[1]);
+    }
+    s += "4 0 1 2 3\n3 0 1 4\n";
+    s
+}
+
+fn binary_ply(big_endian: bool) -> Vec<u8> {
+    let mut out = header(if big_endian {
+        "binary_big_endian"
+    } else {
+        "binary_little_endian"
+    })
+    .into_bytes();
+    let f = |out: &mut Vec<u8>, v: f32| {
+        out.extend(if big_endian {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        })
+    };
+    let i = |out: &mut Vec<u8>, v: i32| {
+        out.extend(if big_endian {
+            v.to_be_bytes()
+        } else {
+            v.to_le_bytes()
+        })
+    };
+    for p in POSITIONS {
+        for v in [p[0], p[1], p[2], 0.0, 0.0, 1.0, p[0], p[1]] {
+            f(&mut out, v);
+        }
+        out.push(7);
+    }
+    out.push(4);
+    for v in [0, 1, 2, 3] {
+        i(&mut out, v);
+    }
+    out.push(3);
+    for v in [0, 1, 4] {
+        i(&mut out, v);
+    }
+    out
+}
+
+fn expected() -> Mesh {
+    Mesh {
+        positions: POSITIONS.iter().map(|&p| Vec3::from_array(p)).collect(),
+        normals: vec![Vec3::Z; 5],
+        uvs: POSITIONS.iter().map(|p| [p[0], p[1]]).collect(),
+        indices: vec![[0, 1, 2], [0, 2, 3], [0, 1, 4]],
+    }
+}
+
+fn assert_mesh_eq(a: &Mesh, b: &Mesh) {
+    assert_eq!(a.positions, b.positions);
+    assert_eq!(a.normals, b.normals);
+    assert_eq!(a.uvs, b.uvs);
+    assert_eq!(a.indices, b.indices);
+}
+
+fn p() -> &'static Path {
+    Path::new("test.ply")
+}
+
+#[test]
+fn ascii_and_both_binary_encodings_read_the_same_mesh() {
+    assert_mesh_eq(
+        &parse_ply(ascii_ply().as_bytes(), p()).unwrap(),
+        &expected(),
+    );
+    assert_mesh_eq(&parse_ply(&binary_ply(false), p()).unwrap(), &expected());
+    assert_mesh_eq(&parse_ply(&binary_ply(true), p()).unwrap(), &expected());
+}
+
+#[test]
+fn gzipped_files_are_decompressed() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.ply.gz");
+    let mut gz = flate2::write::GzEncoder::new(Vec::new(), flate2::Compression::default());
+    gz.write_all(&binary_ply(true)).unwrap();
+    std::fs::write(&path, gz.finish().unwrap()).unwrap();
+    assert_mesh_eq(&load_ply(&path).unwrap(), &expected());
+}
+
+#[test]
+fn an_out_of_range_index_in_ascii_names_face_and_line() {
+    let src = ascii_ply().replace("3 0 1 4\n", "3 0 1 9\n");
+    let e = parse_ply(src.as_bytes(), p()).unwrap_err();
+    assert_eq!(e.line(), Some(23), "{e}");
+    assert_eq!(e.column(), Some(7), "{e}");
+    assert!(
+        e.message.contains("face 1") && e.message.contains("5 vertices"),
+        "{e}"
+    );
+}
+
+#[test]
+fn a_nan_coordinate_in_ascii_names_vertex_and_line() {
+    let src = ascii_ply().replacen("1 1 0 0 0 1", "1 nan 0 0 0 1", 1);
+    let e = parse_ply(src.as_bytes(), p()).unwrap_err();
+    assert_eq!(e.line(), Some(19), "{e}");
+    assert!(
+        e.message.contains("vertex 2") && e.message.contains("`y`"),
+        "{e}"
+    );
+}
+
+#[test]
+fn truncated_binary_data_names_the_byte_offset_and_element() {
+    let full = binary_ply(false);
+    let cut = &full[..full.len() - 2];
+    let e = parse_ply(cut, p()).unwrap_err();
+    let header_len = header("binary_little_endian").len();
+    // The last index starts 4 bytes before the end of the complete file.
+    let offset = full.len() - 4;
+    assert!(offset > header_len);
+    assert!(e.message.contains("face 1"), "{e}");
+    assert!(e.message.contains("truncated"), "{e}");
+    assert!(e.message.contains(&format!("byte offset {offset}")), "{e}");
+}
+
+#[test]
+fn a_bad_binary_index_names_the_byte_offset() {
+    let mut data = binary_ply(false);
+    let n = data.len();
+    data[n - 4..].copy_from_slice(&(-1i32).to_le_bytes());
+    let e = parse_ply(&data, p()).unwrap_err();
+    assert!(
+        e.message
+            .contains(&format!("face 1 (byte offset {})", n - 4)),
+        "{e}"
+    );
+    assert!(e.message.contains("out of range"), "{e}");
+}
+
+#[test]
+fn header_faults_are_reported_by_line() {
+    let src = ascii_ply().replace("property float nz", "property quaternion nz");
+    let e = parse_ply(src.as_bytes(), p()).unwrap_err();
+    assert!(
+        e.message.contains("line 10") && e.message.contains("quaternion"),
+        "{e}"
+    );
+    let e = parse_ply(b"PLY\n", p()).unwrap_err();
+    assert!(e.message.contains("not a PLY file"), "{e}");
+}
+
+#[test]
+fn off_polygons_are_triangulated_and_face_colours_ignored() {
+    let src = "OFF\n# a comment\n5 2 0\n0 0 0\n1 0 0\n1 1 0\n0 1 0\n0.5 0.5 1\n4 0 1 2 3 255 0 0\n3 0 1 4\n";
+    let m = parse_off(src, Path::new("t.off")).unwrap();
+    assert_eq!(m.indices, vec![[0, 1, 2], [0, 2, 3], [0, 1, 4]]);
+    let bad = src.replace("3 0 1 4", "3 0 1 5");
+    let e = parse_off(&bad, Path::new("t.off")).unwrap_err();
+    assert_eq!((e.line(), e.column()), (Some(10), Some(7)), "{e}");
+}
+
+fn shared(rel: &str) -> Option<PathBuf> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../../shared/testdata")
+        .join(rel);
+    p.is_file().then_some(p)
+}
+
+#[test]
+fn the_shared_bunny_and_icosahedron_load() {
+    // The shared test data sits beside the repository; these files are small.
+    let Some(bunny) = shared("stanford-bunny-original/bun_zipper_res4.ply") else {
+        panic!("../shared/testdata is missing: the test data must sit beside the repository");
+    };
+    let m = load_ply(&bunny).unwrap();
+    assert_eq!(m.positions.len(), 453);
+    assert_eq!(m.indices.len(), 948);
+    let ico = load_off(&shared("cgal-meshes/icosahedron.off").unwrap()).unwrap();
+    assert_eq!((ico.positions.len(), ico.indices.len()), (12, 20));
+}
