@@ -7,6 +7,9 @@ pub(crate) fn run(args: &InfoArgs) -> Result<(), Failure> {
     let loaded =
         whitted_scene::load_file(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
     let scene = &loaded.scene;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
     let s = scene.stats();
     let cfg = &loaded.config;
     println!("scene      {}", args.scene.display());

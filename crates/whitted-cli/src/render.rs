@@ -18,6 +18,9 @@ pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
     let loaded =
         whitted_scene::load_file(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
     let cfg = config(loaded.config.clone(), args)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
     let out = match &args.output {
         Some(p) => p.clone(),
         None => PathBuf::from(args.scene.file_stem().unwrap_or_default()).with_extension("png"),

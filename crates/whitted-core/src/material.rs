@@ -58,6 +58,9 @@ pub struct Material {
     pub absorption: Rgb,
     /// Fresnel weighting; `None` uses the render's default.
     pub fresnel: Option<Fresnel>,
+    /// Radiance the surface emits towards every viewer (MTL `Ke`). It is seen, and reflected by
+    /// other surfaces' mirror and refraction rays, but lights nothing: only lights cast light.
+    pub emission: Rgb,
 }
 
 impl Default for Material {
@@ -80,6 +83,7 @@ impl Material {
             ior: 1.0,
             absorption: Rgb::BLACK,
             fresnel: None,
+            emission: Rgb::BLACK,
         }
     }
 

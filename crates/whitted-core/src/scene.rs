@@ -407,6 +407,7 @@ impl Scene {
                 m.reflective,
                 m.transparent,
                 m.absorption,
+                m.emission,
                 m.ambient.unwrap_or_default(),
             ];
             let usable = colours.iter().all(Rgb::is_finite)

@@ -24,6 +24,9 @@ pub struct LoadedScene {
     pub config: RenderConfig,
     /// Names of the materials, by [`MaterialId`].
     pub material_names: Vec<String>,
+    /// What the scene asked for that whitted could not do exactly (an image texture, say); the
+    /// scene renders, with the stated substitute.
+    pub warnings: Vec<String>,
 }
 
 /// Name of the material objects get when they name none.
@@ -41,6 +44,9 @@ pub(crate) struct Builder<'a> {
     group_cache: HashMap<(u32, u32), GroupId>,
     loose_triangles: Option<MeshId>,
     default_specular: SpecularModel,
+    /// Per-triangle materials of meshes whose file brought its own (OBJ with MTL).
+    face_materials: HashMap<MeshId, Vec<MaterialId>>,
+    warnings: Vec<String>,
 }
 
 fn v(v: &V3) -> Vec3 {
@@ -450,12 +456,22 @@ impl<'a> Builder<'a> {
             }
             "mesh" => {
                 self.check_fields(obj, &["file", "positions", "indices", "normals", "uvs", "smooth"])?;
-                let material = self.material_of(o)?;
                 let smooth = o.smooth.as_ref().map(|s| *s.get_ref());
                 let mesh_id = self.mesh_of(obj, smooth)?;
+                // A mesh file with its own materials (OBJ + MTL) uses them unless the object names one.
+                let per_face = if o.material.is_none() { self.face_materials.get(&mesh_id).cloned() } else { None };
+                let material = match per_face {
+                    Some(_) => MaterialId(u32::MAX),
+                    None => self.material_of(o)?,
+                };
                 let group = *self.group_cache.entry((mesh_id.0, material.0)).or_insert_with(|| {
                     let n = self.geometry.meshes[mesh_id.0 as usize].indices.len() as u32;
-                    let prims = (0..n).map(|index| Primitive { shape: Shape::Triangle(Triangle { mesh: mesh_id, index }), material }).collect();
+                    let prims = (0..n)
+                        .map(|index| Primitive {
+                            shape: Shape::Triangle(Triangle { mesh: mesh_id, index }),
+                            material: per_face.as_ref().map_or(material, |f| f[index as usize]),
+                        })
+                        .collect();
                     self.geometry.groups.push(Group { prims, accel: Accel::default() });
                     GroupId(self.geometry.groups.len() as u32 - 1)
                 });
@@ -576,13 +592,51 @@ impl<'a> Builder<'a> {
                     ),
                 ));
             }
-            let mesh = loader(&path).map_err(|e| {
+            let cannot_load = |e: LoadError| {
                 self.err(
                     file.span(),
                     format!("cannot load mesh `{}`: {e}", file.get_ref()),
                 )
-            })?;
+            };
+            let (mesh, mtl) = if name.ends_with(".obj") {
+                let o = crate::obj::load_obj_mtl(&path).map_err(cannot_load)?;
+                (o.mesh, Some((o.face_materials, o.materials, o.warnings)))
+            } else {
+                (loader(&path).map_err(cannot_load)?, None)
+            };
             let id = self.geometry.add_mesh(finish(mesh));
+            if let Some((faces, materials, warnings)) = mtl {
+                self.warnings.extend(warnings);
+                if !materials.is_empty() {
+                    let first = self.material_list.len() as u32;
+                    for m in &materials {
+                        let (material, warnings) = m.to_material();
+                        self.warnings.extend(
+                            warnings
+                                .into_iter()
+                                .map(|w| format!("{}: {w}", path.display())),
+                        );
+                        self.material_list.push(material);
+                        let short = path.file_name().map_or_else(
+                            || file.get_ref().clone(),
+                            |n| n.to_string_lossy().into_owned(),
+                        );
+                        self.material_names.push(format!("{short}:{}", m.name));
+                    }
+                    let fallback = self.material_of(o)?;
+                    let ids = faces
+                        .iter()
+                        .map(|&f| {
+                            if f == crate::obj::ObjMesh::NO_MATERIAL {
+                                fallback
+                            } else {
+                                MaterialId(first + f)
+                            }
+                        })
+                        .collect();
+                    self.face_materials.insert(id, ids);
+                }
+            }
             self.mesh_cache.insert(key, id);
             return Ok(id);
         }
@@ -685,6 +739,8 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
         material_names: Vec::new(),
         geometry: Geometry::default(),
         mesh_cache: HashMap::new(),
+        face_materials: HashMap::new(),
+        warnings: Vec::new(),
         group_cache: HashMap::new(),
         loose_triangles: None,
         default_specular: desc.render.specular.map_or(SpecularModel::Phong, specular),
@@ -720,6 +776,7 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
     let background = desc.render.background.as_ref().map_or(Rgb::BLACK, rgb);
     let ambient = desc.render.ambient.as_ref().map_or(Rgb::BLACK, rgb);
     let material_names = b.material_names;
+    let warnings = b.warnings;
     let scene = Scene::new(
         b.geometry,
         b.material_list,
@@ -733,6 +790,7 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
         scene,
         config,
         material_names,
+        warnings,
     })
 }
 

@@ -11,6 +11,7 @@
 pub mod build;
 pub mod desc;
 pub mod error;
+pub mod mtl;
 pub mod obj;
 pub mod ply;
 

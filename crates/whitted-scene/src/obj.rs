@@ -1,24 +1,99 @@
 //! Wavefront OBJ meshes, read with `tobj`.
 //!
 //! Polygons are triangulated and all groups of the file merged into one mesh with one index per
-//! vertex (positions, normals and texture coordinates deduplicated together). Materials in MTL
-//! files are not read here; the scene assigns one material to the whole mesh.
+//! vertex (positions, normals and texture coordinates deduplicated together). The MTL libraries
+//! the file names (`mtllib`) are read with [`crate::mtl`], and each triangle remembers the
+//! material its face was given with `usemtl`.
 
 use crate::error::LoadError;
+use crate::mtl::MtlMaterial;
+use std::cell::RefCell;
 use std::path::Path;
 use whitted_core::{Mesh, Vec3};
 
+/// An OBJ mesh with the materials of its MTL libraries.
+#[derive(Clone, Debug, Default)]
+pub struct ObjMesh {
+    /// The triangles.
+    pub mesh: Mesh,
+    /// Per triangle, an index into `materials`, or [`ObjMesh::NO_MATERIAL`] for faces before any
+    /// `usemtl` or naming a material no library defines.
+    pub face_materials: Vec<u32>,
+    /// The materials of all `mtllib` files, in order.
+    pub materials: Vec<MtlMaterial>,
+    /// What could not be used (a missing library, say), for the user to see.
+    pub warnings: Vec<String>,
+}
+
+impl ObjMesh {
+    /// The `face_materials` entry of a face without a known material.
+    pub const NO_MATERIAL: u32 = u32::MAX;
+}
+
 /// Reads an OBJ file into a mesh.
 pub fn load_obj(path: &Path) -> Result<Mesh, LoadError> {
+    load_obj_mtl(path).map(|o| o.mesh)
+}
+
+/// Reads an OBJ file and its MTL libraries.
+pub fn load_obj_mtl(path: &Path) -> Result<ObjMesh, LoadError> {
     let options = tobj::LoadOptions {
         triangulate: true,
         single_index: true,
         ignore_points: true,
         ignore_lines: true,
     };
-    // The material loader is told to find nothing: MTL files are not this loader's business, and a
-    // missing one must not fail the mesh.
-    let (models, _) = tobj::load_obj(path, &options).map_err(|e| obj_error(path, e))?;
+    let file = std::fs::File::open(path)
+        .map_err(|e| LoadError::file(path, format!("cannot open the mesh file: {e}")))?;
+    let dir = path.parent().unwrap_or(Path::new("."));
+    let materials: RefCell<Vec<MtlMaterial>> = RefCell::new(Vec::new());
+    let mtl_error: RefCell<Option<LoadError>> = RefCell::new(None);
+    let warnings: RefCell<Vec<String>> = RefCell::new(Vec::new());
+    // tobj resolves `usemtl` names through the map this returns; the materials themselves are
+    // read by our MTL reader, which reports faults with their line.
+    let load_library = |lib: &Path| -> tobj::MTLLoadResult {
+        let lib_path = dir.join(lib);
+        if !lib_path.is_file() {
+            warnings.borrow_mut().push(format!(
+                "{}: material library `{}` not found (looked for {}); faces use the object's material",
+                path.display(),
+                lib.display(),
+                lib_path.display()
+            ));
+            return Ok((Vec::new(), Default::default()));
+        }
+        match crate::mtl::load_mtl(&lib_path) {
+            Ok(list) => {
+                let mut all = materials.borrow_mut();
+                let names = list
+                    .iter()
+                    .enumerate()
+                    .map(|(i, m)| (m.name.clone(), i))
+                    .collect();
+                let stubs = list
+                    .iter()
+                    .map(|m| tobj::Material {
+                        name: m.name.clone(),
+                        ..Default::default()
+                    })
+                    .collect();
+                all.extend(list);
+                Ok((stubs, names))
+            }
+            Err(e) => {
+                *mtl_error.borrow_mut() = Some(e);
+                Err(tobj::LoadError::MaterialParseError)
+            }
+        }
+    };
+    let (models, _) =
+        tobj::load_obj_buf(&mut std::io::BufReader::new(file), &options, load_library)
+            .map_err(|e| obj_error(path, e))?;
+    if let Some(e) = mtl_error.into_inner() {
+        return Err(e);
+    }
+    let materials = materials.into_inner();
+    let mut face_materials = Vec::new();
     let mut mesh = Mesh::default();
     let mut has_normals = true;
     let mut has_uvs = true;
@@ -45,9 +120,15 @@ pub fn load_obj(path: &Path) -> Result<Mesh, LoadError> {
                 mesh.uvs.push([m.texcoords[2 * i], m.texcoords[2 * i + 1]]);
             }
         }
+        let material = model
+            .mesh
+            .material_id
+            .filter(|&i| i < materials.len())
+            .map_or(ObjMesh::NO_MATERIAL, |i| i as u32);
         for tri in m.indices.chunks_exact(3) {
             mesh.indices
                 .push([base + tri[0], base + tri[1], base + tri[2]]);
+            face_materials.push(material);
         }
     }
     if !has_normals {
@@ -61,7 +142,12 @@ pub fn load_obj(path: &Path) -> Result<Mesh, LoadError> {
     }
     mesh.validate()
         .map_err(|e| LoadError::file(path, format!("bad mesh: {e}")))?;
-    Ok(mesh)
+    Ok(ObjMesh {
+        mesh,
+        face_materials,
+        materials,
+        warnings: warnings.into_inner(),
+    })
 }
 
 fn obj_error(path: &Path, e: tobj::LoadError) -> LoadError {

@@ -5,7 +5,7 @@
 //! At each hit the colour is
 //!
 //! ```text
-//! L = ambient·ka + Σ_lights V·Li·(kd·max(0, N·L) + ks·spec)      local Phong, V from shadow rays
+//! L = ke + ambient·ka + Σ_lights V·Li·(kd·max(0, N·L) + ks·spec) emission, local Phong, V from shadow rays
 //!   + wr · L(reflected ray)                                      R = V − 2(V·N)N
 //!   + wt · L(refracted ray)                                      Snell, lecture's T formula
 //! ```
@@ -96,7 +96,7 @@ impl TraceCtx<'_> {
             };
         }
 
-        let mut color = scene.ambient * material.ambient.unwrap_or(kd);
+        let mut color = material.emission + scene.ambient * material.ambient.unwrap_or(kd);
         for light in &scene.lights {
             let Some(ls) = light.sample_li(si.p) else {
                 continue;
