@@ -86,7 +86,7 @@ impl Geometry {
         let accels: Vec<Accel> = self
             .groups
             .par_iter()
-            .map(|g| Accel::build(&self.prim_bounds(g)))
+            .map(|g| self.build_group_accel(g))
             .collect();
         for (g, accel) in self.groups.iter_mut().zip(accels) {
             g.accel = accel;
@@ -108,7 +108,19 @@ impl Geometry {
                 inst.bounds = instance_world_bounds(&local, &inst.world_from_object);
             }
         }
-        self.root.accel = Accel::build(&self.prim_bounds(&self.root));
+        self.root.accel = self.build_group_accel(&self.root);
+    }
+
+    /// The structure for one group; a BVH over triangles only also caches their vertices.
+    fn build_group_accel(&self, group: &Group) -> Accel {
+        let mut accel = Accel::build(&self.prim_bounds(group));
+        if let Accel::Bvh(bvh) = &mut accel {
+            bvh.cache_triangles(|prim_idx| match &group.prims[prim_idx as usize].shape {
+                Shape::Triangle(t) => Some(t.vertices(self)),
+                _ => None,
+            });
+        }
+        accel
     }
 
     /// Bounds of the primitives of `group`, in its own space.
@@ -128,6 +140,9 @@ impl Geometry {
     }
 
     fn intersect_group(&self, group: &Group, ray: &Ray) -> Option<(Float, (u32, [Float; 2]))> {
+        if let Some(found) = group.accel.intersect_cached_triangles(ray) {
+            return found.map(|(t, prim_idx, uv)| (t, (prim_idx, uv)));
+        }
         group
             .accel
             .intersect(group.prims.len(), ray, |prim_idx, ray, t_max| {
@@ -141,6 +156,14 @@ impl Geometry {
     /// The closest hit along `ray` in `(0, ray.t_max)`.
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let root = &self.root;
+        if let Some(found) = root.accel.intersect_cached_triangles(ray) {
+            return found.map(|(t, prim_idx, uv)| Hit {
+                t,
+                prim_idx,
+                instance_idx: Hit::NO_INSTANCE,
+                uv,
+            });
+        }
         let (t, hit) = root
             .accel
             .intersect(root.prims.len(), ray, |prim_idx, ray, t_max| {
@@ -181,11 +204,17 @@ impl Geometry {
     /// Whether anything blocks `ray` in `(0, ray.t_max)`.
     pub fn occluded(&self, ray: &Ray) -> bool {
         let root = &self.root;
+        if let Some(blocked) = root.accel.occluded_cached_triangles(ray) {
+            return blocked;
+        }
         root.accel.occluded(root.prims.len(), ray, |prim_idx, ray| {
             match &root.prims[prim_idx as usize].shape {
                 Shape::Instance(inst) => {
                     let local = inst.ray_to_object(ray);
                     let group = &self.groups[inst.group.0 as usize];
+                    if let Some(blocked) = group.accel.occluded_cached_triangles(&local) {
+                        return blocked;
+                    }
                     group.accel.occluded(group.prims.len(), &local, |i, local| {
                         group.prims[i as usize]
                             .shape

@@ -447,3 +447,45 @@ fn scene_new_builds_bvhs() {
     assert_eq!(stats.prims, 320);
     assert!(stats.nodes > 0 && stats.depth > 0);
 }
+
+fn triangle_soup() -> impl Strategy<Value = Vec<PrimDesc>> {
+    prop::collection::vec(
+        (coord(10.0), [coord(3.0), coord(3.0), coord(3.0)])
+            .prop_map(|(c, v)| PrimDesc::Triangle(c, v)),
+        5..200,
+    )
+}
+
+proptest! {
+    #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
+
+    #[test]
+    fn triangle_only_trees_use_their_vertex_cache_and_equal_brute_force(
+        soup in triangle_soup(),
+        rays in prop::collection::vec(ray_desc(), 200),
+        rotate in -180.0f32..180.0,
+    ) {
+        // Groups of triangles only take the cached-vertex path, at the root and inside an
+        // instance; it must give exactly the brute-force answers too.
+        let at_root = SceneDesc { top: soup.clone(), plane: None, groups: vec![vec![]], instances: vec![] };
+        let reference = brute_force(&at_root);
+        let mut accelerated = reference.clone();
+        accelerated.build_accel();
+        let Accel::Bvh(bvh) = &accelerated.root.accel else { panic!("no BVH over {} triangles", soup.len()) };
+        // Nodes, one index and one 36-byte vertex triple per triangle: the cache is in use.
+        let s = bvh.stats();
+        prop_assert_eq!(s.bytes, s.nodes * 64 + soup.len() * (4 + 36));
+        check_against_brute_force(&reference, &accelerated, &rays)?;
+
+        let instanced = SceneDesc {
+            top: vec![],
+            plane: None,
+            groups: vec![soup],
+            instances: vec![InstanceDesc { group: 0, translate: [1.0, 2.0, 3.0], axis: [0.3, 0.0, 0.2], degrees: rotate, scale: [1.0, 0.7, 1.4] }],
+        };
+        let reference = brute_force(&instanced);
+        let mut accelerated = reference.clone();
+        accelerated.build_accel();
+        check_against_brute_force(&reference, &accelerated, &rays)?;
+    }
+}

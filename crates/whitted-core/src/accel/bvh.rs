@@ -107,6 +107,9 @@ pub struct Bvh {
     pub(crate) root: ChildRef,
     /// Primitives whose boxes are unbounded or empty, tested on every query.
     pub(crate) unbounded: Vec<u32>,
+    /// For a tree over triangles only: their vertices in leaf order (parallel to
+    /// `prim_indices`), so that leaves test them without going through the mesh. Empty otherwise.
+    pub(crate) triangles: Vec<[Vec3; 3]>,
 }
 
 /// Numbers describing a built BVH, for `whitted info` and the benchmarks.
@@ -127,7 +130,7 @@ pub struct BvhStats {
     /// SAH cost of the tree, normalised by the root's surface area:
     /// Σ_inner SA(n)/SA(root)·C_trav + Σ_leaves SA(l)/SA(root)·count·C_isect.
     pub sah_cost: f64,
-    /// Bytes of node and index storage (primitives themselves not counted).
+    /// Bytes of node, index and triangle-cache storage (primitives themselves not counted).
     pub bytes: usize,
 }
 
@@ -159,7 +162,8 @@ impl Bvh {
             nodes: self.nodes.len(),
             unbounded: self.unbounded.len(),
             bytes: self.nodes.len() * std::mem::size_of::<Node>()
-                + (self.prim_indices.len() + self.unbounded.len()) * 4,
+                + (self.prim_indices.len() + self.unbounded.len()) * 4
+                + self.triangles.len() * std::mem::size_of::<[Vec3; 3]>(),
             ..Default::default()
         };
         if self.prim_indices.is_empty() {
@@ -184,6 +188,19 @@ impl Bvh {
             }
         }
         s
+    }
+
+    /// Copies the vertices of every primitive into leaf order, when `vertices(prim_idx)` gives
+    /// them for all primitives (a group of triangles only) and none is unbounded; otherwise
+    /// leaves the tree as it is. Costs 36 bytes per triangle and makes
+    /// [`Bvh::intersect_cached_triangles`] and [`Bvh::occluded_cached_triangles`] available.
+    pub fn cache_triangles(&mut self, vertices: impl Fn(u32) -> Option<[Vec3; 3]>) {
+        if !self.unbounded.is_empty() {
+            return;
+        }
+        let cache: Option<Vec<[Vec3; 3]>> =
+            self.prim_indices.iter().map(|&p| vertices(p)).collect();
+        self.triangles = cache.unwrap_or_default();
     }
 
     /// The box of everything in the tree (unbounded primitives excluded).

@@ -148,20 +148,21 @@ pub struct Triangle {
 }
 
 impl Triangle {
+    /// The three vertex positions.
     #[inline]
-    fn vertices(&self, geometry: &Geometry) -> (Point3, Point3, Point3) {
+    pub fn vertices(&self, geometry: &Geometry) -> [Point3; 3] {
         let mesh = geometry.mesh(self.mesh);
         let [a, b, c] = mesh.indices[self.index as usize];
-        (
+        [
             mesh.positions[a as usize],
             mesh.positions[b as usize],
             mesh.positions[c as usize],
-        )
+        ]
     }
 
     /// Bounds.
     pub fn bounds(&self, geometry: &Geometry) -> Aabb {
-        let (a, b, c) = self.vertices(geometry);
+        let [a, b, c] = self.vertices(geometry);
         Aabb::from_points(a, b).with_point(c)
     }
 
@@ -173,7 +174,7 @@ impl Triangle {
         ray: &Ray,
         t_max: Float,
     ) -> Option<(Float, [Float; 2])> {
-        let (p0, p1, p2) = self.vertices(geometry);
+        let [p0, p1, p2] = self.vertices(geometry);
         intersect_triangle(ray, t_max, p0, p1, p2).map(|(t, b1, b2)| (t, [b1, b2]))
     }
 
@@ -228,85 +229,117 @@ pub fn intersect_triangle(
     p1: Point3,
     p2: Point3,
 ) -> Option<(Float, Float, Float)> {
-    // Translate to the ray origin, permute so that the ray's largest direction component is z,
-    // then shear so the ray becomes the +z axis; the test is then 2-D and its edge functions are
-    // exact in sign for shared edges.
-    let mut p0t = p0 - ray.origin;
-    let mut p1t = p1 - ray.origin;
-    let mut p2t = p2 - ray.origin;
-    let ad = ray.dir.abs();
-    let kz = if ad.x > ad.y {
-        if ad.x > ad.z {
-            0
+    TriangleRay::new(ray).intersect(t_max, p0, p1, p2)
+}
+
+/// What the watertight test needs of a ray, computed once so that many triangles can be tested
+/// against it (the BVH does this for groups of triangles). Testing through it is bit-for-bit the
+/// same as [`intersect_triangle`].
+#[derive(Clone, Copy, Debug)]
+pub struct TriangleRay {
+    origin: Point3,
+    /// The axes that become x, y and z: z is the ray's largest direction component.
+    k: [usize; 3],
+    /// The shear (sx, sy) that turns the ray into the +z axis, and sz = 1 / d_z.
+    shear: Vec3,
+}
+
+impl TriangleRay {
+    /// The permutation and shear for `ray`.
+    #[inline]
+    pub fn new(ray: &Ray) -> TriangleRay {
+        let ad = ray.dir.abs();
+        let kz = if ad.x > ad.y {
+            if ad.x > ad.z {
+                0
+            } else {
+                2
+            }
+        } else if ad.y > ad.z {
+            1
         } else {
             2
+        };
+        let kx = if kz == 2 { 0 } else { kz + 1 };
+        let ky = if kx == 2 { 0 } else { kx + 1 };
+        let d = Vec3::new(ray.dir[kx], ray.dir[ky], ray.dir[kz]);
+        TriangleRay {
+            origin: ray.origin,
+            k: [kx, ky, kz],
+            shear: Vec3::new(-d.x / d.z, -d.y / d.z, 1.0 / d.z),
         }
-    } else if ad.y > ad.z {
-        1
-    } else {
-        2
-    };
-    let kx = if kz == 2 { 0 } else { kz + 1 };
-    let ky = if kx == 2 { 0 } else { kx + 1 };
-    let permute = |v: Vec3| Vec3::new(v[kx], v[ky], v[kz]);
-    let d = permute(ray.dir);
-    p0t = permute(p0t);
-    p1t = permute(p1t);
-    p2t = permute(p2t);
-    let sx = -d.x / d.z;
-    let sy = -d.y / d.z;
-    let sz = 1.0 / d.z;
-    p0t.x += sx * p0t.z;
-    p0t.y += sy * p0t.z;
-    p1t.x += sx * p1t.z;
-    p1t.y += sy * p1t.z;
-    p2t.x += sx * p2t.z;
-    p2t.y += sy * p2t.z;
+    }
 
-    let mut e0 = p1t.x * p2t.y - p1t.y * p2t.x;
-    let mut e1 = p2t.x * p0t.y - p2t.y * p0t.x;
-    let mut e2 = p0t.x * p1t.y - p0t.y * p1t.x;
-    if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
-        // An edge function of exactly zero is decided in double precision, as the paper says.
-        e0 = (p1t.x as f64 * p2t.y as f64 - p1t.y as f64 * p2t.x as f64) as Float;
-        e1 = (p2t.x as f64 * p0t.y as f64 - p2t.y as f64 * p0t.x as f64) as Float;
-        e2 = (p0t.x as f64 * p1t.y as f64 - p0t.y as f64 * p1t.x as f64) as Float;
-    }
-    if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
-        return None;
-    }
-    let det = e0 + e1 + e2;
-    if det == 0.0 {
-        return None;
-    }
-    p0t.z *= sz;
-    p1t.z *= sz;
-    p2t.z *= sz;
-    let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
-    if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
-        return None;
-    }
-    if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
-        return None;
-    }
-    let inv_det = 1.0 / det;
-    let (b0, b1, b2) = (e0 * inv_det, e1 * inv_det, e2 * inv_det);
-    let t = t_scaled * inv_det;
-    let _ = b0;
+    /// The test against the triangle (p0, p1, p2) for hits in `(0, t_max)`.
+    #[inline]
+    pub fn intersect(
+        &self,
+        t_max: Float,
+        p0: Point3,
+        p1: Point3,
+        p2: Point3,
+    ) -> Option<(Float, Float, Float)> {
+        // Translate to the ray origin, permute so that the ray's largest direction component is
+        // z, then shear so the ray becomes the +z axis; the test is then 2-D and its edge
+        // functions are exact in sign for shared edges.
+        let [kx, ky, kz] = self.k;
+        let permute = |v: Vec3| Vec3::new(v[kx], v[ky], v[kz]);
+        let mut p0t = permute(p0 - self.origin);
+        let mut p1t = permute(p1 - self.origin);
+        let mut p2t = permute(p2 - self.origin);
+        let (sx, sy, sz) = (self.shear.x, self.shear.y, self.shear.z);
+        p0t.x += sx * p0t.z;
+        p0t.y += sy * p0t.z;
+        p1t.x += sx * p1t.z;
+        p1t.y += sy * p1t.z;
+        p2t.x += sx * p2t.z;
+        p2t.y += sy * p2t.z;
 
-    // Reject t that is not provably greater than zero given the rounding above.
-    let max_zt = Vec3::new(p0t.z, p1t.z, p2t.z).abs().max_element();
-    let delta_z = gamma(3) * max_zt;
-    let max_xt = Vec3::new(p0t.x, p1t.x, p2t.x).abs().max_element();
-    let max_yt = Vec3::new(p0t.y, p1t.y, p2t.y).abs().max_element();
-    let delta_x = gamma(5) * (max_xt + max_zt);
-    let delta_y = gamma(5) * (max_yt + max_zt);
-    let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
-    let max_e = Vec3::new(e0, e1, e2).abs().max_element();
-    let delta_t =
-        3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-    if t <= delta_t || t >= t_max {
-        return None;
+        let mut e0 = p1t.x * p2t.y - p1t.y * p2t.x;
+        let mut e1 = p2t.x * p0t.y - p2t.y * p0t.x;
+        let mut e2 = p0t.x * p1t.y - p0t.y * p1t.x;
+        if e0 == 0.0 || e1 == 0.0 || e2 == 0.0 {
+            // An edge function of exactly zero is decided in double precision, as the paper says.
+            e0 = (p1t.x as f64 * p2t.y as f64 - p1t.y as f64 * p2t.x as f64) as Float;
+            e1 = (p2t.x as f64 * p0t.y as f64 - p2t.y as f64 * p0t.x as f64) as Float;
+            e2 = (p0t.x as f64 * p1t.y as f64 - p0t.y as f64 * p1t.x as f64) as Float;
+        }
+        if (e0 < 0.0 || e1 < 0.0 || e2 < 0.0) && (e0 > 0.0 || e1 > 0.0 || e2 > 0.0) {
+            return None;
+        }
+        let det = e0 + e1 + e2;
+        if det == 0.0 {
+            return None;
+        }
+        p0t.z *= sz;
+        p1t.z *= sz;
+        p2t.z *= sz;
+        let t_scaled = e0 * p0t.z + e1 * p1t.z + e2 * p2t.z;
+        if det < 0.0 && (t_scaled >= 0.0 || t_scaled < t_max * det) {
+            return None;
+        }
+        if det > 0.0 && (t_scaled <= 0.0 || t_scaled > t_max * det) {
+            return None;
+        }
+        let inv_det = 1.0 / det;
+        let (b0, b1, b2) = (e0 * inv_det, e1 * inv_det, e2 * inv_det);
+        let t = t_scaled * inv_det;
+        let _ = b0;
+
+        // Reject t that is not provably greater than zero given the rounding above.
+        let max_zt = Vec3::new(p0t.z, p1t.z, p2t.z).abs().max_element();
+        let delta_z = gamma(3) * max_zt;
+        let max_xt = Vec3::new(p0t.x, p1t.x, p2t.x).abs().max_element();
+        let max_yt = Vec3::new(p0t.y, p1t.y, p2t.y).abs().max_element();
+        let delta_x = gamma(5) * (max_xt + max_zt);
+        let delta_y = gamma(5) * (max_yt + max_zt);
+        let delta_e = 2.0 * (gamma(2) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+        let max_e = Vec3::new(e0, e1, e2).abs().max_element();
+        let delta_t =
+            3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
+        if t <= delta_t || t >= t_max {
+            return None;
+        }
+        Some((t, b1, b2))
     }
-    Some((t, b1, b2))
 }

@@ -8,13 +8,14 @@
 //! The box test is the slab test with the exit distance enlarged by 1 + 2γ(3), which makes it
 //! conservative under rounding (pbrt-v4 §6.8.2): a primitive the ray hits is never culled because
 //! its box test rounded the wrong way. A zero direction component gives an infinite reciprocal;
-//! a 0·∞ NaN (origin exactly on a slab plane) is ignored by `min`/`max`, which counts the ray as
-//! inside that slab, again the conservative answer.
+//! a 0·∞ NaN (origin exactly on a slab plane) is ignored by the running `min`/`max`, which counts
+//! the ray as inside that slab, again the conservative answer.
 
 use super::{Bvh, ChildRef, Node, MAX_DEPTH};
 use crate::accel::Aabb;
 use crate::math::{gamma, Float, Vec3};
 use crate::ray::Ray;
+use crate::shape::mesh::TriangleRay;
 
 const STACK_SIZE: usize = MAX_DEPTH as usize + 1;
 
@@ -30,6 +31,27 @@ struct RayBoxes {
 #[inline]
 fn exit_scale() -> Float {
     1.0 + 2.0 * gamma(3)
+}
+
+/// `max(acc, t)`, keeping `acc` when `t` is NaN. Written as a comparison rather than
+/// `f32::max`, whose NaN handling costs extra instructions, so that it compiles to one `maxss`.
+#[inline(always)]
+fn max_keep(acc: Float, t: Float) -> Float {
+    if t > acc {
+        t
+    } else {
+        acc
+    }
+}
+
+/// `min(acc, t)`, keeping `acc` when `t` is NaN.
+#[inline(always)]
+fn min_keep(acc: Float, t: Float) -> Float {
+    if t < acc {
+        t
+    } else {
+        acc
+    }
 }
 
 impl RayBoxes {
@@ -65,8 +87,8 @@ impl RayBoxes {
             for c in 0..2 {
                 let t_near = (near[c] - self.origin[axis]) * self.inv_dir[axis];
                 let t_far = (far[c] - self.origin[axis]) * self.inv_dir[axis] * scale;
-                entry[c] = entry[c].max(t_near);
-                exit[c] = exit[c].min(t_far);
+                entry[c] = max_keep(entry[c], t_near);
+                exit[c] = min_keep(exit[c], t_far);
             }
         }
         [0, 1].map(|c| {
@@ -89,8 +111,8 @@ impl RayBoxes {
             } else {
                 (b.min[axis], b.max[axis])
             };
-            entry = entry.max((near - self.origin[axis]) * self.inv_dir[axis]);
-            exit = exit.min((far - self.origin[axis]) * self.inv_dir[axis] * scale);
+            entry = max_keep(entry, (near - self.origin[axis]) * self.inv_dir[axis]);
+            exit = min_keep(exit, (far - self.origin[axis]) * self.inv_dir[axis] * scale);
         }
         if entry <= exit {
             entry
@@ -118,12 +140,88 @@ impl Bvh {
                 closest = Some((t, h));
             }
         }
+        self.traverse_closest(ray, t_max, |leaf, t_max| {
+            for &prim_idx in &self.prim_indices[leaf] {
+                if let Some((t, h)) = hit_prim(prim_idx, ray, *t_max) {
+                    *t_max = t;
+                    closest = Some((t, h));
+                }
+            }
+        });
+        closest
+    }
+
+    /// Whether any primitive blocks the ray in `(0, ray.t_max)`; stops at the first one found.
+    /// `blocks(prim_idx, ray)` answers for one primitive.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray, mut blocks: impl FnMut(u32, &Ray) -> bool) -> bool {
+        if self.unbounded.iter().any(|&prim_idx| blocks(prim_idx, ray)) {
+            return true;
+        }
+        self.traverse_any(ray, |leaf| {
+            self.prim_indices[leaf]
+                .iter()
+                .any(|&prim_idx| blocks(prim_idx, ray))
+        })
+    }
+
+    /// The closest hit among the tree's cached triangles, as `(t, prim_idx, (b1, b2))`, or `None`
+    /// for the outer option when the tree caches no triangles (see [`Bvh::cache_triangles`]).
+    /// Bit for bit the answer of [`Bvh::intersect`] with a closure that runs
+    /// [`crate::shape::mesh::intersect_triangle`], but the ray's shear is computed once and the
+    /// vertices are read from the leaf-ordered cache instead of through the mesh's indices.
+    #[inline]
+    pub fn intersect_cached_triangles(
+        &self,
+        ray: &Ray,
+    ) -> Option<Option<(Float, u32, [Float; 2])>> {
+        if self.triangles.is_empty() {
+            return None;
+        }
+        let tri_ray = TriangleRay::new(ray);
+        let mut closest = None;
+        self.traverse_closest(ray, ray.t_max, |leaf, t_max| {
+            for k in leaf {
+                let [p0, p1, p2] = self.triangles[k];
+                if let Some((t, b1, b2)) = tri_ray.intersect(*t_max, p0, p1, p2) {
+                    *t_max = t;
+                    closest = Some((t, self.prim_indices[k], [b1, b2]));
+                }
+            }
+        });
+        Some(closest)
+    }
+
+    /// Whether a cached triangle blocks the ray, or `None` when the tree caches none.
+    #[inline]
+    pub fn occluded_cached_triangles(&self, ray: &Ray) -> Option<bool> {
+        if self.triangles.is_empty() {
+            return None;
+        }
+        let tri_ray = TriangleRay::new(ray);
+        let t_max = ray.t_max;
+        Some(self.traverse_any(ray, |leaf| {
+            self.triangles[leaf]
+                .iter()
+                .any(|&[p0, p1, p2]| tri_ray.intersect(t_max, p0, p1, p2).is_some())
+        }))
+    }
+
+    /// Front-to-back traversal of the tree (not the unbounded list). `leaf(range, t_max)` tests
+    /// the primitives `prim_indices[range]` and lowers `t_max` to any closer hit it finds.
+    #[inline(always)]
+    fn traverse_closest(
+        &self,
+        ray: &Ray,
+        mut t_max: Float,
+        mut leaf: impl FnMut(std::ops::Range<usize>, &mut Float),
+    ) {
         if self.prim_indices.is_empty() {
-            return closest;
+            return;
         }
         let rb = RayBoxes::new(ray);
         if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
-            return closest;
+            return;
         }
         let mut stack = [(ChildRef::default(), 0.0 as Float); STACK_SIZE];
         let mut n_stack = 0;
@@ -131,12 +229,7 @@ impl Bvh {
         loop {
             if current.is_leaf() {
                 let start = current.index as usize;
-                for &prim_idx in &self.prim_indices[start..start + current.count as usize] {
-                    if let Some((t, h)) = hit_prim(prim_idx, ray, t_max) {
-                        t_max = t;
-                        closest = Some((t, h));
-                    }
-                }
+                leaf(start..start + current.count as usize, &mut t_max);
             } else {
                 let node = &self.nodes[current.index as usize];
                 let [t0, t1] = rb.children(node, t_max);
@@ -163,7 +256,7 @@ impl Bvh {
             // Pop the next subtree that may still hold something closer than the best hit.
             loop {
                 if n_stack == 0 {
-                    return closest;
+                    return;
                 }
                 n_stack -= 1;
                 let (child, t_entry) = stack[n_stack];
@@ -175,13 +268,13 @@ impl Bvh {
         }
     }
 
-    /// Whether any primitive blocks the ray in `(0, ray.t_max)`; stops at the first one found.
-    /// `blocks(prim_idx, ray)` answers for one primitive.
-    #[inline]
-    pub fn occluded(&self, ray: &Ray, mut blocks: impl FnMut(u32, &Ray) -> bool) -> bool {
-        if self.unbounded.iter().any(|&prim_idx| blocks(prim_idx, ray)) {
-            return true;
-        }
+    /// Traversal that stops as soon as `leaf(range)` reports a blocker.
+    #[inline(always)]
+    fn traverse_any(
+        &self,
+        ray: &Ray,
+        mut leaf: impl FnMut(std::ops::Range<usize>) -> bool,
+    ) -> bool {
         if self.prim_indices.is_empty() {
             return false;
         }
@@ -196,8 +289,7 @@ impl Bvh {
         loop {
             if current.is_leaf() {
                 let start = current.index as usize;
-                let prims = &self.prim_indices[start..start + current.count as usize];
-                if prims.iter().any(|&prim_idx| blocks(prim_idx, ray)) {
+                if leaf(start..start + current.count as usize) {
                     return true;
                 }
             } else {

@@ -1,0 +1,167 @@
+#!/usr/bin/env bash
+# benches/bvh_vs_embree.sh: whitted's BVH against Embree 3 on the same rays, in the
+# same run, on the same machine; then the glass dragon with the full integrator.
+#
+# 1. crates/whitted-core/examples/bvh_bench.rs generates a deterministic height
+#    field of 1,000,000 triangles, 1920x1080 primary rays from a pinhole camera,
+#    and one shadow ray per primary hit towards a point light (made by the
+#    renderer's own spawn_ray_to). It times whitted's BVH build, closest-hit
+#    traversal of the primary rays and any-hit traversal of the shadow rays, and
+#    writes the mesh and both ray sets to binary files.
+# 2. benches/embree/bvh_embree.c (built with gcc against libembree-dev, which
+#    this script installs with apt-get when it is missing) reads those files and
+#    times Embree's high-quality and default builds, rtcIntersect1/rtcOccluded1
+#    and 16-ray packets rtcIntersect16/rtcOccluded16 on exactly the same rays.
+# 3. whitted renders scenes/dragon_glass.toml (202,520 triangles, glass, depth 5)
+#    and reports its rays by kind.
+#
+# Each measurement is the best of --repeat runs. Both programs print the hit
+# and occlusion counts, which must agree up to rays through shared edges
+# (whitted's test is watertight; Embree's default one is not).
+#
+# This is a benchmark, not a test: it fails only when something cannot be
+# built, installed or run.
+#
+# Usage: benches/bvh_vs_embree.sh [options]
+#   --repeat N        runs per measurement, the best counts (default 5)
+#   --threads "1 2"   thread counts (default "1 2")
+#   --no-dragon       skip the dragon render
+#   --no-record       print only; write nothing under benches/results/
+#   --out DIR         where the ray files, binaries and logs go (default: mktemp)
+#   -h, --help        this text
+set -euo pipefail
+
+usage() { sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"; }
+
+REPEAT=5
+THREAD_LIST="1 2"
+RECORD=1
+DRAGON=1
+OUT=""
+while [ $# -gt 0 ]; do
+  case "$1" in
+    --repeat) REPEAT="$2"; shift ;;
+    --threads) THREAD_LIST="$2"; shift ;;
+    --no-dragon) DRAGON=0 ;;
+    --no-record) RECORD=0 ;;
+    --out) OUT="$2"; shift ;;
+    -h|--help) usage; exit 0 ;;
+    *) echo "unknown option: $1 (try --help)" >&2; exit 2 ;;
+  esac
+  shift
+done
+case "$REPEAT" in ''|*[!0-9]*|0) echo "--repeat needs a positive integer" >&2; exit 2 ;; esac
+
+ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
+cd "$ROOT"
+OUT="${OUT:-$(mktemp -d /tmp/bvh-vs-embree.XXXXXX)}"
+mkdir -p "$OUT"
+
+if [ ! -f /usr/include/embree3/rtcore.h ]; then
+  echo "installing libembree-dev (Embree 3) ..." >&2
+  if [ "$(id -u)" = 0 ]; then apt-get install -y libembree-dev >&2
+  else sudo apt-get install -y libembree-dev >&2; fi
+fi
+
+echo "building whitted's bench (release) ..." >&2
+cargo build --release -q -p whitted-core --example bvh_bench
+WHITTED_BENCH="$ROOT/target/release/examples/bvh_bench"
+echo "building the Embree harness ..." >&2
+gcc -O3 -march=native -fopenmp -Wall -Wextra benches/embree/bvh_embree.c -lembree3 -lm \
+  -o "$OUT/bvh_embree"
+
+LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg)"
+THREADS_CSV="$(echo "$THREAD_LIST" | tr ' ' ',')"
+echo "whitted: $WHITTED_BENCH --threads $THREADS_CSV --repeat $REPEAT --out $OUT" >&2
+"$WHITTED_BENCH" --threads "$THREADS_CSV" --repeat "$REPEAT" --out "$OUT" | tee "$OUT/whitted.txt"
+: > "$OUT/embree.txt"
+for t in $THREAD_LIST; do
+  echo "embree: $OUT/bvh_embree $OUT $t $REPEAT" >&2
+  "$OUT/bvh_embree" "$OUT" "$t" "$REPEAT" | tee -a "$OUT/embree.txt"
+done
+
+DRAGON_LINES=""
+if [ "$DRAGON" = 1 ]; then
+  echo "building the whitted command (release) ..." >&2
+  cargo build --release -q -p whitted-cli
+  for t in $THREAD_LIST; do
+    line="$(target/release/whitted render scenes/dragon_glass.toml --threads "$t" \
+      -o "$OUT/dragon_glass_t$t.png" 2>&1 | grep '^rendered' || true)"
+    DRAGON_LINES="$DRAGON_LINES| $t | ${line#rendered } |"$'\n'
+  done
+fi
+LOAD_AFTER="$(cut -d' ' -f1-3 /proc/loadavg)"
+
+# key=value lookup in a line: val "line" key
+val() { echo "$1" | tr ' ' '\n' | sed -n "s/^$2=//p"; }
+ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "n/a" }'; }
+
+TABLE="| threads | whitted build s | Embree high / medium build s | build ratio (whitted / Embree high) | whitted primary Mrays/s | Embree 1 / 16 | ratio to 1 / 16 | whitted shadow Mrays/s | Embree 1 / 16 | ratio to 1 / 16 |
+|---|---|---|---|---|---|---|---|---|---|
+"
+for t in $THREAD_LIST; do
+  w="$(grep "threads=$t " "$OUT/whitted.txt")"
+  e="$(grep "threads=$t " "$OUT/embree.txt")"
+  wb="$(val "$w" build_s)"; eh="$(val "$e" build_high_s)"; em="$(val "$e" build_medium_s)"
+  wp="$(val "$w" primary_mrays)"; e1="$(val "$e" primary1_mrays)"; e16="$(val "$e" primary16_mrays)"
+  ws="$(val "$w" shadow_mrays)"; s1="$(val "$e" shadow1_mrays)"; s16="$(val "$e" shadow16_mrays)"
+  TABLE="$TABLE| $t | $wb | $eh / $em | $(ratio "$wb" "$eh") | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
+"
+done
+w1="$(head -1 "$OUT/whitted.txt")"; e1l="$(head -1 "$OUT/embree.txt")"
+MEM="| | bytes per triangle |
+|---|---|
+| whitted BVH (nodes, leaf indices, leaf-ordered vertex cache) | $(val "$w1" bvh_bytes_per_tri) |
+| whitted mesh (positions + index triples) | $(val "$w1" mesh_bytes_per_tri) |
+| whitted \`Primitive\` array of the group (not BVH, not mesh) | $(val "$w1" prim_bytes_per_tri) |
+| Embree, everything it allocates for the high-quality scene incl. its vertex and index buffers | $(val "$e1l" bytes_per_tri) |
+"
+COUNTS="whitted: $(val "$w1" primary_hits) of $(val "$w1" primary_rays) primary rays hit, $(val "$w1" shadow_occluded) of $(val "$w1" shadow_rays) shadow rays occluded; Embree: $(val "$e1l" primary_hits) hit (packets $(val "$e1l" primary_hits16)), $(val "$e1l" shadow_occluded) occluded (packets $(val "$e1l" shadow_occluded16))."
+TREE="whitted's tree: $(val "$w1" nodes) inner nodes, $(val "$w1" leaves) leaves, depth $(val "$w1" depth), SAH cost $(val "$w1" sah_cost) (whitted's own cost model, C_trav = C_isect = 1; Embree does not expose its tree)."
+
+REPORT="# whitted BVH vs Embree 3: 1M-triangle height field, 1920x1080
+
+Date: $(date -u +%Y-%m-%dT%H:%MZ). Host: $(hostname). Load average before / after: $LOAD_BEFORE / $LOAD_AFTER (other work on the machine depresses and scatters the figures; both programs ran back to back).
+
+## Rays per second and build time (best of $REPEAT)
+
+$TABLE
+Ratios above 1 mean whitted is faster (for build: below 1 means whitted builds faster).
+
+$COUNTS
+
+$TREE
+
+## Memory
+
+$MEM
+## Glass dragon, full Whitted integrator (scenes/dragon_glass.toml, depth 5)
+
+| threads | whitted's report |
+|---|---|
+$DRAGON_LINES
+## Machine and versions
+
+\`\`\`
+$(lscpu | sed -n '1,/^L3/p')
+$(rustc --version) / $(cargo --version)
+$(gcc --version | head -1)
+Embree: $(dpkg-query -W -f='${Package} ${Version}' libembree-dev 2>/dev/null || echo unknown)
+\`\`\`
+
+## Commands
+
+\`\`\`
+benches/bvh_vs_embree.sh --repeat $REPEAT --threads \"$THREAD_LIST\"
+$WHITTED_BENCH --threads $THREADS_CSV --repeat $REPEAT --out DIR
+DIR/bvh_embree DIR THREADS $REPEAT   # gcc -O3 -march=native -fopenmp benches/embree/bvh_embree.c -lembree3
+target/release/whitted render scenes/dragon_glass.toml --threads N
+\`\`\`
+"
+echo "$REPORT"
+if [ "$RECORD" = 1 ]; then
+  mkdir -p benches/results
+  F="benches/results/$(date -u +%Y-%m-%d)-$(hostname)-bvh-vs-embree.md"
+  echo "$REPORT" > "$F"
+  echo "recorded $F" >&2
+fi

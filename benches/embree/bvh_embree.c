@@ -1,0 +1,282 @@
+/* Embree 3's side of benches/bvh_vs_embree.sh: reads the mesh and the ray sets written by
+ * whitted's `bvh_bench` example and traces exactly those rays, with the single-ray API
+ * (rtcIntersect1 / rtcOccluded1) and with 16-ray packets (rtcIntersect16 / rtcOccluded16).
+ *
+ *   gcc -O3 -march=native -fopenmp bvh_embree.c -lembree3 -o bvh_embree
+ *   ./bvh_embree DIR THREADS REPEAT
+ *
+ * Prints one line of key=value pairs. Build times are for a scene of one triangle geometry at
+ * RTC_BUILD_QUALITY_HIGH (Embree's SAH builder with spatial splits) and at the default
+ * RTC_BUILD_QUALITY_MEDIUM; memory is what Embree allocates for the high-quality scene, counted
+ * by the device memory monitor, per triangle, with the vertex and index buffers included. */
+
+#include <embree3/rtcore.h>
+#include <math.h>
+#include <omp.h>
+#include <stdatomic.h>
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <time.h>
+
+/* Embree 3's C API names its records as structs. */
+typedef struct RTCRay RTCRay;
+typedef struct RTCRayHit RTCRayHit;
+typedef struct RTCRay16 RTCRay16;
+typedef struct RTCRayHit16 RTCRayHit16;
+typedef struct RTCIntersectContext RTCIntersectContext;
+
+static atomic_llong g_bytes;
+
+static bool monitor(void *user, ssize_t bytes, bool post) {
+    (void)user;
+    (void)post;
+    atomic_fetch_add(&g_bytes, (long long)bytes);
+    return true;
+}
+
+static double now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_MONOTONIC, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
+static void *read_file(const char *dir, const char *name, size_t *size) {
+    char path[4096];
+    snprintf(path, sizeof path, "%s/%s", dir, name);
+    FILE *f = fopen(path, "rb");
+    if (!f) {
+        fprintf(stderr, "error: cannot open %s\n", path);
+        exit(1);
+    }
+    fseek(f, 0, SEEK_END);
+    *size = (size_t)ftell(f);
+    fseek(f, 0, SEEK_SET);
+    void *data = malloc(*size);
+    if (!data || fread(data, 1, *size, f) != *size) {
+        fprintf(stderr, "error: cannot read %s\n", path);
+        exit(1);
+    }
+    fclose(f);
+    return data;
+}
+
+typedef struct {
+    uint32_t n;
+    const float *r; /* n × 7 floats: origin, direction, t_max */
+} Rays;
+
+static Rays read_rays(const char *dir, const char *name) {
+    size_t size;
+    uint8_t *data = read_file(dir, name, &size);
+    Rays rays;
+    memcpy(&rays.n, data, 4);
+    if (size != 4 + (size_t)rays.n * 28) {
+        fprintf(stderr, "error: %s/%s has %zu bytes, expected %zu\n", dir, name, size,
+                4 + (size_t)rays.n * 28);
+        exit(1);
+    }
+    rays.r = (const float *)(data + 4);
+    return rays;
+}
+
+static RTCScene build(RTCDevice dev, const float *pos, uint32_t nv, const uint32_t *idx,
+                      uint32_t nt, enum RTCBuildQuality q, double *seconds) {
+    RTCScene scene = rtcNewScene(dev);
+    rtcSetSceneBuildQuality(scene, q);
+    RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
+    rtcSetGeometryBuildQuality(g, q);
+    float *vb = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_VERTEX, 0, RTC_FORMAT_FLOAT3,
+                                        3 * sizeof(float), nv);
+    uint32_t *ib = rtcSetNewGeometryBuffer(g, RTC_BUFFER_TYPE_INDEX, 0, RTC_FORMAT_UINT3,
+                                           3 * sizeof(uint32_t), nt);
+    memcpy(vb, pos, (size_t)nv * 12);
+    memcpy(ib, idx, (size_t)nt * 12);
+    rtcCommitGeometry(g);
+    rtcAttachGeometry(scene, g);
+    rtcReleaseGeometry(g);
+    double t = now();
+    rtcCommitScene(scene);
+    *seconds = now() - t;
+    return scene;
+}
+
+static void set_ray(RTCRay *ray, const float *r) {
+    ray->org_x = r[0];
+    ray->org_y = r[1];
+    ray->org_z = r[2];
+    ray->dir_x = r[3];
+    ray->dir_y = r[4];
+    ray->dir_z = r[5];
+    ray->tnear = 0.0f;
+    ray->tfar = r[6];
+    ray->time = 0.0f;
+    ray->mask = 0xffffffffu;
+    ray->id = 0;
+    ray->flags = 0;
+}
+
+static long long intersect1(RTCScene s, Rays rays) {
+    long long hits = 0;
+#pragma omp parallel for schedule(dynamic, 4096) reduction(+ : hits)
+    for (long i = 0; i < (long)rays.n; i++) {
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        RTCRayHit rh;
+        set_ray(&rh.ray, rays.r + 7 * i);
+        rh.hit.geomID = RTC_INVALID_GEOMETRY_ID;
+        rtcIntersect1(s, &ctx, &rh);
+        hits += rh.hit.geomID != RTC_INVALID_GEOMETRY_ID;
+    }
+    return hits;
+}
+
+static long long occluded1(RTCScene s, Rays rays) {
+    long long n = 0;
+#pragma omp parallel for schedule(dynamic, 4096) reduction(+ : n)
+    for (long i = 0; i < (long)rays.n; i++) {
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        RTCRay ray;
+        set_ray(&ray, rays.r + 7 * i);
+        rtcOccluded1(s, &ctx, &ray);
+        n += ray.tfar < 0.0f;
+    }
+    return n;
+}
+
+static void fill16(RTCRay16 *p, int *valid, Rays rays, long base) {
+    for (int k = 0; k < 16; k++) {
+        long i = base + k;
+        valid[k] = i < (long)rays.n ? -1 : 0;
+        const float *r = rays.r + 7 * (i < (long)rays.n ? i : 0);
+        p->org_x[k] = r[0];
+        p->org_y[k] = r[1];
+        p->org_z[k] = r[2];
+        p->dir_x[k] = r[3];
+        p->dir_y[k] = r[4];
+        p->dir_z[k] = r[5];
+        p->tnear[k] = 0.0f;
+        p->tfar[k] = r[6];
+        p->time[k] = 0.0f;
+        p->mask[k] = 0xffffffffu;
+        p->id[k] = 0;
+        p->flags[k] = 0;
+    }
+}
+
+static long long intersect16(RTCScene s, Rays rays, int coherent) {
+    long long hits = 0;
+    long n_packets = ((long)rays.n + 15) / 16;
+#pragma omp parallel for schedule(dynamic, 256) reduction(+ : hits)
+    for (long pk = 0; pk < n_packets; pk++) {
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        if (coherent) ctx.flags = RTC_INTERSECT_CONTEXT_FLAG_COHERENT;
+        RTCRayHit16 rh __attribute__((aligned(64)));
+        int valid[16] __attribute__((aligned(64)));
+        fill16(&rh.ray, valid, rays, pk * 16);
+        for (int k = 0; k < 16; k++) rh.hit.geomID[k] = RTC_INVALID_GEOMETRY_ID;
+        rtcIntersect16(valid, s, &ctx, &rh);
+        for (int k = 0; k < 16; k++)
+            hits += valid[k] && rh.hit.geomID[k] != RTC_INVALID_GEOMETRY_ID;
+    }
+    return hits;
+}
+
+static long long occluded16(RTCScene s, Rays rays) {
+    long long n = 0;
+    long n_packets = ((long)rays.n + 15) / 16;
+#pragma omp parallel for schedule(dynamic, 256) reduction(+ : n)
+    for (long pk = 0; pk < n_packets; pk++) {
+        RTCIntersectContext ctx;
+        rtcInitIntersectContext(&ctx);
+        RTCRay16 r __attribute__((aligned(64)));
+        int valid[16] __attribute__((aligned(64)));
+        fill16(&r, valid, rays, pk * 16);
+        rtcOccluded16(valid, s, &ctx, &r);
+        for (int k = 0; k < 16; k++) n += valid[k] && r.tfar[k] < 0.0f;
+    }
+    return n;
+}
+
+typedef long long (*TraceFn)(RTCScene, Rays);
+
+static double best(int repeat, RTCScene s, Rays rays, TraceFn f, long long *count) {
+    double b = INFINITY;
+    for (int i = 0; i < repeat; i++) {
+        double t = now();
+        *count = f(s, rays);
+        t = now() - t;
+        if (t < b) b = t;
+    }
+    return b;
+}
+
+static long long intersect16_coherent(RTCScene s, Rays r) { return intersect16(s, r, 1); }
+
+int main(int argc, char **argv) {
+    if (argc != 4) {
+        fprintf(stderr, "usage: %s DIR THREADS REPEAT\n", argv[0]);
+        return 2;
+    }
+    const char *dir = argv[1];
+    int threads = atoi(argv[2]);
+    int repeat = atoi(argv[3]);
+    size_t size;
+    uint8_t *mesh = read_file(dir, "mesh.bin", &size);
+    uint32_t nv, nt;
+    memcpy(&nv, mesh, 4);
+    memcpy(&nt, mesh + 4, 4);
+    if (size != 8 + (size_t)nv * 12 + (size_t)nt * 12) {
+        fprintf(stderr, "error: mesh.bin has %zu bytes, expected %zu\n", size,
+                8 + (size_t)nv * 12 + (size_t)nt * 12);
+        return 1;
+    }
+    const float *pos = (const float *)(mesh + 8);
+    const uint32_t *idx = (const uint32_t *)(mesh + 8 + (size_t)nv * 12);
+    Rays primary = read_rays(dir, "primary.bin");
+    Rays shadow = read_rays(dir, "shadow.bin");
+
+    char cfg[64];
+    snprintf(cfg, sizeof cfg, "threads=%d", threads);
+    RTCDevice dev = rtcNewDevice(cfg);
+    if (!dev) {
+        fprintf(stderr, "error: rtcNewDevice failed (%d)\n", rtcGetDeviceError(NULL));
+        return 1;
+    }
+    rtcSetDeviceMemoryMonitorFunction(dev, monitor, NULL);
+    omp_set_num_threads(threads);
+
+    double build_medium = INFINITY, build_high = INFINITY, t;
+    for (int i = 0; i < repeat; i++) {
+        RTCScene s = build(dev, pos, nv, idx, nt, RTC_BUILD_QUALITY_MEDIUM, &t);
+        if (t < build_medium) build_medium = t;
+        rtcReleaseScene(s);
+    }
+    RTCScene scene = NULL;
+    long long bytes = 0;
+    for (int i = 0; i < repeat; i++) {
+        if (scene) rtcReleaseScene(scene);
+        long long before = atomic_load(&g_bytes);
+        scene = build(dev, pos, nv, idx, nt, RTC_BUILD_QUALITY_HIGH, &t);
+        bytes = atomic_load(&g_bytes) - before;
+        if (t < build_high) build_high = t;
+    }
+
+    long long hits1, hits16, occ1, occ16;
+    double p1 = best(repeat, scene, primary, intersect1, &hits1);
+    double p16 = best(repeat, scene, primary, intersect16_coherent, &hits16);
+    double s1 = best(repeat, scene, shadow, occluded1, &occ1);
+    double s16 = best(repeat, scene, shadow, occluded16, &occ16);
+    printf("embree threads=%d build_high_s=%.4f build_medium_s=%.4f primary1_mrays=%.3f "
+           "primary16_mrays=%.3f shadow1_mrays=%.3f shadow16_mrays=%.3f primary_hits=%lld "
+           "primary_hits16=%lld shadow_occluded=%lld shadow_occluded16=%lld bytes_per_tri=%.1f\n",
+           threads, build_high, build_medium, primary.n / p1 / 1e6, primary.n / p16 / 1e6,
+           shadow.n / s1 / 1e6, shadow.n / s16 / 1e6, hits1, hits16, occ1, occ16,
+           (double)bytes / nt);
+    rtcReleaseScene(scene);
+    rtcReleaseDevice(dev);
+    return 0;
+}

@@ -1,0 +1,272 @@
+//! whitted's side of `benches/bvh_vs_embree.sh`: a deterministic 1,000,000-triangle height field
+//! seen by a 1920×1080 pinhole camera, primary rays plus one shadow ray per hit towards a point
+//! light. Reports BVH build time, primary and shadow rays per second and memory per triangle, and
+//! writes the mesh and both ray sets to binary files so that the Embree harness
+//! (`benches/embree/bvh_embree.c`) traces exactly the same rays.
+//!
+//! ```text
+//! cargo run --release -p whitted-core --example bvh_bench -- --threads 2 --repeat 3 --out /tmp/bvh
+//! ```
+//!
+//! File formats (little-endian): `mesh.bin` is `u32 n_vertices, u32 n_triangles`, then
+//! `n_vertices × [f32; 3]`, then `n_triangles × [u32; 3]`; `primary.bin` and `shadow.bin` are
+//! `u32 n_rays`, then `n_rays × [f32; 7]` (origin, direction, t_max; t_max = +∞ for primary rays).
+//! Shadow rays are made by the renderer's own `spawn_ray_to` (robust origin offset, t_max just
+//! below 1 with the direction reaching the light).
+
+use rayon::prelude::*;
+use std::io::Write;
+use std::path::PathBuf;
+use std::time::Instant;
+use whitted_core::*;
+
+const GRID_X: u32 = 1000;
+const GRID_Z: u32 = 500;
+const WIDTH: u32 = 1920;
+const HEIGHT: u32 = 1080;
+const LIGHT: Vec3 = Vec3::new(-30.0, 40.0, -20.0);
+
+/// Height of the terrain at (x, z): a few octaves of sines plus hashed value noise, so that the
+/// surface is rough at every scale but the same on every machine.
+fn height(x: f32, z: f32) -> f32 {
+    let hash = |i: i32, j: i32| {
+        let mut h = (i as u32).wrapping_mul(0x8da6_b343) ^ (j as u32).wrapping_mul(0xd816_3841);
+        h ^= h >> 13;
+        h = h.wrapping_mul(0x85eb_ca6b);
+        h ^= h >> 16;
+        (h & 0xffff) as f32 / 65535.0 - 0.5
+    };
+    let noise = |x: f32, z: f32| {
+        let (i, j) = (x.floor() as i32, z.floor() as i32);
+        let (fx, fz) = (x - x.floor(), z - z.floor());
+        let (sx, sz) = (fx * fx * (3.0 - 2.0 * fx), fz * fz * (3.0 - 2.0 * fz));
+        let a = hash(i, j) + (hash(i + 1, j) - hash(i, j)) * sx;
+        let b = hash(i, j + 1) + (hash(i + 1, j + 1) - hash(i, j + 1)) * sx;
+        a + (b - a) * sz
+    };
+    let mut h =
+        1.6 * (0.31 * x).sin() * (0.47 * z).cos() + 0.8 * (0.9 * x + 1.3).sin() * (0.7 * z).sin();
+    let mut amp = 1.2;
+    let mut freq = 0.35;
+    for _ in 0..6 {
+        h += amp * noise(x * freq, z * freq);
+        amp *= 0.5;
+        freq *= 2.0;
+    }
+    h
+}
+
+fn height_field() -> Mesh {
+    let (nx, nz) = (GRID_X + 1, GRID_Z + 1);
+    let (size_x, size_z) = (40.0, 20.0);
+    let mut mesh = Mesh::default();
+    for j in 0..nz {
+        for i in 0..nx {
+            let x = i as f32 / GRID_X as f32 * size_x - size_x / 2.0;
+            let z = j as f32 / GRID_Z as f32 * size_z;
+            mesh.positions.push(Vec3::new(x, height(x, z), z));
+        }
+    }
+    for j in 0..GRID_Z {
+        for i in 0..GRID_X {
+            let v = j * nx + i;
+            mesh.indices.push([v, v + nx, v + 1]);
+            mesh.indices.push([v + 1, v + nx, v + nx + 1]);
+        }
+    }
+    mesh
+}
+
+fn primary_rays() -> Vec<Ray> {
+    let from = Vec3::new(0.0, 7.0, -9.0);
+    let forward = (Vec3::new(0.0, 0.0, 9.0) - from).normalize();
+    let right = Vec3::Y.cross(forward).normalize();
+    let up = forward.cross(right);
+    let tan_half = (50.0f32.to_radians() / 2.0).tan();
+    let aspect = WIDTH as f32 / HEIGHT as f32;
+    let mut rays = Vec::with_capacity((WIDTH * HEIGHT) as usize);
+    for y in 0..HEIGHT {
+        for x in 0..WIDTH {
+            let sx = (2.0 * (x as f32 + 0.5) / WIDTH as f32 - 1.0) * tan_half * aspect;
+            let sy = (1.0 - 2.0 * (y as f32 + 0.5) / HEIGHT as f32) * tan_half;
+            rays.push(Ray::new(from, (forward + sx * right + sy * up).normalize()));
+        }
+    }
+    rays
+}
+
+struct Args {
+    threads: Vec<usize>,
+    repeat: usize,
+    out: Option<PathBuf>,
+}
+
+fn parse_args() -> Result<Args, String> {
+    let mut args = Args {
+        threads: vec![1, 2],
+        repeat: 3,
+        out: None,
+    };
+    let mut it = std::env::args().skip(1);
+    while let Some(a) = it.next() {
+        let mut value = || it.next().ok_or(format!("{a} needs a value"));
+        match a.as_str() {
+            "--threads" => {
+                args.threads = value()?
+                    .split(',')
+                    .map(|t| t.parse().map_err(|_| format!("bad thread count `{t}`")))
+                    .collect::<Result<_, _>>()?
+            }
+            "--repeat" => args.repeat = value()?.parse().map_err(|_| "bad --repeat")?,
+            "--out" => args.out = Some(PathBuf::from(value()?)),
+            other => return Err(format!("unknown argument `{other}`")),
+        }
+    }
+    Ok(args)
+}
+
+fn write_rays(path: &std::path::Path, rays: &[Ray]) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    f.write_all(&(rays.len() as u32).to_le_bytes())?;
+    for r in rays {
+        for v in [
+            r.origin.x, r.origin.y, r.origin.z, r.dir.x, r.dir.y, r.dir.z, r.t_max,
+        ] {
+            f.write_all(&v.to_le_bytes())?;
+        }
+    }
+    f.flush()
+}
+
+fn write_mesh(path: &std::path::Path, mesh: &Mesh) -> std::io::Result<()> {
+    let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
+    f.write_all(&(mesh.positions.len() as u32).to_le_bytes())?;
+    f.write_all(&(mesh.indices.len() as u32).to_le_bytes())?;
+    for p in &mesh.positions {
+        for v in p.to_array() {
+            f.write_all(&v.to_le_bytes())?;
+        }
+    }
+    for t in &mesh.indices {
+        for v in t {
+            f.write_all(&v.to_le_bytes())?;
+        }
+    }
+    f.flush()
+}
+
+/// Best wall-clock seconds of `repeat` runs of `f`, and its last result.
+fn best_of<T>(repeat: usize, mut f: impl FnMut() -> T) -> (f64, T) {
+    let mut best = f64::INFINITY;
+    let mut out = None;
+    for _ in 0..repeat.max(1) {
+        let t = Instant::now();
+        let r = f();
+        best = best.min(t.elapsed().as_secs_f64());
+        out = Some(r);
+    }
+    (best, out.unwrap())
+}
+
+fn main() {
+    let args = match parse_args() {
+        Ok(a) => a,
+        Err(e) => {
+            eprintln!("error: {e}");
+            std::process::exit(2);
+        }
+    };
+    let t = Instant::now();
+    let mesh = height_field();
+    let n_tris = mesh.indices.len();
+    let mut geometry = Geometry::default();
+    let mesh_id = geometry.add_mesh(mesh);
+    geometry.root.prims = (0..n_tris as u32)
+        .map(|index| Primitive {
+            shape: Shape::Triangle(Triangle {
+                mesh: mesh_id,
+                index,
+            }),
+            material: MaterialId(0),
+        })
+        .collect();
+    let rays = primary_rays();
+    eprintln!(
+        "generated {n_tris} triangles and {} rays in {:.2} s",
+        rays.len(),
+        t.elapsed().as_secs_f64()
+    );
+
+    let mut shadow_rays: Vec<Ray> = Vec::new();
+    for &n_threads in &args.threads {
+        let pool = rayon::ThreadPoolBuilder::new()
+            .num_threads(n_threads)
+            .build()
+            .expect("a rayon pool");
+        pool.install(|| {
+            // The copy of the unbuilt geometry is made outside the timed region.
+            let mut build_s = f64::INFINITY;
+            let mut built = geometry.clone();
+            for _ in 0..args.repeat.max(1) {
+                let mut g = geometry.clone();
+                let t = Instant::now();
+                g.build_accel();
+                build_s = build_s.min(t.elapsed().as_secs_f64());
+                built = g;
+            }
+            let stats = built.bvh_stats();
+            let chunk = 4096;
+            let (primary_s, hits) = best_of(args.repeat, || {
+                rays.par_chunks(chunk)
+                    .map(|c| c.iter().map(|r| built.intersect(r)).collect::<Vec<_>>())
+                    .flatten()
+                    .collect::<Vec<Option<Hit>>>()
+            });
+            let n_hits = hits.iter().filter(|h| h.is_some()).count();
+            if shadow_rays.is_empty() {
+                shadow_rays = rays
+                    .iter()
+                    .zip(&hits)
+                    .filter_map(|(r, h)| {
+                        h.map(|h| built.interaction(r, &h).spawn_ray_to(LIGHT))
+                    })
+                    .collect();
+            }
+            let (shadow_s, n_occluded) = best_of(args.repeat, || {
+                shadow_rays
+                    .par_chunks(chunk)
+                    .map(|c| c.iter().filter(|r| built.occluded(r)).count())
+                    .sum::<usize>()
+            });
+            let mesh_bytes = built.meshes[0].positions.len() * 12 + n_tris * 12;
+            let prim_bytes = built.root.prims.len() * std::mem::size_of::<Primitive>();
+            println!(
+                "whitted threads={n_threads} build_s={build_s:.4} primary_mrays={:.3} shadow_mrays={:.3} \
+                 primary_rays={} primary_hits={n_hits} shadow_rays={} shadow_occluded={n_occluded} \
+                 nodes={} leaves={} depth={} sah_cost={:.2} bvh_bytes_per_tri={:.1} mesh_bytes_per_tri={:.1} \
+                 prim_bytes_per_tri={:.1}",
+                rays.len() as f64 / primary_s / 1e6,
+                shadow_rays.len() as f64 / shadow_s / 1e6,
+                rays.len(),
+                shadow_rays.len(),
+                stats.nodes,
+                stats.leaves,
+                stats.depth,
+                stats.sah_cost,
+                stats.bytes as f64 / n_tris as f64,
+                mesh_bytes as f64 / n_tris as f64,
+                prim_bytes as f64 / n_tris as f64,
+            );
+        });
+    }
+    if let Some(dir) = &args.out {
+        let written = std::fs::create_dir_all(dir)
+            .and_then(|_| write_mesh(&dir.join("mesh.bin"), &geometry.meshes[0]))
+            .and_then(|_| write_rays(&dir.join("primary.bin"), &rays))
+            .and_then(|_| write_rays(&dir.join("shadow.bin"), &shadow_rays));
+        if let Err(e) = written {
+            eprintln!("error: cannot write to {}: {e}", dir.display());
+            std::process::exit(1);
+        }
+    }
+}
