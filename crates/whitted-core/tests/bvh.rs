@@ -474,7 +474,7 @@ proptest! {
         let Accel::Bvh(bvh) = &accelerated.root.accel else { panic!("no BVH over {} triangles", soup.len()) };
         // Nodes, one index and one 36-byte vertex triple per triangle: the cache is in use.
         let s = bvh.stats();
-        prop_assert_eq!(s.bytes, s.nodes * 64 + soup.len() * (4 + 36));
+        prop_assert_eq!(s.bytes, s.nodes * 128 + soup.len() * (4 + 36));
         check_against_brute_force(&reference, &accelerated, &rays)?;
 
         let instanced = SceneDesc {

@@ -2,10 +2,14 @@
 //!
 //! [`Bvh`] is a binary tree of axis-aligned boxes built with the surface area heuristic over
 //! binned centroids (Wald, "On fast Construction of SAH-based Bounding Volume Hierarchies", IEEE
-//! RT 2007; Tungsten's `BinnedSahSplitter`). The tree is flattened into one array of 64-byte
-//! [`Node`]s, each holding the boxes of *both* its children, so that one cache line answers which
-//! children a ray enters and in what order. Leaves are not nodes: a child slot refers either to
-//! another node or to a run of primitive indices.
+//! RT 2007; Tungsten's `BinnedSahSplitter`) as a binary tree, which is then collapsed into a
+//! 4-wide tree: each 128-byte [`Node4`] holds the boxes of up to four children in
+//! structure-of-arrays order, so that one ray is tested against all four with the same few
+//! vector instructions (plain Rust over `[f32; 4]` lanes, which the compiler vectorises with the
+//! SSE2 every x86-64 has; no `unsafe`, no feature detection needed). Leaves are not nodes: a
+//! child slot refers either to another node or to a run of primitive indices. Collapsing follows
+//! Wald et al., "Getting Rid of Packets" (IEEE RT 2008): a node adopts the children of its
+//! largest inner child until it has four.
 //!
 //! Traversal ([`Bvh::intersect`]) visits the nearer child first and skips any subtree whose entry
 //! distance lies beyond the closest hit so far; [`Bvh::occluded`] stops at the first blocker.
@@ -60,10 +64,11 @@ impl ChildRef {
     }
 }
 
-/// An inner node: the boxes of its two children and what they are. 64 bytes, one cache line.
+/// An inner node of the binary tree the builder makes: the boxes of its two children and what
+/// they are.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
-pub struct Node {
+pub(crate) struct Node {
     /// Lower corners of the two children's boxes, per axis: `lo[axis][child]`.
     pub(crate) lo: [[Float; 2]; 3],
     /// Upper corners, `hi[axis][child]`.
@@ -95,11 +100,56 @@ impl Node {
     };
 }
 
+/// An inner node of the traversed tree: up to four children's boxes, per axis and lane, and what
+/// the children are. Unused lanes hold an inverted box (lo = +∞, hi = −∞), which every ray
+/// misses. 128 bytes, two cache lines.
+#[derive(Clone, Copy, Debug, PartialEq)]
+#[repr(C, align(64))]
+pub struct Node4 {
+    /// Lower corners, `lo[axis][lane]`.
+    pub(crate) lo: [[Float; 4]; 3],
+    /// Upper corners, `hi[axis][lane]`.
+    pub(crate) hi: [[Float; 4]; 3],
+    pub(crate) child: [ChildRef; 4],
+}
+
+impl Node4 {
+    const EMPTY: Node4 = Node4 {
+        lo: [[Float::INFINITY; 4]; 3],
+        hi: [[Float::NEG_INFINITY; 4]; 3],
+        child: [ChildRef {
+            index: u32::MAX,
+            count: 0,
+        }; 4],
+    };
+
+    /// The box of lane `c`.
+    pub(crate) fn child_bounds(&self, c: usize) -> Aabb {
+        Aabb {
+            min: Vec3::new(self.lo[0][c], self.lo[1][c], self.lo[2][c]),
+            max: Vec3::new(self.hi[0][c], self.hi[1][c], self.hi[2][c]),
+        }
+    }
+
+    /// Whether lane `c` holds a child.
+    pub(crate) fn used(&self, c: usize) -> bool {
+        self.lo[0][c] <= self.hi[0][c]
+    }
+
+    fn set_child(&mut self, c: usize, bounds: &Aabb, child: ChildRef) {
+        for axis in 0..3 {
+            self.lo[axis][c] = bounds.min[axis];
+            self.hi[axis][c] = bounds.max[axis];
+        }
+        self.child[c] = child;
+    }
+}
+
 /// A BVH over primitives `0..n`, built from their boxes.
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
     /// The inner nodes, root first, each subtree contiguous in depth-first order.
-    pub(crate) nodes: Vec<Node>,
+    pub(crate) nodes: Vec<Node4>,
     /// Primitive indices in leaf order.
     pub(crate) prim_indices: Vec<u32>,
     /// The box of everything in the tree and what the root is (a node, or a single leaf).
@@ -161,7 +211,7 @@ impl Bvh {
         let mut s = BvhStats {
             nodes: self.nodes.len(),
             unbounded: self.unbounded.len(),
-            bytes: self.nodes.len() * std::mem::size_of::<Node>()
+            bytes: self.nodes.len() * std::mem::size_of::<Node4>()
                 + (self.prim_indices.len() + self.unbounded.len()) * 4
                 + self.triangles.len() * std::mem::size_of::<[Vec3; 3]>(),
             ..Default::default()
@@ -182,7 +232,7 @@ impl Bvh {
             } else {
                 s.sah_cost += rel * SAH_TRAVERSAL_COST as f64;
                 let node = &self.nodes[c.index as usize];
-                for k in 0..2 {
+                for k in (0..4).filter(|&k| node.used(k)) {
                     stack.push((node.child[k], node.child_bounds(k), depth + 1));
                 }
             }
@@ -255,7 +305,9 @@ mod tests {
                 }
             } else {
                 let node = &bvh.nodes[c.index as usize];
-                for k in 0..2 {
+                let n_used = (0..4).filter(|&k| node.used(k)).count();
+                assert!(n_used >= 2, "an inner node with {n_used} children");
+                for k in (0..4).filter(|&k| node.used(k)) {
                     let cb = node.child_bounds(k);
                     assert!(b.min.cmple(cb.min).all() && b.max.cmpge(cb.max).all());
                     stack.push((node.child[k], cb, depth + 1));
@@ -266,9 +318,10 @@ mod tests {
     }
 
     #[test]
-    fn node_is_one_cache_line() {
+    fn nodes_are_whole_cache_lines() {
         assert_eq!(std::mem::size_of::<Node>(), 64);
-        assert_eq!(std::mem::align_of::<Node>(), 64);
+        assert_eq!(std::mem::size_of::<Node4>(), 128);
+        assert_eq!(std::mem::align_of::<Node4>(), 64);
     }
 
     #[test]
@@ -299,8 +352,10 @@ mod tests {
         let s = bvh.stats();
         assert_eq!(s.prims + s.unbounded, bounds.len());
         assert_eq!(s.unbounded, 2);
-        // A binary tree with L leaves has L − 1 inner nodes.
-        assert_eq!(s.nodes + 1, s.leaves);
+        // A tree whose inner nodes have 2 to 4 children: between (L − 1)/3 and L − 1 of them.
+        assert!(3 * s.nodes + 1 >= s.leaves && s.nodes < s.leaves, "{s:?}");
+        // Collapsing fills nodes: most have four children, so far fewer than L − 1.
+        assert!(2 * s.nodes < s.leaves, "{s:?}");
         // Balanced-ish: far below the SAH depth limit for a uniform grid.
         assert!(s.depth < 30, "depth {}", s.depth);
     }
@@ -332,7 +387,8 @@ mod tests {
             .collect();
         let deep = Bvh::build(&bounds);
         check_structure(&deep, &bounds);
-        assert!(deep.stats().depth >= 50, "depth {}", deep.stats().depth);
+        // About 52 peeling levels of the binary tree, three of which fold into each 4-wide node.
+        assert!(deep.stats().depth >= 15, "depth {}", deep.stats().depth);
         let limited = build::build_with_sah_depth(&bounds, 8);
         check_structure(&limited, &bounds);
         // 8 SAH levels peel 8 primitives; 52 remain, and halving them down to leaves of at most

@@ -9,7 +9,7 @@
 //! array in preorder, so a node's first child usually sits in the next cache line.
 
 use super::{
-    surface_area, Bvh, ChildRef, Node, MAX_LEAF_PRIMS, SAH_BINS, SAH_INTERSECTION_COST,
+    surface_area, Bvh, ChildRef, Node, Node4, MAX_LEAF_PRIMS, SAH_BINS, SAH_INTERSECTION_COST,
     SAH_MAX_DEPTH, SAH_TRAVERSAL_COST,
 };
 use crate::accel::Aabb;
@@ -57,7 +57,8 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32) -> Bvh {
     }
     let mut slots = vec![Node::EMPTY; refs.len() - 1];
     let (root_bounds, root) = build_subtree(&mut refs, 0, &mut slots, 0, 0, sah_max_depth);
-    let (nodes, root) = compact(&slots, root);
+    let (binary, root) = compact(&slots, root);
+    let (nodes, root) = collapse(&binary, root);
     Bvh {
         nodes,
         prim_indices: refs.iter().map(|r| r.prim_idx).collect(),
@@ -342,6 +343,50 @@ fn compact(slots: &[Node], root: ChildRef) -> (Vec<Node>, ChildRef) {
         for c in [1, 0] {
             if !node.child[c].is_leaf() {
                 todo.push((node.child[c].index, Some((new, c))));
+            }
+        }
+    }
+    (nodes, ChildRef { index: 0, count: 0 })
+}
+
+/// Turns the binary tree into a 4-wide one: each node takes its two children, then repeatedly
+/// replaces its inner child of largest surface area by that child's two children, until it has
+/// four or only leaves. Nodes come out in preorder. A 4-wide node spans at least one binary
+/// level, so the depth does not grow.
+fn collapse(binary: &[Node], root: ChildRef) -> (Vec<Node4>, ChildRef) {
+    if root.is_leaf() {
+        return (Vec::new(), root);
+    }
+    let mut nodes: Vec<Node4> = Vec::with_capacity(binary.len() / 2 + 1);
+    let mut todo = vec![(root.index, None::<(usize, usize)>)];
+    while let Some((old, parent)) = todo.pop() {
+        let node = &binary[old as usize];
+        let mut kids = [(Aabb::EMPTY, ChildRef::default()); 4];
+        kids[0] = (node.child_bounds(0), node.child[0]);
+        kids[1] = (node.child_bounds(1), node.child[1]);
+        let mut n_kids = 2;
+        while n_kids < 4 {
+            let widest = (0..n_kids)
+                .filter(|&k| !kids[k].1.is_leaf())
+                .max_by(|&a, &b| surface_area(&kids[a].0).total_cmp(&surface_area(&kids[b].0)));
+            let Some(k) = widest else { break };
+            let inner = &binary[kids[k].1.index as usize];
+            kids[k] = (inner.child_bounds(0), inner.child[0]);
+            kids[n_kids] = (inner.child_bounds(1), inner.child[1]);
+            n_kids += 1;
+        }
+        let new = nodes.len();
+        let mut out = Node4::EMPTY;
+        for (c, (b, child)) in kids[..n_kids].iter().enumerate() {
+            out.set_child(c, b, *child);
+        }
+        nodes.push(out);
+        if let Some((p, c)) = parent {
+            nodes[p].child[c].index = new as u32;
+        }
+        for c in (0..n_kids).rev() {
+            if !kids[c].1.is_leaf() {
+                todo.push((kids[c].1.index, Some((new, c))));
             }
         }
     }

@@ -1,9 +1,9 @@
 //! Closest-hit and any-hit traversal.
 //!
 //! Both queries walk the tree with a fixed-size stack (no allocation per ray). At an inner node
-//! the ray is tested against both children's boxes at once; the closest-hit query descends into
-//! the nearer child and pushes the farther one with its entry distance, which it drops unvisited
-//! if a hit closer than that entry has been found by the time it is popped.
+//! the ray is tested against all four children's boxes at once; the closest-hit query descends
+//! into the nearest child hit and pushes the others with their entry distances, dropping any
+//! unvisited whose entry lies beyond a hit found by the time it is popped.
 //!
 //! The box test is the slab test with the exit distance enlarged by 1 + 2γ(3), which makes it
 //! conservative under rounding (pbrt-v4 §6.8.2): a primitive the ray hits is never culled because
@@ -11,13 +11,15 @@
 //! a 0·∞ NaN (origin exactly on a slab plane) is ignored by the running `min`/`max`, which counts
 //! the ray as inside that slab, again the conservative answer.
 
-use super::{Bvh, ChildRef, Node, MAX_DEPTH};
+use super::{Bvh, ChildRef, Node4, MAX_DEPTH};
 use crate::accel::Aabb;
 use crate::math::{gamma, Float, Vec3};
 use crate::ray::Ray;
 use crate::shape::mesh::TriangleRay;
 
-const STACK_SIZE: usize = MAX_DEPTH as usize + 1;
+/// Each level of a 4-wide tree pushes at most three siblings, and the depth is at most
+/// [`MAX_DEPTH`].
+const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 1;
 
 /// What the box test needs of a ray, computed once per query.
 struct RayBoxes {
@@ -71,12 +73,13 @@ impl RayBoxes {
         }
     }
 
-    /// Entry distances of the ray into the node's two children, `INFINITY` for a miss.
-    #[inline]
-    fn children(&self, node: &Node, t_max: Float) -> [Float; 2] {
+    /// Entry distances of the ray into the node's four lanes, `INFINITY` for a miss (and for
+    /// unused lanes, whose inverted boxes every ray misses).
+    #[inline(always)]
+    fn children(&self, node: &Node4, t_max: Float) -> [Float; 4] {
         let scale = exit_scale();
-        let mut entry = [0.0 as Float; 2];
-        let mut exit = [t_max; 2];
+        let mut entry = [0.0 as Float; 4];
+        let mut exit = [t_max; 4];
         for axis in 0..3 {
             let (lo, hi) = (&node.lo[axis], &node.hi[axis]);
             let (near, far) = if self.neg[axis] == 1 {
@@ -84,20 +87,21 @@ impl RayBoxes {
             } else {
                 (lo, hi)
             };
-            for c in 0..2 {
-                let t_near = (near[c] - self.origin[axis]) * self.inv_dir[axis];
-                let t_far = (far[c] - self.origin[axis]) * self.inv_dir[axis] * scale;
+            let (o, inv) = (self.origin[axis], self.inv_dir[axis]);
+            for c in 0..4 {
+                let t_near = (near[c] - o) * inv;
+                let t_far = (far[c] - o) * inv * scale;
                 entry[c] = max_keep(entry[c], t_near);
                 exit[c] = min_keep(exit[c], t_far);
             }
         }
-        [0, 1].map(|c| {
+        let mut out = [Float::INFINITY; 4];
+        for c in 0..4 {
             if entry[c] <= exit[c] {
-                entry[c]
-            } else {
-                Float::INFINITY
+                out[c] = entry[c];
             }
-        })
+        }
+        out
     }
 
     /// Entry distance into one box, `INFINITY` for a miss.
@@ -232,24 +236,28 @@ impl Bvh {
                 leaf(start..start + current.count as usize, &mut t_max);
             } else {
                 let node = &self.nodes[current.index as usize];
-                let [t0, t1] = rb.children(node, t_max);
-                let hit0 = t0 != Float::INFINITY;
-                let hit1 = t1 != Float::INFINITY;
-                if hit0 && hit1 {
-                    let (near, far, t_far) = if t0 <= t1 {
-                        (node.child[0], node.child[1], t1)
-                    } else {
-                        (node.child[1], node.child[0], t0)
-                    };
-                    stack[n_stack] = (far, t_far);
-                    n_stack += 1;
-                    current = near;
-                    continue;
-                } else if hit0 {
-                    current = node.child[0];
-                    continue;
-                } else if hit1 {
-                    current = node.child[1];
+                let entries = rb.children(node, t_max);
+                // The lanes hit, sorted far to near, so the nearest is visited now and the
+                // others are pushed with the farthest deepest in the stack.
+                let mut hit = [(0.0 as Float, ChildRef::default()); 4];
+                let mut n_hit = 0;
+                for c in 0..4 {
+                    if entries[c] != Float::INFINITY {
+                        let mut k = n_hit;
+                        while k > 0 && hit[k - 1].0 < entries[c] {
+                            hit[k] = hit[k - 1];
+                            k -= 1;
+                        }
+                        hit[k] = (entries[c], node.child[c]);
+                        n_hit += 1;
+                    }
+                }
+                if n_hit > 0 {
+                    for &(t_entry, child) in &hit[..n_hit - 1] {
+                        stack[n_stack] = (child, t_entry);
+                        n_stack += 1;
+                    }
+                    current = hit[n_hit - 1].1;
                     continue;
                 }
             }
@@ -294,18 +302,18 @@ impl Bvh {
                 }
             } else {
                 let node = &self.nodes[current.index as usize];
-                let [t0, t1] = rb.children(node, t_max);
-                let hit0 = t0 != Float::INFINITY;
-                let hit1 = t1 != Float::INFINITY;
-                if hit0 {
-                    if hit1 {
-                        stack[n_stack] = node.child[1];
-                        n_stack += 1;
+                let entries = rb.children(node, t_max);
+                let mut next = None;
+                for c in 0..4 {
+                    if entries[c] != Float::INFINITY {
+                        if let Some(other) = next.replace(node.child[c]) {
+                            stack[n_stack] = other;
+                            n_stack += 1;
+                        }
                     }
-                    current = node.child[0];
-                    continue;
-                } else if hit1 {
-                    current = node.child[1];
+                }
+                if let Some(child) = next {
+                    current = child;
                     continue;
                 }
             }
