@@ -241,14 +241,14 @@ impl Bvh {
                 // others are pushed with the farthest deepest in the stack.
                 let mut hit = [(0.0 as Float, ChildRef::default()); 4];
                 let mut n_hit = 0;
-                for c in 0..4 {
-                    if entries[c] != Float::INFINITY {
+                for (&t_entry, &child) in entries.iter().zip(&node.child) {
+                    if t_entry != Float::INFINITY {
                         let mut k = n_hit;
-                        while k > 0 && hit[k - 1].0 < entries[c] {
+                        while k > 0 && hit[k - 1].0 < t_entry {
                             hit[k] = hit[k - 1];
                             k -= 1;
                         }
-                        hit[k] = (entries[c], node.child[c]);
+                        hit[k] = (t_entry, child);
                         n_hit += 1;
                     }
                 }
@@ -304,9 +304,9 @@ impl Bvh {
                 let node = &self.nodes[current.index as usize];
                 let entries = rb.children(node, t_max);
                 let mut next = None;
-                for c in 0..4 {
-                    if entries[c] != Float::INFINITY {
-                        if let Some(other) = next.replace(node.child[c]) {
+                for (&t_entry, &child) in entries.iter().zip(&node.child) {
+                    if t_entry != Float::INFINITY {
+                        if let Some(other) = next.replace(child) {
                             stack[n_stack] = other;
                             n_stack += 1;
                         }
