@@ -204,3 +204,22 @@ fn the_shared_bunny_and_icosahedron_load() {
     let ico = load_off(&shared("cgal-meshes/icosahedron.off").unwrap()).unwrap();
     assert_eq!((ico.positions.len(), ico.indices.len()), (12, 20));
 }
+
+#[test]
+fn a_scene_with_a_bad_mesh_names_the_scene_line_and_the_mesh_line() {
+    let dir = tempfile::tempdir().unwrap();
+    let bad = ascii_ply().replace("3 0 1 4\n", "3 0 1 9\n");
+    std::fs::write(dir.path().join("bad.ply"), bad).unwrap();
+    let scene = dir.path().join("s.toml");
+    std::fs::write(
+        &scene,
+        "version = 1\n[camera]\ntype = \"perspective\"\nfrom = [0.0, 0.0, 5.0]\n\
+         look_at = [0.0, 0.0, 0.0]\nup = [0.0, 1.0, 0.0]\nfov = 40.0\n\
+         [[objects]]\ntype = \"mesh\"\nfile = \"bad.ply\"\n",
+    )
+    .unwrap();
+    let e = whitted_scene::load_file(&scene).unwrap_err();
+    assert_eq!(e.path, scene);
+    assert_eq!(e.line(), Some(10), "{e}");
+    assert!(e.message.contains("bad.ply:23:7") && e.message.contains("face 1"), "{e}");
+}
