@@ -15,7 +15,9 @@
 # 3. whitted renders scenes/dragon_glass.toml (202,520 triangles, glass, depth 5)
 #    and reports its rays by kind.
 #
-# Each measurement is the best of --repeat runs. Both programs print the hit
+# Each measurement is the best of --repeat runs within a process and of --rounds
+# rounds, which alternate whitted and Embree so that load from other work on the
+# machine falls on both alike. Both programs print the hit
 # and occlusion counts, which must agree up to rays through shared edges
 # (whitted's test is watertight; Embree's default one is not).
 #
@@ -23,7 +25,8 @@
 # built, installed or run.
 #
 # Usage: benches/bvh_vs_embree.sh [options]
-#   --repeat N        runs per measurement, the best counts (default 5)
+#   --repeat N        runs per measurement in one process (default 3)
+#   --rounds N        alternating rounds of whitted then Embree (default 3)
 #   --threads "1 2"   thread counts (default "1 2")
 #   --no-dragon       skip the dragon render
 #   --no-record       print only; write nothing under benches/results/
@@ -33,7 +36,8 @@ set -euo pipefail
 
 usage() { sed -n '2,/^set -euo/{/^set -euo/d;s/^# \{0,1\}//;p}' "$0"; }
 
-REPEAT=5
+REPEAT=3
+ROUNDS=3
 THREAD_LIST="1 2"
 RECORD=1
 DRAGON=1
@@ -41,6 +45,7 @@ OUT=""
 while [ $# -gt 0 ]; do
   case "$1" in
     --repeat) REPEAT="$2"; shift ;;
+    --rounds) ROUNDS="$2"; shift ;;
     --threads) THREAD_LIST="$2"; shift ;;
     --no-dragon) DRAGON=0 ;;
     --no-record) RECORD=0 ;;
@@ -51,6 +56,7 @@ while [ $# -gt 0 ]; do
   shift
 done
 case "$REPEAT" in ''|*[!0-9]*|0) echo "--repeat needs a positive integer" >&2; exit 2 ;; esac
+case "$ROUNDS" in ''|*[!0-9]*|0) echo "--rounds needs a positive integer" >&2; exit 2 ;; esac
 
 ROOT="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 cd "$ROOT"
@@ -73,11 +79,19 @@ gcc -O3 -march=native -fopenmp -Wall -Wextra benches/embree/bvh_embree.c -lembre
 LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg)"
 THREADS_CSV="$(echo "$THREAD_LIST" | tr ' ' ',')"
 echo "whitted: $WHITTED_BENCH --threads $THREADS_CSV --repeat $REPEAT --out $OUT" >&2
-"$WHITTED_BENCH" --threads "$THREADS_CSV" --repeat "$REPEAT" --out "$OUT" | tee "$OUT/whitted.txt"
+: > "$OUT/whitted.txt"
 : > "$OUT/embree.txt"
-for t in $THREAD_LIST; do
-  echo "embree: $OUT/bvh_embree $OUT $t $REPEAT" >&2
-  "$OUT/bvh_embree" "$OUT" "$t" "$REPEAT" | tee -a "$OUT/embree.txt"
+for round in $(seq "$ROUNDS"); do
+  echo "round $round of $ROUNDS" >&2
+  # The first round writes the ray files the Embree harness reads; they are the same every time.
+  if [ "$round" = 1 ]; then
+    "$WHITTED_BENCH" --threads "$THREADS_CSV" --repeat "$REPEAT" --out "$OUT" | tee -a "$OUT/whitted.txt"
+  else
+    "$WHITTED_BENCH" --threads "$THREADS_CSV" --repeat "$REPEAT" | tee -a "$OUT/whitted.txt"
+  fi
+  for t in $THREAD_LIST; do
+    "$OUT/bvh_embree" "$OUT" "$t" "$REPEAT" | tee -a "$OUT/embree.txt"
+  done
 done
 
 DRAGON_LINES=""
@@ -94,17 +108,21 @@ LOAD_AFTER="$(cut -d' ' -f1-3 /proc/loadavg)"
 
 # key=value lookup in a line: val "line" key
 val() { echo "$1" | tr ' ' '\n' | sed -n "s/^$2=//p"; }
+# The best value of key over all rounds for a thread count: best FILE THREADS KEY max|min
+best() {
+  grep " threads=$2 " "$1" | tr ' ' '\n' | sed -n "s/^$3=//p" |
+    awk -v mode="$4" 'NR == 1 || (mode == "max" ? $1 > b : $1 < b) { b = $1 } END { print b }'
+}
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "n/a" }'; }
 
 TABLE="| threads | whitted build s | Embree high / medium build s | build ratio (whitted / Embree high) | whitted primary Mrays/s | Embree 1 / 16 | ratio to 1 / 16 | whitted shadow Mrays/s | Embree 1 / 16 | ratio to 1 / 16 |
 |---|---|---|---|---|---|---|---|---|---|
 "
 for t in $THREAD_LIST; do
-  w="$(grep "threads=$t " "$OUT/whitted.txt")"
-  e="$(grep "threads=$t " "$OUT/embree.txt")"
-  wb="$(val "$w" build_s)"; eh="$(val "$e" build_high_s)"; em="$(val "$e" build_medium_s)"
-  wp="$(val "$w" primary_mrays)"; e1="$(val "$e" primary1_mrays)"; e16="$(val "$e" primary16_mrays)"
-  ws="$(val "$w" shadow_mrays)"; s1="$(val "$e" shadow1_mrays)"; s16="$(val "$e" shadow16_mrays)"
+  W="$OUT/whitted.txt"; E="$OUT/embree.txt"
+  wb="$(best "$W" "$t" build_s min)"; eh="$(best "$E" "$t" build_high_s min)"; em="$(best "$E" "$t" build_medium_s min)"
+  wp="$(best "$W" "$t" primary_mrays max)"; e1="$(best "$E" "$t" primary1_mrays max)"; e16="$(best "$E" "$t" primary16_mrays max)"
+  ws="$(best "$W" "$t" shadow_mrays max)"; s1="$(best "$E" "$t" shadow1_mrays max)"; s16="$(best "$E" "$t" shadow16_mrays max)"
   TABLE="$TABLE| $t | $wb | $eh / $em | $(ratio "$wb" "$eh") | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
 "
 done
@@ -121,9 +139,9 @@ TREE="whitted's tree: $(val "$w1" nodes) inner nodes, $(val "$w1" leaves) leaves
 
 REPORT="# whitted BVH vs Embree 3: 1M-triangle height field, 1920x1080
 
-Date: $(date -u +%Y-%m-%dT%H:%MZ). Host: $(hostname). Load average before / after: $LOAD_BEFORE / $LOAD_AFTER (other work on the machine depresses and scatters the figures; both programs ran back to back).
+Date: $(date -u +%Y-%m-%dT%H:%MZ). Host: $(hostname). Load average before / after: $LOAD_BEFORE / $LOAD_AFTER (other work on the machine depresses and scatters the figures; the rounds alternate the two programs so both meet it).
 
-## Rays per second and build time (best of $REPEAT)
+## Rays per second and build time (best of $REPEAT runs × $ROUNDS alternating rounds)
 
 $TABLE
 Ratios above 1 mean whitted is faster (for build: below 1 means whitted builds faster).
@@ -152,7 +170,7 @@ Embree: $(dpkg-query -W -f='${Package} ${Version}' libembree-dev 2>/dev/null || 
 ## Commands
 
 \`\`\`
-benches/bvh_vs_embree.sh --repeat $REPEAT --threads \"$THREAD_LIST\"
+benches/bvh_vs_embree.sh --repeat $REPEAT --rounds $ROUNDS --threads \"$THREAD_LIST\"
 $WHITTED_BENCH --threads $THREADS_CSV --repeat $REPEAT --out DIR
 DIR/bvh_embree DIR THREADS $REPEAT   # gcc -O3 -march=native -fopenmp benches/embree/bvh_embree.c -lembree3
 target/release/whitted render scenes/dragon_glass.toml --threads N

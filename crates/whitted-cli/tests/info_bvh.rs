@@ -30,7 +30,10 @@ fn info_reports_bvh_nodes_depth_sah_cost_and_memory() {
         words[i - 1].trim_end_matches(',').parse().unwrap()
     };
     assert!(number_before("nodes") >= 2188.0 / 4.0 / 8.0, "{line}");
-    assert!(line.contains("depth") && line.contains("SAH cost") && line.contains("KiB"), "{line}");
+    assert!(
+        line.contains("depth") && line.contains("SAH cost") && line.contains("KiB"),
+        "{line}"
+    );
     assert!(stdout.contains("2188 triangles"), "{stdout}");
 }
 

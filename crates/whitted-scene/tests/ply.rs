@@ -221,5 +221,8 @@ fn a_scene_with_a_bad_mesh_names_the_scene_line_and_the_mesh_line() {
     let e = whitted_scene::load_file(&scene).unwrap_err();
     assert_eq!(e.path, scene);
     assert_eq!(e.line(), Some(10), "{e}");
-    assert!(e.message.contains("bad.ply:23:7") && e.message.contains("face 1"), "{e}");
+    assert!(
+        e.message.contains("bad.ply:23:7") && e.message.contains("face 1"),
+        "{e}"
+    );
 }

@@ -11,15 +11,59 @@
 //! a 0·∞ NaN (origin exactly on a slab plane) is ignored by the running `min`/`max`, which counts
 //! the ray as inside that slab, again the conservative answer.
 
-use super::{Bvh, ChildRef, Node4, MAX_DEPTH};
+use super::{Bvh, ChildRef, Node4};
 use crate::accel::Aabb;
 use crate::math::{gamma, Float, Vec3};
 use crate::ray::Ray;
 use crate::shape::mesh::TriangleRay;
 
-/// Each level of a 4-wide tree pushes at most three siblings, and the depth is at most
-/// [`MAX_DEPTH`].
-const STACK_SIZE: usize = 3 * MAX_DEPTH as usize + 1;
+/// Entries of the traversal stack kept on the machine stack. Each level of a 4-wide tree pushes
+/// at most three siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never spills
+/// would need 3·MAX_DEPTH + 1 entries; zeroing that many for every ray measurably slows short
+/// rays, so the few rays of pathologically deep trees spill into a heap vector instead.
+const INLINE_STACK: usize = 64;
+
+/// A LIFO stack of `INLINE_STACK` entries in place, then on the heap (which `Vec::new` does not
+/// touch until the first spill).
+struct TraversalStack<T: Copy + Default> {
+    inline: [T; INLINE_STACK],
+    n_inline: usize,
+    spill: Vec<T>,
+}
+
+impl<T: Copy + Default> TraversalStack<T> {
+    #[inline(always)]
+    fn new() -> Self {
+        TraversalStack {
+            inline: [T::default(); INLINE_STACK],
+            n_inline: 0,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, v: T) {
+        if self.n_inline < INLINE_STACK {
+            self.inline[self.n_inline] = v;
+            self.n_inline += 1;
+        } else {
+            self.spill.push(v);
+        }
+    }
+
+    /// The spilled entries were pushed after the inline ones, so they come off first.
+    #[inline(always)]
+    fn pop(&mut self) -> Option<T> {
+        if let Some(v) = self.spill.pop() {
+            return Some(v);
+        }
+        if self.n_inline == 0 {
+            return None;
+        }
+        self.n_inline -= 1;
+        Some(self.inline[self.n_inline])
+    }
+}
 
 /// What the box test needs of a ray, computed once per query.
 struct RayBoxes {
@@ -227,8 +271,7 @@ impl Bvh {
         if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
             return;
         }
-        let mut stack = [(ChildRef::default(), 0.0 as Float); STACK_SIZE];
-        let mut n_stack = 0;
+        let mut stack = TraversalStack::<(ChildRef, Float)>::new();
         let mut current = self.root;
         loop {
             if current.is_leaf() {
@@ -254,8 +297,7 @@ impl Bvh {
                 }
                 if n_hit > 0 {
                     for &(t_entry, child) in &hit[..n_hit - 1] {
-                        stack[n_stack] = (child, t_entry);
-                        n_stack += 1;
+                        stack.push((child, t_entry));
                     }
                     current = hit[n_hit - 1].1;
                     continue;
@@ -263,11 +305,9 @@ impl Bvh {
             }
             // Pop the next subtree that may still hold something closer than the best hit.
             loop {
-                if n_stack == 0 {
+                let Some((child, t_entry)) = stack.pop() else {
                     return;
-                }
-                n_stack -= 1;
-                let (child, t_entry) = stack[n_stack];
+                };
                 if t_entry <= t_max {
                     current = child;
                     break;
@@ -291,8 +331,7 @@ impl Bvh {
         if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
             return false;
         }
-        let mut stack = [ChildRef::default(); STACK_SIZE];
-        let mut n_stack = 0;
+        let mut stack = TraversalStack::<ChildRef>::new();
         let mut current = self.root;
         loop {
             if current.is_leaf() {
@@ -307,8 +346,7 @@ impl Bvh {
                 for (&t_entry, &child) in entries.iter().zip(&node.child) {
                     if t_entry != Float::INFINITY {
                         if let Some(other) = next.replace(child) {
-                            stack[n_stack] = other;
-                            n_stack += 1;
+                            stack.push(other);
                         }
                     }
                 }
@@ -317,11 +355,37 @@ impl Bvh {
                     continue;
                 }
             }
-            if n_stack == 0 {
-                return false;
+            match stack.pop() {
+                Some(child) => current = child,
+                None => return false,
             }
-            n_stack -= 1;
-            current = stack[n_stack];
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stack_is_lifo_across_the_spill() {
+        let mut stack = TraversalStack::<u32>::new();
+        for i in 0..3 * INLINE_STACK as u32 {
+            stack.push(i);
+        }
+        for i in (0..3 * INLINE_STACK as u32).rev() {
+            assert_eq!(stack.pop(), Some(i));
+        }
+        assert_eq!(stack.pop(), None);
+        // Interleaved pushes and pops around the boundary.
+        for i in 0..INLINE_STACK as u32 {
+            stack.push(i);
+        }
+        stack.push(1000);
+        assert_eq!(stack.pop(), Some(1000));
+        stack.push(1001);
+        stack.push(1002);
+        assert_eq!((stack.pop(), stack.pop()), (Some(1002), Some(1001)));
+        assert_eq!(stack.pop(), Some(INLINE_STACK as u32 - 1));
     }
 }
