@@ -67,6 +67,9 @@ pub struct Material {
     /// When set, this material is a blend of two other materials by a solid pattern, and the
     /// fields above are ignored (see [`MaterialMix`]).
     pub mix: Option<MaterialMix>,
+    /// Radiance the surface emits towards every viewer (MTL `Ke`). It is seen, and reflected by
+    /// other surfaces' mirror and refraction rays, but lights nothing: only lights cast light.
+    pub emission: Rgb,
 }
 
 impl Default for Material {
@@ -90,6 +93,7 @@ impl Material {
             absorption: Rgb::BLACK,
             fresnel: None,
             mix: None,
+            emission: Rgb::BLACK,
         }
     }
 

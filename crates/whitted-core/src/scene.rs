@@ -78,7 +78,71 @@ impl Geometry {
         GroupId(self.groups.len() as u32 - 1)
     }
 
+    /// Builds the acceleration structure of every group and of the root, replacing what they
+    /// had. Instance bounds are recomputed from their groups first, so the top-level tree can
+    /// trust them. Groups are built in parallel, and large trees build in parallel inside.
+    pub fn build_accel(&mut self) {
+        use rayon::prelude::*;
+        let accels: Vec<Accel> = self
+            .groups
+            .par_iter()
+            .map(|g| self.build_group_accel(g))
+            .collect();
+        for (g, accel) in self.groups.iter_mut().zip(accels) {
+            g.accel = accel;
+        }
+        let group_bounds: Vec<Aabb> = self
+            .groups
+            .iter()
+            .map(|g| match &g.accel {
+                Accel::Bvh(bvh) => bvh.bounds(),
+                Accel::Linear => self
+                    .prim_bounds(g)
+                    .iter()
+                    .fold(Aabb::EMPTY, |a, b| a.union(b)),
+            })
+            .collect();
+        for p in &mut self.root.prims {
+            if let Shape::Instance(inst) = &mut p.shape {
+                let local = group_bounds[inst.group.0 as usize];
+                inst.bounds = instance_world_bounds(&local, &inst.world_from_object);
+            }
+        }
+        self.root.accel = self.build_group_accel(&self.root);
+    }
+
+    /// The structure for one group; a BVH over triangles only also caches their vertices.
+    fn build_group_accel(&self, group: &Group) -> Accel {
+        let mut accel = Accel::build(&self.prim_bounds(group));
+        if let Accel::Bvh(bvh) = &mut accel {
+            bvh.cache_triangles(|prim_idx| match &group.prims[prim_idx as usize].shape {
+                Shape::Triangle(t) => Some(t.vertices(self)),
+                _ => None,
+            });
+        }
+        accel
+    }
+
+    /// Bounds of the primitives of `group`, in its own space.
+    fn prim_bounds(&self, group: &Group) -> Vec<Aabb> {
+        group.prims.iter().map(|p| p.shape.bounds(self)).collect()
+    }
+
+    /// Numbers of all trees: the root's and each group's (once, however often it is instanced).
+    pub fn bvh_stats(&self) -> crate::accel::BvhStats {
+        let mut s = crate::accel::BvhStats::default();
+        for g in std::iter::once(&self.root).chain(&self.groups) {
+            if let Some(gs) = g.accel.bvh_stats() {
+                s.accumulate(&gs);
+            }
+        }
+        s
+    }
+
     fn intersect_group(&self, group: &Group, ray: &Ray) -> Option<(Float, (u32, [Float; 2]))> {
+        if let Some(found) = group.accel.intersect_cached_triangles(ray) {
+            return found.map(|(t, prim_idx, uv)| (t, (prim_idx, uv)));
+        }
         group
             .accel
             .intersect(group.prims.len(), ray, |prim_idx, ray, t_max| {
@@ -92,6 +156,14 @@ impl Geometry {
     /// The closest hit along `ray` in `(0, ray.t_max)`.
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let root = &self.root;
+        if let Some(found) = root.accel.intersect_cached_triangles(ray) {
+            return found.map(|(t, prim_idx, uv)| Hit {
+                t,
+                prim_idx,
+                instance_idx: Hit::NO_INSTANCE,
+                uv,
+            });
+        }
         let (t, hit) = root
             .accel
             .intersect(root.prims.len(), ray, |prim_idx, ray, t_max| {
@@ -135,6 +207,9 @@ impl Geometry {
     /// Whether anything blocks `ray` in `(0, ray.t_max)`.
     pub fn occluded(&self, ray: &Ray) -> bool {
         let root = &self.root;
+        if let Some(blocked) = root.accel.occluded_cached_triangles(ray) {
+            return blocked;
+        }
         root.accel.occluded(root.prims.len(), ray, |prim_idx, ray| {
             match &root.prims[prim_idx as usize].shape {
                 Shape::Instance(inst) => {
@@ -143,6 +218,9 @@ impl Geometry {
                     }
                     let local = inst.ray_to_object(ray);
                     let group = &self.groups[inst.group.0 as usize];
+                    if let Some(blocked) = group.accel.occluded_cached_triangles(&local) {
+                        return blocked;
+                    }
                     group.accel.occluded(group.prims.len(), &local, |i, local| {
                         group.prims[i as usize]
                             .shape
@@ -226,6 +304,23 @@ impl Geometry {
             .map(|p| p.shape.bounds(self))
             .filter(|b| b.is_finite())
             .fold(Aabb::EMPTY, |a, b| a.union(&b))
+    }
+}
+
+/// World bounds of a box placed by `world_from_object`: the box of its transformed corners, grown
+/// by a relative margin that covers the rounding of transforming rays the other way, so that the
+/// top-level tree never culls a hit the instance's own tree would find. Empty stays empty.
+pub fn instance_world_bounds(local: &Aabb, world_from_object: &crate::math::Transform) -> Aabb {
+    if local.is_empty() || !local.is_finite() {
+        return *local;
+    }
+    let b = local.corners().iter().fold(Aabb::EMPTY, |b, &c| {
+        b.with_point(world_from_object.point(c))
+    });
+    let margin = crate::math::gamma(16) * b.min.abs().max(b.max.abs()).max_element();
+    Aabb {
+        min: b.min - Vec3::splat(margin),
+        max: b.max + Vec3::splat(margin),
     }
 }
 
@@ -370,6 +465,7 @@ impl Scene {
                 m.reflective,
                 m.transparent,
                 m.absorption,
+                m.emission,
                 m.ambient.unwrap_or_default(),
             ];
             let usable = colours.iter().all(Rgb::is_finite)
@@ -387,6 +483,8 @@ impl Scene {
                 "ambient or background colour is not finite".into(),
             ));
         }
+        let mut geometry = geometry;
+        geometry.build_accel();
         Ok(Scene {
             geometry,
             materials,

@@ -35,7 +35,9 @@ pub enum Shape {
     /// One triangle of a mesh.
     Triangle(Triangle),
     /// A group of primitives under a transform.
-    Instance(Instance),
+    /// Boxed: an instance holds two matrices, and inline they would make every `Shape` (and so
+    /// every triangle primitive) 192 bytes instead of 56.
+    Instance(Box<Instance>),
 }
 
 impl Shape {

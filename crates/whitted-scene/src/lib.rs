@@ -12,7 +12,9 @@ pub mod build;
 pub mod desc;
 pub mod error;
 pub mod mit6837;
+pub mod mtl;
 pub mod obj;
+pub mod ply;
 
 pub use build::{LoadedScene, DEFAULT_MATERIAL};
 pub use error::{LoadError, Location};

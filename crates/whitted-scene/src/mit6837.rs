@@ -340,6 +340,7 @@ pub fn load_str(src: &str, path: &Path) -> Result<LoadedScene, LoadError> {
         scene,
         config,
         material_names,
+        warnings: Vec::new(),
     })
 }
 
@@ -913,11 +914,11 @@ impl Builder<'_, '_> {
             .iter()
             .fold(Aabb::EMPTY, |b, &c| b.with_point(xf.point(c)));
         self.geometry.root.prims.push(Primitive {
-            shape: Shape::Instance(Instance {
+            shape: Shape::Instance(Box::new(Instance {
                 group,
                 world_from_object: xf,
                 bounds,
-            }),
+            })),
             material: MaterialId(0),
         });
     }

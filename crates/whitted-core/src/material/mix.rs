@@ -62,6 +62,7 @@ pub fn blend(a: &Material, b: &Material, t: f32, uv: [f32; 2], p: Point3) -> Mat
         ior: lerp(a.ior, b.ior),
         absorption: lerp_rgb(a.absorption, b.absorption, t),
         fresnel: a.fresnel,
+        emission: lerp_rgb(a.emission, b.emission, t),
         mix: None,
     }
 }

@@ -1,0 +1,392 @@
+//! Closest-hit and any-hit traversal.
+//!
+//! Both queries walk the tree with a fixed-size stack (no allocation per ray). At an inner node
+//! the ray is tested against all four children's boxes at once; the closest-hit query descends
+//! into the nearest child hit and pushes the others with their entry distances, dropping any
+//! unvisited whose entry lies beyond a hit found by the time it is popped.
+//!
+//! The box test is the slab test with the exit distance enlarged by 1 + 2γ(3), which makes it
+//! conservative under rounding (pbrt-v4 §6.8.2): a primitive the ray hits is never culled because
+//! its box test rounded the wrong way. A zero direction component gives an infinite reciprocal;
+//! a 0·∞ NaN (origin exactly on a slab plane) is ignored by the running `min`/`max`, which counts
+//! the ray as inside that slab, again the conservative answer.
+
+use super::{Bvh, ChildRef, Node4};
+use crate::accel::Aabb;
+use crate::math::{gamma, Float, Vec3};
+use crate::ray::Ray;
+use crate::shape::mesh::TriangleRay;
+
+/// Entries of the traversal stack kept on the machine stack. Each level of a 4-wide tree pushes
+/// at most three siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never spills
+/// would need 3·MAX_DEPTH + 1 entries; zeroing that many for every ray measurably slows short
+/// rays, so the few rays of pathologically deep trees spill into a heap vector instead.
+const INLINE_STACK: usize = 64;
+
+/// A LIFO stack of `INLINE_STACK` entries in place, then on the heap (which `Vec::new` does not
+/// touch until the first spill).
+struct TraversalStack<T: Copy + Default> {
+    inline: [T; INLINE_STACK],
+    n_inline: usize,
+    spill: Vec<T>,
+}
+
+impl<T: Copy + Default> TraversalStack<T> {
+    #[inline(always)]
+    fn new() -> Self {
+        TraversalStack {
+            inline: [T::default(); INLINE_STACK],
+            n_inline: 0,
+            spill: Vec::new(),
+        }
+    }
+
+    #[inline(always)]
+    fn push(&mut self, v: T) {
+        if self.n_inline < INLINE_STACK {
+            self.inline[self.n_inline] = v;
+            self.n_inline += 1;
+        } else {
+            self.spill.push(v);
+        }
+    }
+
+    /// The spilled entries were pushed after the inline ones, so they come off first.
+    #[inline(always)]
+    fn pop(&mut self) -> Option<T> {
+        if let Some(v) = self.spill.pop() {
+            return Some(v);
+        }
+        if self.n_inline == 0 {
+            return None;
+        }
+        self.n_inline -= 1;
+        Some(self.inline[self.n_inline])
+    }
+}
+
+/// What the box test needs of a ray, computed once per query.
+struct RayBoxes {
+    origin: [Float; 3],
+    inv_dir: [Float; 3],
+    /// Per axis, whether the ray runs towards −axis (it then enters through the upper plane).
+    neg: [usize; 3],
+}
+
+/// Factor by which slab exit distances are enlarged to absorb rounding.
+#[inline]
+fn exit_scale() -> Float {
+    1.0 + 2.0 * gamma(3)
+}
+
+/// `max(acc, t)`, keeping `acc` when `t` is NaN. Written as a comparison rather than
+/// `f32::max`, whose NaN handling costs extra instructions, so that it compiles to one `maxss`.
+#[inline(always)]
+fn max_keep(acc: Float, t: Float) -> Float {
+    if t > acc {
+        t
+    } else {
+        acc
+    }
+}
+
+/// `min(acc, t)`, keeping `acc` when `t` is NaN.
+#[inline(always)]
+fn min_keep(acc: Float, t: Float) -> Float {
+    if t < acc {
+        t
+    } else {
+        acc
+    }
+}
+
+impl RayBoxes {
+    #[inline]
+    fn new(ray: &Ray) -> RayBoxes {
+        let inv = Vec3::ONE / ray.dir;
+        let inv_dir = inv.to_array();
+        let neg = [
+            inv_dir[0].is_sign_negative() as usize,
+            inv_dir[1].is_sign_negative() as usize,
+            inv_dir[2].is_sign_negative() as usize,
+        ];
+        RayBoxes {
+            origin: ray.origin.to_array(),
+            inv_dir,
+            neg,
+        }
+    }
+
+    /// Entry distances of the ray into the node's four lanes, `INFINITY` for a miss (and for
+    /// unused lanes, whose inverted boxes every ray misses).
+    #[inline(always)]
+    fn children(&self, node: &Node4, t_max: Float) -> [Float; 4] {
+        let scale = exit_scale();
+        let mut entry = [0.0 as Float; 4];
+        let mut exit = [t_max; 4];
+        for axis in 0..3 {
+            let (lo, hi) = (&node.lo[axis], &node.hi[axis]);
+            let (near, far) = if self.neg[axis] == 1 {
+                (hi, lo)
+            } else {
+                (lo, hi)
+            };
+            let (o, inv) = (self.origin[axis], self.inv_dir[axis]);
+            for c in 0..4 {
+                let t_near = (near[c] - o) * inv;
+                let t_far = (far[c] - o) * inv * scale;
+                entry[c] = max_keep(entry[c], t_near);
+                exit[c] = min_keep(exit[c], t_far);
+            }
+        }
+        let mut out = [Float::INFINITY; 4];
+        for c in 0..4 {
+            if entry[c] <= exit[c] {
+                out[c] = entry[c];
+            }
+        }
+        out
+    }
+
+    /// Entry distance into one box, `INFINITY` for a miss.
+    #[inline]
+    fn single(&self, b: &Aabb, t_max: Float) -> Float {
+        let scale = exit_scale();
+        let (mut entry, mut exit) = (0.0 as Float, t_max);
+        for axis in 0..3 {
+            let (near, far) = if self.neg[axis] == 1 {
+                (b.max[axis], b.min[axis])
+            } else {
+                (b.min[axis], b.max[axis])
+            };
+            entry = max_keep(entry, (near - self.origin[axis]) * self.inv_dir[axis]);
+            exit = min_keep(exit, (far - self.origin[axis]) * self.inv_dir[axis] * scale);
+        }
+        if entry <= exit {
+            entry
+        } else {
+            Float::INFINITY
+        }
+    }
+}
+
+impl Bvh {
+    /// The closest hit in `(0, ray.t_max)`. `hit_prim(prim_idx, ray, t_max)` intersects one
+    /// primitive and returns its hit parameter and payload if it lies in `(0, t_max)`; it is
+    /// called with a `t_max` that shrinks to the closest hit found so far.
+    #[inline]
+    pub fn intersect<H>(
+        &self,
+        ray: &Ray,
+        mut hit_prim: impl FnMut(u32, &Ray, Float) -> Option<(Float, H)>,
+    ) -> Option<(Float, H)> {
+        let mut closest = None;
+        let mut t_max = ray.t_max;
+        for &prim_idx in &self.unbounded {
+            if let Some((t, h)) = hit_prim(prim_idx, ray, t_max) {
+                t_max = t;
+                closest = Some((t, h));
+            }
+        }
+        self.traverse_closest(ray, t_max, |leaf, t_max| {
+            for &prim_idx in &self.prim_indices[leaf] {
+                if let Some((t, h)) = hit_prim(prim_idx, ray, *t_max) {
+                    *t_max = t;
+                    closest = Some((t, h));
+                }
+            }
+        });
+        closest
+    }
+
+    /// Whether any primitive blocks the ray in `(0, ray.t_max)`; stops at the first one found.
+    /// `blocks(prim_idx, ray)` answers for one primitive.
+    #[inline]
+    pub fn occluded(&self, ray: &Ray, mut blocks: impl FnMut(u32, &Ray) -> bool) -> bool {
+        if self.unbounded.iter().any(|&prim_idx| blocks(prim_idx, ray)) {
+            return true;
+        }
+        self.traverse_any(ray, |leaf| {
+            self.prim_indices[leaf]
+                .iter()
+                .any(|&prim_idx| blocks(prim_idx, ray))
+        })
+    }
+
+    /// The closest hit among the tree's cached triangles, as `(t, prim_idx, (b1, b2))`, or `None`
+    /// for the outer option when the tree caches no triangles (see [`Bvh::cache_triangles`]).
+    /// Bit for bit the answer of [`Bvh::intersect`] with a closure that runs
+    /// [`crate::shape::mesh::intersect_triangle`], but the ray's shear is computed once and the
+    /// vertices are read from the leaf-ordered cache instead of through the mesh's indices.
+    #[inline]
+    pub fn intersect_cached_triangles(
+        &self,
+        ray: &Ray,
+    ) -> Option<Option<(Float, u32, [Float; 2])>> {
+        if self.triangles.is_empty() {
+            return None;
+        }
+        let tri_ray = TriangleRay::new(ray);
+        let mut closest = None;
+        self.traverse_closest(ray, ray.t_max, |leaf, t_max| {
+            for k in leaf {
+                let [p0, p1, p2] = self.triangles[k].map(Vec3::from_array);
+                if let Some((t, b1, b2)) = tri_ray.intersect(*t_max, p0, p1, p2) {
+                    *t_max = t;
+                    closest = Some((t, self.prim_indices[k], [b1, b2]));
+                }
+            }
+        });
+        Some(closest)
+    }
+
+    /// Whether a cached triangle blocks the ray, or `None` when the tree caches none.
+    #[inline]
+    pub fn occluded_cached_triangles(&self, ray: &Ray) -> Option<bool> {
+        if self.triangles.is_empty() {
+            return None;
+        }
+        let tri_ray = TriangleRay::new(ray);
+        let t_max = ray.t_max;
+        Some(self.traverse_any(ray, |leaf| {
+            self.triangles[leaf].iter().any(|tri| {
+                let [p0, p1, p2] = tri.map(Vec3::from_array);
+                tri_ray.intersect(t_max, p0, p1, p2).is_some()
+            })
+        }))
+    }
+
+    /// Front-to-back traversal of the tree (not the unbounded list). `leaf(range, t_max)` tests
+    /// the primitives `prim_indices[range]` and lowers `t_max` to any closer hit it finds.
+    #[inline(always)]
+    fn traverse_closest(
+        &self,
+        ray: &Ray,
+        mut t_max: Float,
+        mut leaf: impl FnMut(std::ops::Range<usize>, &mut Float),
+    ) {
+        if self.prim_indices.is_empty() {
+            return;
+        }
+        let rb = RayBoxes::new(ray);
+        if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
+            return;
+        }
+        let mut stack = TraversalStack::<(ChildRef, Float)>::new();
+        let mut current = self.root;
+        loop {
+            if current.is_leaf() {
+                let start = current.index as usize;
+                leaf(start..start + current.count as usize, &mut t_max);
+            } else {
+                let node = &self.nodes[current.index as usize];
+                let entries = rb.children(node, t_max);
+                // The lanes hit, sorted far to near, so the nearest is visited now and the
+                // others are pushed with the farthest deepest in the stack.
+                let mut hit = [(0.0 as Float, ChildRef::default()); 4];
+                let mut n_hit = 0;
+                for (&t_entry, &child) in entries.iter().zip(&node.child) {
+                    if t_entry != Float::INFINITY {
+                        let mut k = n_hit;
+                        while k > 0 && hit[k - 1].0 < t_entry {
+                            hit[k] = hit[k - 1];
+                            k -= 1;
+                        }
+                        hit[k] = (t_entry, child);
+                        n_hit += 1;
+                    }
+                }
+                if n_hit > 0 {
+                    for &(t_entry, child) in &hit[..n_hit - 1] {
+                        stack.push((child, t_entry));
+                    }
+                    current = hit[n_hit - 1].1;
+                    continue;
+                }
+            }
+            // Pop the next subtree that may still hold something closer than the best hit.
+            loop {
+                let Some((child, t_entry)) = stack.pop() else {
+                    return;
+                };
+                if t_entry <= t_max {
+                    current = child;
+                    break;
+                }
+            }
+        }
+    }
+
+    /// Traversal that stops as soon as `leaf(range)` reports a blocker.
+    #[inline(always)]
+    fn traverse_any(
+        &self,
+        ray: &Ray,
+        mut leaf: impl FnMut(std::ops::Range<usize>) -> bool,
+    ) -> bool {
+        if self.prim_indices.is_empty() {
+            return false;
+        }
+        let rb = RayBoxes::new(ray);
+        let t_max = ray.t_max;
+        if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
+            return false;
+        }
+        let mut stack = TraversalStack::<ChildRef>::new();
+        let mut current = self.root;
+        loop {
+            if current.is_leaf() {
+                let start = current.index as usize;
+                if leaf(start..start + current.count as usize) {
+                    return true;
+                }
+            } else {
+                let node = &self.nodes[current.index as usize];
+                let entries = rb.children(node, t_max);
+                let mut next = None;
+                for (&t_entry, &child) in entries.iter().zip(&node.child) {
+                    if t_entry != Float::INFINITY {
+                        if let Some(other) = next.replace(child) {
+                            stack.push(other);
+                        }
+                    }
+                }
+                if let Some(child) = next {
+                    current = child;
+                    continue;
+                }
+            }
+            match stack.pop() {
+                Some(child) => current = child,
+                None => return false,
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_stack_is_lifo_across_the_spill() {
+        let mut stack = TraversalStack::<u32>::new();
+        for i in 0..3 * INLINE_STACK as u32 {
+            stack.push(i);
+        }
+        for i in (0..3 * INLINE_STACK as u32).rev() {
+            assert_eq!(stack.pop(), Some(i));
+        }
+        assert_eq!(stack.pop(), None);
+        // Interleaved pushes and pops around the boundary.
+        for i in 0..INLINE_STACK as u32 {
+            stack.push(i);
+        }
+        stack.push(1000);
+        assert_eq!(stack.pop(), Some(1000));
+        stack.push(1001);
+        stack.push(1002);
+        assert_eq!((stack.pop(), stack.pop()), (Some(1002), Some(1001)));
+        assert_eq!(stack.pop(), Some(INLINE_STACK as u32 - 1));
+    }
+}
