@@ -21,6 +21,7 @@ step "Rust tests"
 cargo test --workspace --locked
 
 step "documentation"
-RUSTDOCFLAGS=-Dwarnings cargo doc --workspace --no-deps --locked --quiet
+# The libraries' API docs; the CLI is a binary whose documentation is its --help text.
+RUSTDOCFLAGS=-Dwarnings cargo doc --workspace --exclude whitted-cli --no-deps --locked --quiet
 
 step "done"
