@@ -75,20 +75,10 @@ impl Accel {
         &self,
         n_prims: usize,
         ray: &Ray,
-        mut hit_prim: impl FnMut(u32, &Ray, Float) -> Option<(Float, H)>,
+        hit_prim: impl FnMut(u32, &Ray, Float) -> Option<(Float, H)>,
     ) -> Option<(Float, H)> {
         match self {
-            Accel::Linear => {
-                let mut closest = None;
-                let mut t_max = ray.t_max;
-                for prim_idx in 0..n_prims as u32 {
-                    if let Some((t, h)) = hit_prim(prim_idx, ray, t_max) {
-                        t_max = t;
-                        closest = Some((t, h));
-                    }
-                }
-                closest
-            }
+            Accel::Linear => linear_intersect(n_prims, ray, hit_prim),
             Accel::Bvh(bvh) => bvh.intersect(ray, hit_prim),
         }
     }
@@ -99,11 +89,43 @@ impl Accel {
         &self,
         n_prims: usize,
         ray: &Ray,
-        mut blocks: impl FnMut(u32, &Ray) -> bool,
+        blocks: impl FnMut(u32, &Ray) -> bool,
     ) -> bool {
         match self {
-            Accel::Linear => (0..n_prims as u32).any(|prim_idx| blocks(prim_idx, ray)),
+            Accel::Linear => linear_occluded(n_prims, ray, blocks),
             Accel::Bvh(bvh) => bvh.occluded(ray, blocks),
         }
     }
+}
+
+/// [`Accel::intersect`] for [`Accel::Linear`]: every primitive in order.
+///
+/// Public so that hot callers can dispatch on the variant themselves and hand each branch its own
+/// closure: a closure with a single call site is inlined, one shared by the loop and the tree
+/// traversal was not, which cost a fifth of the instructions of small scenes.
+#[inline(always)]
+pub fn linear_intersect<H>(
+    n_prims: usize,
+    ray: &Ray,
+    mut hit_prim: impl FnMut(u32, &Ray, Float) -> Option<(Float, H)>,
+) -> Option<(Float, H)> {
+    let mut closest = None;
+    let mut t_max = ray.t_max;
+    for prim_idx in 0..n_prims as u32 {
+        if let Some((t, h)) = hit_prim(prim_idx, ray, t_max) {
+            t_max = t;
+            closest = Some((t, h));
+        }
+    }
+    closest
+}
+
+/// [`Accel::occluded`] for [`Accel::Linear`]; see [`linear_intersect`].
+#[inline(always)]
+pub fn linear_occluded(
+    n_prims: usize,
+    ray: &Ray,
+    mut blocks: impl FnMut(u32, &Ray) -> bool,
+) -> bool {
+    (0..n_prims as u32).any(|prim_idx| blocks(prim_idx, ray))
 }

@@ -23,7 +23,7 @@ pub use filter::{Filter, FilterKind};
 pub use picture::{filter_kernel, sample_pattern, Picture};
 
 use crate::color::Rgb;
-use crate::math::Vec3;
+use crate::math::{floor, Vec3};
 use crate::render::{AovSet, RayStats, TileRect};
 
 /// Fixed-point units per unit of radiance·weight in the film sums: 2³².
@@ -143,12 +143,28 @@ impl FilmTile {
         let p = self.padded;
         // Pixel j's centre is j + ½; the support test is −r ≤ x − (j + ½) < r.
         let span = |v: f32, lo: u32, hi: u32| -> (u32, u32) {
-            let first = ((v - r - 0.5).floor() + 1.0).max(lo as f32) as u32;
-            let last = ((v + r - 0.5).floor() + 1.0).clamp(lo as f32, hi as f32) as u32;
+            let first = (floor(v - r - 0.5) + 1.0).max(lo as f32) as u32;
+            let last = (floor(v + r - 0.5) + 1.0).clamp(lo as f32, hi as f32) as u32;
             (first, last)
         };
         let (x_first, x_end) = span(s.x, p.x0, p.x1);
         let (y_first, y_end) = span(s.y, p.y0, p.y1);
+        let width = p.width() as usize;
+        if x_end == x_first + 1 && y_end == y_first + 1 {
+            // One pixel in the support (the default box of radius ½): the same weight as the loop
+            // below would give, without its bookkeeping.
+            let w =
+                s.weight * filter.eval(s.x - (x_first as f32 + 0.5), s.y - (y_first as f32 + 0.5));
+            if w != 0.0 {
+                let idx = (y_first - p.y0) as usize * width + (x_first - p.x0) as usize;
+                let sum = &mut self.weighted_sum[idx];
+                for (acc, c) in sum.iter_mut().zip(s.l.to_array()) {
+                    *acc = acc.wrapping_add(to_fixed(w * c));
+                }
+                self.weight_sum[idx] = self.weight_sum[idx].wrapping_add(to_fixed(w));
+            }
+            return;
+        }
         // Separable filters: the 1-D factors once per column and row, not once per pixel. The
         // weight is the same f32 that `Filter::eval` computes.
         let mut fx = [0.0f32; SPAN_CAPACITY];
@@ -164,7 +180,6 @@ impl FilmTile {
                 }
             }
         }
-        let width = p.width() as usize;
         for py in y_first..y_end {
             let dy = s.y - (py as f32 + 0.5);
             let fy = if separable {

@@ -84,6 +84,24 @@ pub fn offset_ray_origin(p: Point3, p_error: Vec3, ng: Vec3, w: Vec3) -> Point3 
     }
 }
 
+/// ⌊x⌋ as an integer, without a call into libm.
+///
+/// Rust's `f32::floor` compiles to a library call on baseline x86-64 (which lacks SSE4.1's
+/// `roundss`), and the checkerboard and film call it for every hit and sample; this is a cast and
+/// a compare. Exact for every finite `x` (beyond 2²³ floats are integers already); saturates at
+/// the ends of `i64`, and NaN gives 0.
+#[inline]
+pub fn floor_i64(x: f32) -> i64 {
+    let i = x as i64;
+    i - ((i as f32) > x) as i64
+}
+
+/// ⌊x⌋ as a float, for `|x| < 2⁶³`; see [`floor_i64`].
+#[inline]
+pub fn floor(x: f32) -> f32 {
+    floor_i64(x) as f32
+}
+
 /// Builds an orthonormal basis (t, b) perpendicular to the unit vector `n`
 /// (Duff et al., "Building an Orthonormal Basis, Revisited", JCGT 2017).
 #[inline]
@@ -125,6 +143,35 @@ mod tests {
         let up = offset_ray_origin(p, err, n, Vec3::new(0.3, 0.5, 0.0));
         let down = offset_ray_origin(p, err, n, Vec3::new(0.3, -0.5, 0.0));
         assert!(up.y > p.y + 0.01 && down.y < p.y - 0.01);
+    }
+
+    #[test]
+    fn floor_agrees_with_the_standard_library() {
+        let values = [
+            0.0f32,
+            -0.0,
+            0.5,
+            -0.5,
+            1.0,
+            -1.0,
+            2.999_999_8,
+            -2.999_999_8,
+            1e7 + 0.5,
+            -1e7 - 0.5,
+            8_388_609.0,
+            -3.0e9,
+            1e-30,
+            -1e-30,
+        ];
+        for v in values {
+            assert_eq!(floor(v), v.floor(), "floor({v})");
+            assert_eq!(floor_i64(v), v.floor() as i64, "floor_i64({v})");
+        }
+        for i in -2000..2000 {
+            let v = i as f32 * 0.37;
+            assert_eq!(floor(v), v.floor(), "floor({v})");
+        }
+        assert_eq!(floor_i64(f32::NAN), 0);
     }
 
     #[test]

@@ -10,7 +10,7 @@
 //! *Invariant:* a `Scene` that [`Scene::new`] accepted never panics while rendering: every index
 //! is in range, every mesh validated, every number finite.
 
-use crate::accel::{Aabb, Accel};
+use crate::accel::{linear_intersect, linear_occluded, Aabb, Accel};
 use crate::camera::Camera;
 use crate::color::Rgb;
 use crate::interaction::{Hit, SurfaceInteraction};
@@ -143,14 +143,30 @@ impl Geometry {
         if let Some(found) = group.accel.intersect_cached_triangles(ray) {
             return found.map(|(t, prim_idx, uv)| (t, (prim_idx, uv)));
         }
-        group
-            .accel
-            .intersect(group.prims.len(), ray, |prim_idx, ray, t_max| {
-                let prim = &group.prims[prim_idx as usize];
-                prim.shape
-                    .intersect(self, ray, t_max)
-                    .map(|(t, uv)| (t, (prim_idx, uv)))
-            })
+        let n = group.prims.len();
+        // Each branch gets its own closure so that each is inlined (see `linear_intersect`).
+        match &group.accel {
+            Accel::Linear => linear_intersect(n, ray, |i, ray, t_max| {
+                self.group_prim_hit(group, i, ray, t_max)
+            }),
+            accel => accel.intersect(n, ray, |i, ray, t_max| {
+                self.group_prim_hit(group, i, ray, t_max)
+            }),
+        }
+    }
+
+    #[inline(always)]
+    fn group_prim_hit(
+        &self,
+        group: &Group,
+        prim_idx: u32,
+        ray: &Ray,
+        t_max: Float,
+    ) -> Option<(Float, (u32, [Float; 2]))> {
+        let prim = &group.prims[prim_idx as usize];
+        prim.shape
+            .intersect(self, ray, t_max)
+            .map(|(t, uv)| (t, (prim_idx, uv)))
     }
 
     /// The closest hit along `ray` in `(0, ray.t_max)`.
@@ -164,44 +180,54 @@ impl Geometry {
                 uv,
             });
         }
-        let (t, hit) = root
-            .accel
-            .intersect(root.prims.len(), ray, |prim_idx, ray, t_max| {
-                match &root.prims[prim_idx as usize].shape {
-                    Shape::Instance(inst) => {
-                        if !inst.may_hit(ray, t_max) {
-                            return None;
-                        }
-                        let mut local = inst.ray_to_object(ray);
-                        local.t_max = t_max;
-                        let group = &self.groups[inst.group.0 as usize];
-                        self.intersect_group(group, &local).map(|(t, (inner, uv))| {
-                            (
-                                t,
-                                Hit {
-                                    t,
-                                    prim_idx: inner,
-                                    instance_idx: prim_idx,
-                                    uv,
-                                },
-                            )
-                        })
-                    }
-                    shape => shape.intersect(self, ray, t_max).map(|(t, uv)| {
-                        (
-                            t,
-                            Hit {
-                                t,
-                                prim_idx,
-                                instance_idx: Hit::NO_INSTANCE,
-                                uv,
-                            },
-                        )
-                    }),
-                }
-            })?;
+        let n = root.prims.len();
+        // Each branch gets its own closure so that each is inlined (see `linear_intersect`).
+        let (t, hit) = match &root.accel {
+            Accel::Linear => {
+                linear_intersect(n, ray, |i, ray, t_max| self.root_prim_hit(i, ray, t_max))
+            }
+            accel => accel.intersect(n, ray, |i, ray, t_max| self.root_prim_hit(i, ray, t_max)),
+        }?;
         debug_assert_eq!(t, hit.t);
         Some(hit)
+    }
+
+    /// Intersects top-level primitive `prim_idx` (descending into it if it is an instance).
+    #[inline(always)]
+    fn root_prim_hit(&self, prim_idx: u32, ray: &Ray, t_max: Float) -> Option<(Float, Hit)> {
+        let root = &self.root;
+        match &root.prims[prim_idx as usize].shape {
+            Shape::Instance(inst) => {
+                if !inst.may_hit(ray, t_max) {
+                    return None;
+                }
+                let mut local = inst.ray_to_object(ray);
+                local.t_max = t_max;
+                let group = &self.groups[inst.group.0 as usize];
+                self.intersect_group(group, &local).map(|(t, (inner, uv))| {
+                    (
+                        t,
+                        Hit {
+                            t,
+                            prim_idx: inner,
+                            instance_idx: prim_idx,
+                            uv,
+                        },
+                    )
+                })
+            }
+            shape => shape.intersect(self, ray, t_max).map(|(t, uv)| {
+                (
+                    t,
+                    Hit {
+                        t,
+                        prim_idx,
+                        instance_idx: Hit::NO_INSTANCE,
+                        uv,
+                    },
+                )
+            }),
+        }
     }
 
     /// Whether anything blocks `ray` in `(0, ray.t_max)`.
@@ -210,27 +236,36 @@ impl Geometry {
         if let Some(blocked) = root.accel.occluded_cached_triangles(ray) {
             return blocked;
         }
-        root.accel.occluded(root.prims.len(), ray, |prim_idx, ray| {
-            match &root.prims[prim_idx as usize].shape {
-                Shape::Instance(inst) => {
-                    if !inst.may_hit(ray, ray.t_max) {
-                        return false;
-                    }
-                    let local = inst.ray_to_object(ray);
-                    let group = &self.groups[inst.group.0 as usize];
-                    if let Some(blocked) = group.accel.occluded_cached_triangles(&local) {
-                        return blocked;
-                    }
-                    group.accel.occluded(group.prims.len(), &local, |i, local| {
-                        group.prims[i as usize]
-                            .shape
-                            .intersect(self, local, local.t_max)
-                            .is_some()
-                    })
+        let n = root.prims.len();
+        match &root.accel {
+            Accel::Linear => linear_occluded(n, ray, |i, ray| self.root_prim_blocks(i, ray)),
+            accel => accel.occluded(n, ray, |i, ray| self.root_prim_blocks(i, ray)),
+        }
+    }
+
+    /// Whether top-level primitive `prim_idx` blocks `ray`.
+    #[inline(always)]
+    fn root_prim_blocks(&self, prim_idx: u32, ray: &Ray) -> bool {
+        let root = &self.root;
+        match &root.prims[prim_idx as usize].shape {
+            Shape::Instance(inst) => {
+                if !inst.may_hit(ray, ray.t_max) {
+                    return false;
                 }
-                shape => shape.intersect(self, ray, ray.t_max).is_some(),
+                let local = inst.ray_to_object(ray);
+                let group = &self.groups[inst.group.0 as usize];
+                if let Some(blocked) = group.accel.occluded_cached_triangles(&local) {
+                    return blocked;
+                }
+                group.accel.occluded(group.prims.len(), &local, |i, local| {
+                    group.prims[i as usize]
+                        .shape
+                        .intersect(self, local, local.t_max)
+                        .is_some()
+                })
             }
-        })
+            shape => shape.intersect(self, ray, ray.t_max).is_some(),
+        }
     }
 
     /// The primitive a hit refers to (inside its instance's group if any), and the instance.

@@ -48,7 +48,7 @@ impl Texture {
         match self {
             Texture::Constant(c) => *c,
             Texture::Checker(c) => {
-                let cell = |x: f32| (x / c.size).floor() as i64;
+                let cell = |x: f32| crate::math::floor_i64(x / c.size);
                 let sum = if c.solid {
                     cell(p.x) + cell(p.y) + cell(p.z)
                 } else {

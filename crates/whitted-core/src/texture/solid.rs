@@ -16,7 +16,7 @@
 
 use super::perlin::octave_noise;
 use crate::color::Rgb;
-use crate::math::{Float, Point3, Transform};
+use crate::math::{floor_i64, Float, Point3, Transform};
 
 /// A blend factor as a function of a texture-space point.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -53,7 +53,7 @@ impl SolidPattern {
     pub fn eval(&self, p: Point3) -> Float {
         match *self {
             SolidPattern::Checkerboard => {
-                let sum = p.x.floor() as i64 + p.y.floor() as i64 + p.z.floor() as i64;
+                let sum = floor_i64(p.x) + floor_i64(p.y) + floor_i64(p.z);
                 if sum.rem_euclid(2) == 0 {
                     0.0
                 } else {
