@@ -10,13 +10,16 @@
 //! | `box`      | constant                                    | square, half-open [−r, r)² | 0.5  |
 //! | `tent`     | cone 1 − d/r (the lecture's "cone filter")  | disc d < r       | 1.0            |
 //! | `gaussian` | exp(−d²/2σ²) − exp(−r²/2σ²), σ = r/2         | disc d < r       | 1.0            |
+//! | `gaussian`, [`Filter::gaussian_square`] | exp(−d²/2σ²), not shifted | square [−r, r)² | —      |
 //! | `mitchell` | separable Mitchell–Netravali, B = C = 1/3   | square (−r, r)²  | 2.0            |
 //! | `lanczos`  | separable sinc(x)·sinc(x/τ), τ = r          | square (−r, r)²  | 2.0            |
 //!
 //! d is the distance from the pixel centre in pixels. The box of radius 0.5 is the plain average
 //! of the samples inside each pixel; its half-open support gives a sample on a pixel border to
 //! exactly one pixel. The Gaussian's σ = r/2 is the 6.837 course's "support ≈ 2σ" (so the course's
-//! `-gaussian_filter s` is `gaussian` with radius 2s); [`Filter::gaussian`] takes both. Mitchell
+//! `-gaussian_filter s` is `gaussian` with radius 2s); [`Filter::gaussian`] takes both. The course's
+//! own film weighs a sample by the plain exp(−d²/2σ²) over whole pixels around the pixel, which is
+//! [`Filter::gaussian_square`]: separable, unshifted, cut at the square [−r, r)². Mitchell
 //! and Lanczos have negative lobes, so a pixel can get a negative weight from a sample; the
 //! normalisation by Σw keeps flat regions exact.
 //!
@@ -97,6 +100,9 @@ pub struct Filter {
     param: f32,
     /// The factor making the integral 1.
     norm: f32,
+    /// For the Gaussian: unshifted over the square [−r, r)² ([`Filter::gaussian_square`]) instead
+    /// of shifted to zero on the disc d < r.
+    square: bool,
 }
 
 impl Default for Filter {
@@ -129,6 +135,17 @@ impl Filter {
         Filter::build(FilterKind::Gaussian, radius, sigma)
     }
 
+    /// A Gaussian of standard deviation `sigma`, not shifted, over the square [−radius, radius)²:
+    /// the weight is exactly exp(−(dx² + dy²)/2σ²) inside the square and 0 outside, which makes
+    /// it separable. With `radius` = ⌈2σ − ½⌉ + ½ it is the 6.837 course's Gaussian, which weighs
+    /// the samples of the pixels within ⌈2σ − ½⌉ of a pixel.
+    pub fn gaussian_square(radius: f32, sigma: f32) -> Result<Filter, String> {
+        if !(sigma > 0.0 && sigma.is_finite()) {
+            return Err(format!("the Gaussian's sigma must be > 0, found {sigma}"));
+        }
+        Filter::build_with(FilterKind::Gaussian, radius, sigma, true)
+    }
+
     /// Mitchell–Netravali with parameter `b` and c = (1 − b)/2 (their recommended line).
     pub fn mitchell(radius: f32, b: f32) -> Result<Filter, String> {
         if !(0.0..=1.0).contains(&b) {
@@ -146,6 +163,15 @@ impl Filter {
     }
 
     fn build(kind: FilterKind, radius: f32, param: f32) -> Result<Filter, String> {
+        Filter::build_with(kind, radius, param, false)
+    }
+
+    fn build_with(
+        kind: FilterKind,
+        radius: f32,
+        param: f32,
+        square: bool,
+    ) -> Result<Filter, String> {
         if !(MIN_FILTER_RADIUS..=MAX_FILTER_RADIUS).contains(&radius) {
             return Err(format!(
                 "the {} filter's radius must be between {MIN_FILTER_RADIUS} and {MAX_FILTER_RADIUS} pixels, found {radius}",
@@ -157,6 +183,7 @@ impl Filter {
             radius,
             param,
             norm: 1.0,
+            square,
         };
         f.norm = (1.0 / f.unnormalised_integral()) as f32;
         Ok(f)
@@ -191,6 +218,9 @@ impl Filter {
                 }
             }
             FilterKind::Tent => (1.0 - (dx * dx + dy * dy).sqrt() / r).max(0.0),
+            FilterKind::Gaussian if self.square => {
+                self.gaussian_square_1d(dx) * self.gaussian_square_1d(dy)
+            }
             FilterKind::Gaussian => {
                 let d2 = dx * dx + dy * dy;
                 if d2 >= r * r {
@@ -206,9 +236,9 @@ impl Filter {
         w * self.norm
     }
 
-    /// For the separable filters (box, Mitchell, Lanczos), the unnormalised 1-D factor at `d`, so
-    /// that `eval(dx, dy) == (factor(dx) * factor(dy)) * norm` bit for bit; `None` for the radial
-    /// ones. The film uses it to evaluate 2r + 2r factors per sample instead of (2r)² weights.
+    /// For the separable filters (box, Mitchell, Lanczos, the square Gaussian), the unnormalised
+    /// 1-D factor at `d`, so that `eval(dx, dy) == (factor(dx) * factor(dy)) * norm` bit for bit;
+    /// `None` for the radial ones. The film uses it to evaluate 2r + 2r factors per sample instead of (2r)² weights.
     #[inline]
     pub(crate) fn separable_factor(&self, d: f32) -> Option<f32> {
         let r = self.radius;
@@ -216,6 +246,7 @@ impl Filter {
             FilterKind::Box => Some(if (-r..r).contains(&d) { 1.0 } else { 0.0 }),
             FilterKind::Mitchell => Some(self.mitchell_1d(d)),
             FilterKind::Lanczos => Some(self.lanczos_1d(d)),
+            FilterKind::Gaussian if self.square => Some(self.gaussian_square_1d(d)),
             FilterKind::Tent | FilterKind::Gaussian => None,
         }
     }
@@ -245,6 +276,15 @@ impl Filter {
         k / 6.0
     }
 
+    /// The 1-D factor of the square Gaussian: exp(−x²/2σ²) on [−r, r), 0 elsewhere.
+    fn gaussian_square_1d(&self, x: f32) -> f32 {
+        if (-self.radius..self.radius).contains(&x) {
+            (-x * x / (2.0 * self.param * self.param)).exp()
+        } else {
+            0.0
+        }
+    }
+
     fn lanczos_1d(&self, x: f32) -> f32 {
         if x.abs() >= self.radius {
             return 0.0;
@@ -253,12 +293,18 @@ impl Filter {
     }
 
     /// ∫∫ of the shape before normalisation: closed forms where they exist, Simpson's rule on the
-    /// 1-D factor of Lanczos.
+    /// 1-D factor of Lanczos and of the square Gaussian.
     fn unnormalised_integral(&self) -> f64 {
         let r = self.radius as f64;
         match self.kind {
             FilterKind::Box => 4.0 * r * r,
             FilterKind::Tent => PI * r * r / 3.0,
+            FilterKind::Gaussian if self.square => {
+                // Over the closed interval: the factor's cut at +r is a single point.
+                let s2 = 2.0 * (self.param as f64).powi(2);
+                let one_d = simpson(r, |x| (-x * x / s2).exp());
+                one_d * one_d
+            }
             FilterKind::Gaussian => {
                 let s2 = (self.param as f64).powi(2);
                 let tail = (-r * r / (2.0 * s2)).exp();
@@ -267,18 +313,23 @@ impl Filter {
             // The cubic integrates to 1 over (−2, 2) for every B, C; stretching by r/2 per axis.
             FilterKind::Mitchell => (r / 2.0) * (r / 2.0),
             FilterKind::Lanczos => {
-                let n = 4096;
-                let h = 2.0 * r / n as f64;
-                let f = |i: usize| self.lanczos_1d((-r + i as f64 * h) as f32) as f64;
-                let mut s = f(0) + f(n);
-                for i in 1..n {
-                    s += if i % 2 == 1 { 4.0 } else { 2.0 } * f(i);
-                }
-                let one_d = s * h / 3.0;
+                let one_d = simpson(r, |x| self.lanczos_1d(x as f32) as f64);
                 one_d * one_d
             }
         }
     }
+}
+
+/// ∫ f over [−r, r] by Simpson's rule on 4096 intervals.
+fn simpson(r: f64, f: impl Fn(f64) -> f64) -> f64 {
+    let n = 4096;
+    let h = 2.0 * r / n as f64;
+    let at = |i: usize| f(-r + i as f64 * h);
+    let mut s = at(0) + at(n);
+    for i in 1..n {
+        s += if i % 2 == 1 { 4.0 } else { 2.0 } * at(i);
+    }
+    s * h / 3.0
 }
 
 fn sinc(x: f32) -> f32 {
@@ -301,6 +352,10 @@ mod tests {
             for r in [kind.default_radius(), 0.5, 1.7, 2.3] {
                 out.push(Filter::new(kind, r).unwrap());
             }
+        }
+        // The square Gaussians of the course's -gaussian_filter 0.4, 0.6, 1.0 and 1.7.
+        for (r, sigma) in [(1.5, 0.4), (1.5, 0.6), (2.5, 1.0), (3.5, 1.7)] {
+            out.push(Filter::gaussian_square(r, sigma).unwrap());
         }
         out
     }
@@ -353,8 +408,10 @@ mod tests {
                 let (c, s) = (a.cos(), a.sin());
                 let m = c.abs().max(s.abs());
                 for scale in [1.0f32, 1.001, 1.5, 3.0] {
-                    // The box's support is half-open, [−r, r)², so only its +r side is outside.
-                    if f.kind() == FilterKind::Box && scale == 1.0 && (c < -1e-6 || s < -1e-6) {
+                    // The box's and the square Gaussian's supports are half-open, [−r, r)², so
+                    // only their +r side is outside.
+                    let half_open = f.kind() == FilterKind::Box || f.square;
+                    if half_open && scale == 1.0 && (c < -1e-6 || s < -1e-6) {
                         continue;
                     }
                     // At exactly r on a diagonal, square supports still see |dx| < r; push out to
@@ -385,6 +442,29 @@ mod tests {
         assert!(m.eval(1.5, 0.0) < 0.0);
         let l = Filter::with_default_radius(FilterKind::Lanczos);
         assert!(l.eval(1.5, 0.0) < 0.0);
+    }
+
+    #[test]
+    fn the_square_gaussian_is_the_plain_gaussian_inside_its_square() {
+        let g = Filter::gaussian_square(2.5, 1.0).unwrap();
+        let peak = g.eval(0.0, 0.0);
+        for (dx, dy) in [(0.0f32, 0.0f32), (1.2, -0.7), (-2.4, 2.4), (2.0, 0.0)] {
+            let want = (-(dx * dx + dy * dy) / 2.0).exp();
+            assert!(
+                (g.eval(dx, dy) / peak - want).abs() < 1e-6,
+                "({dx}, {dy}): {} vs {want}",
+                g.eval(dx, dy) / peak
+            );
+        }
+        // Not shifted: just inside a corner of the square the weight is still exp(−6.25)·peak.
+        assert!(g.eval(-2.5, -2.5) / peak > 1.9e-3);
+        assert_eq!(g.eval(2.5, 0.0), 0.0);
+        // The disc Gaussian of the same radius is zero there and lower everywhere.
+        let disc = Filter::gaussian(2.5, 1.0).unwrap();
+        assert_eq!(disc.eval(-2.4, -2.4), 0.0);
+        assert!(disc.eval(1.0, 0.0) / disc.eval(0.0, 0.0) < g.eval(1.0, 0.0) / peak);
+        assert_eq!(g.reach(), 2);
+        assert!(Filter::gaussian_square(1.5, 0.0).is_err());
     }
 
     #[test]
