@@ -18,6 +18,13 @@
 //! | weight is the colour vector's magnitude        | `prune: PruneMeasure::Magnitude`          |
 //! | reflection/transmission weights without Fresnel| `force_fresnel: Some(Fresnel::None)`      |
 //! | orthographic rays with t from −∞               | `Camera::see_behind` on the scene bounds  |
+//! | `-uniform_samples n`: √n × √n cell centres      | `sampler: PixelSampler(Grid, n)`          |
+//! | `-jittered_samples n`, `-random_samples n`     | `PixelSampler(Jittered, n)`, `(Random, n)`|
+//! | `-box_filter r`, `-tent_filter r`              | `filter: Filter::new(Box / Tent, r)`      |
+//! | `-gaussian_filter s`: exp(−d²/2s²) over the pixels within ⌈2s − ½⌉ | `Filter::gaussian_square(⌈2s − ½⌉ + ½, s)` |
+//!
+//! `-render_samples` and `-render_filter` draw the traced samples and the filter's weights as the
+//! course's film did (`course/pictures.rs`).
 //!
 //! The scene-side rules (white ambient without lights, the course's Blinn highlight, material
 //! blends) belong to the course parser, `whitted_scene::mit6837`. Images are written as the
@@ -26,10 +33,17 @@
 use crate::tga::write_course_image;
 use crate::Failure;
 use std::path::{Path, PathBuf};
-use whitted_core::render::{BackFaces, PruneMeasure};
-use whitted_core::{render, Camera, Fresnel, RenderConfig, RenderOutput, ShadowMode};
+use whitted_core::film::{Filter, FilterKind, Picture};
+use whitted_core::render::{trace_samples, BackFaces, PruneMeasure};
+use whitted_core::{
+    render, Camera, Fresnel, PixelSampler, RenderConfig, RenderOutput, SamplerKind, ShadowMode,
+};
 
 mod grid;
+mod pictures;
+
+/// Largest side of a `-render_samples` or `-render_filter` picture.
+const MAX_PICTURE_SIDE: u32 = 1 << 14;
 
 /// The default of `-weight`: the handouts always give it, so the value is not the course's own
 /// (unverified); branches weaker than 1% of the pixel are invisible in 8-bit images anyway.
@@ -56,10 +70,15 @@ Options (as the assignment handouts spell them):
   -visualize_grid          draw the occupied cells of the -grid as opaque cubes
   -stats                   print ray counts and time
   -gui, -gouraud, -tessellation T P   preview-only options of the course; ignored
-  -uniform_samples N, -jittered_samples N, -random_samples N,
-  -box_filter R, -tent_filter R, -gaussian_filter S,
-  -render_samples F ZOOM, -render_filter F ZOOM
-                           supersampling and filtering: not yet supported in this build
+  -uniform_samples N       N samples per pixel at the cell centres of a sqrt(N) x sqrt(N) grid
+  -jittered_samples N      one random sample in each cell of a sqrt(N) x sqrt(N) grid
+  -random_samples N        N uniformly random samples per pixel
+                           (default: one sample at the pixel centre)
+  -box_filter R            weight 1 where |dx|, |dy| <= R pixels (default: -box_filter 0.5)
+  -tent_filter R           weight 1 - d/R
+  -gaussian_filter S       weight exp(-d^2 / (2 S^2)) over the pixels within 2S
+  -render_samples F ZOOM   also draw the samples, ZOOM picture pixels per pixel
+  -render_filter F ZOOM    also draw the filter's weights around the centre pixel
 
 Example:
   cd scenes/a4 && whitted 6837 -input scene4_04_reflective_sphere.txt -size 200 200 \\
@@ -81,9 +100,21 @@ pub(crate) struct CourseArgs {
     pub(crate) grid: Option<[u32; 3]>,
     pub(crate) visualize_grid: bool,
     pub(crate) stats: bool,
-    /// Flags that need supersampling or filtering, as typed.
-    pub(crate) unsupported: Vec<String>,
+    /// The sample pattern, if a sampling flag was given.
+    pub(crate) sampler: Option<PixelSampler>,
+    /// The reconstruction filter, if a filter flag was given.
+    pub(crate) filter: Option<Filter>,
+    pub(crate) render_samples: Option<(PathBuf, u32)>,
+    pub(crate) render_filter: Option<(PathBuf, u32)>,
     pub(crate) help: bool,
+}
+
+/// The filter of `-gaussian_filter s`: the course weighs the samples of the pixels within its
+/// support radius ⌈2s − ½⌉ (the "support ≈ 2s" of `FORMAT.md`) by exp(−d²/2s²), unshifted, which
+/// is whitted's square Gaussian over those whole pixels.
+pub(crate) fn course_gaussian(sigma: f32) -> Result<Filter, String> {
+    let pixels = (2.0 * sigma - 0.5).ceil().max(0.0);
+    Filter::gaussian_square(pixels + 0.5, sigma)
 }
 
 /// Parses the flags after `whitted 6837`.
@@ -175,16 +206,44 @@ pub(crate) fn parse_args(args: &[String]) -> Result<CourseArgs, String> {
             }
             "-uniform_samples" | "-jittered_samples" | "-random_samples" => {
                 let n = whole(value(&mut i, flag, "a sample count")?, flag, "samples")?;
-                a.unsupported.push(format!("{flag} {n}"));
+                let kind = match flag {
+                    "-uniform_samples" => SamplerKind::Grid,
+                    "-jittered_samples" => SamplerKind::Jittered,
+                    _ => SamplerKind::Random,
+                };
+                if a.sampler.is_some() {
+                    return Err(format!("{flag}: only one sampler can be given"));
+                }
+                a.sampler = Some(PixelSampler::new(kind, n).map_err(|e| format!("{flag}: {e}"))?);
             }
             "-box_filter" | "-tent_filter" | "-gaussian_filter" => {
-                let r = number(value(&mut i, flag, "a radius")?, flag, "radius")?;
-                a.unsupported.push(format!("{flag} {r}"));
+                let what = if flag == "-gaussian_filter" {
+                    "sigma"
+                } else {
+                    "radius"
+                };
+                let r = number(value(&mut i, flag, &format!("a {what}"))?, flag, what)?;
+                let filter = match flag {
+                    "-box_filter" => Filter::new(FilterKind::Box, r),
+                    "-tent_filter" => Filter::new(FilterKind::Tent, r),
+                    _ => course_gaussian(r),
+                };
+                if a.filter.is_some() {
+                    return Err(format!("{flag}: only one filter can be given"));
+                }
+                a.filter = Some(filter.map_err(|e| format!("{flag} {r}: {e}"))?);
             }
             "-render_samples" | "-render_filter" => {
-                let f = value(&mut i, flag, "a file and a zoom")?;
+                let f = PathBuf::from(value(&mut i, flag, "a file and a zoom")?);
                 let z = whole(value(&mut i, flag, "a file and a zoom")?, flag, "zoom")?;
-                a.unsupported.push(format!("{flag} {f} {z}"));
+                if z == 0 {
+                    return Err(format!("{flag}: the zoom must be at least 1"));
+                }
+                if flag == "-render_samples" {
+                    a.render_samples = Some((f, z));
+                } else {
+                    a.render_filter = Some((f, z));
+                }
             }
             "-h" | "-help" | "--help" => a.help = true,
             other => {
@@ -219,6 +278,12 @@ pub(crate) fn config(a: &CourseArgs, width: u32, height: u32) -> RenderConfig {
         prune: PruneMeasure::Magnitude,
         ..RenderConfig::default()
     };
+    if let Some(s) = a.sampler {
+        cfg.sampler = s;
+    }
+    if let Some(f) = a.filter {
+        cfg.filter = f;
+    }
     cfg.aovs.depth = a.depth.is_some();
     cfg.aovs.normal = a.normals.is_some();
     cfg
@@ -231,12 +296,6 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
         print!("{USAGE}");
         return Ok(());
     }
-    if !a.unsupported.is_empty() {
-        return Err(Failure::Input(format!(
-            "{} not yet supported in this build: supersampling and filtering arrive with the anti-aliasing work",
-            a.unsupported.join(", ")
-        )));
-    }
     let input = a
         .input
         .as_ref()
@@ -244,7 +303,7 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
     let (width, height) = a
         .size
         .ok_or_else(|| Failure::Input("-size W H is required".into()))?;
-    let outputs: Vec<&Path> = [
+    let images: Vec<&Path> = [
         a.output.as_deref(),
         a.depth.as_ref().map(|d| d.2.as_path()),
         a.normals.as_deref(),
@@ -252,17 +311,40 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
     .into_iter()
     .flatten()
     .collect();
-    if outputs.is_empty() {
+    let pictures = [&a.render_samples, &a.render_filter];
+    if images.is_empty() && pictures.iter().all(|p| p.is_none()) {
         return Err(Failure::Input(
-            "nothing to write: give -output F (and optionally -depth, -normals)".into(),
+            "nothing to write: give -output F (and optionally -depth, -normals, -render_samples, -render_filter)".into(),
         ));
     }
-    for out in &outputs {
+    for out in images.iter().copied().chain(
+        pictures
+            .iter()
+            .filter_map(|p| p.as_ref().map(|p| p.0.as_path())),
+    ) {
         check_course_output(out)?;
+    }
+    for (flag, zoom) in [
+        ("-render_samples", a.render_samples.as_ref().map(|p| p.1)),
+        ("-render_filter", a.render_filter.as_ref().map(|p| p.1)),
+    ] {
+        if let Some(z) = zoom {
+            let side = width.max(height) as u64 * z as u64 + 1;
+            if side > MAX_PICTURE_SIDE as u64 {
+                return Err(Failure::Input(format!(
+                    "{flag}: a {width}x{height} image at zoom {z} is too large a picture (at most {MAX_PICTURE_SIDE} pixels per side)"
+                )));
+            }
+        }
     }
     if a.visualize_grid && a.grid.is_none() {
         return Err(Failure::Input(
             "-visualize_grid needs -grid NX NY NZ".into(),
+        ));
+    }
+    if a.visualize_grid && (a.sampler.is_some() || a.render_samples.is_some()) {
+        return Err(Failure::Input(
+            "-visualize_grid draws the grid with one ray per pixel; it does not take a sampler or -render_samples".into(),
         ));
     }
     let mut loaded =
@@ -274,6 +356,19 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
     let back_off = loaded.scene.camera.see_behind(&bounds);
     let cfg = config(&a, width, height);
     cfg.validate().map_err(Failure::Input)?;
+    let fail = |e: crate::output::OutputError| Failure::Other(e.to_string());
+    if let Some((out, zoom)) = &a.render_filter {
+        let pic = pictures::filter_picture(&cfg.filter, width, height, *zoom);
+        write_picture(out, &pic).map_err(fail)?;
+    }
+    if let Some((out, zoom)) = &a.render_samples {
+        let (samples, _) = trace_samples(&loaded.scene, &cfg);
+        let pic = pictures::samples_picture(&samples, width, height, *zoom);
+        write_picture(out, &pic).map_err(fail)?;
+    }
+    if images.is_empty() {
+        return Ok(());
+    }
     let mut result = match (a.visualize_grid, a.grid) {
         (true, Some(n)) => grid::render_grid(&loaded.scene, &cfg, n),
         _ => render(&loaded.scene, &cfg, &|_, _| {}),
@@ -333,6 +428,11 @@ pub(crate) fn depth_gray(depth: f32, t0: f32, t1: f32) -> f32 {
         return 0.0;
     }
     ((t1 - depth) / (t1 - t0)).clamp(0.0, 1.0)
+}
+
+fn write_picture(out: &Path, pic: &Picture) -> Result<(), crate::output::OutputError> {
+    let data: Vec<f32> = pic.pixels.iter().flat_map(|c| c.to_array()).collect();
+    write_course_image(out, pic.width, pic.height, &data)
 }
 
 fn write(a: &CourseArgs, result: &RenderOutput) -> Result<(), Failure> {
@@ -406,19 +506,91 @@ mod tests {
     }
 
     #[test]
-    fn sampling_flags_are_recorded_as_unsupported() {
+    fn sampling_and_filter_flags_select_the_core_sampler_and_filter() {
         let a = parse_args(&args(
-            "-input s.txt -size 9 9 -render_samples s.tga 20 -jittered_samples 16 -tent_filter 1.5",
+            "-input s.txt -size 9 9 -render_samples s.tga 20 -render_filter f.png 15 -jittered_samples 16 -tent_filter 1.5",
         ))
         .unwrap();
+        assert_eq!(a.render_samples, Some((PathBuf::from("s.tga"), 20)));
+        assert_eq!(a.render_filter, Some((PathBuf::from("f.png"), 15)));
+        let cfg = config(&a, 9, 9);
         assert_eq!(
-            a.unsupported,
-            [
-                "-render_samples s.tga 20",
-                "-jittered_samples 16",
-                "-tent_filter 1.5"
-            ]
+            cfg.sampler,
+            PixelSampler::new(SamplerKind::Jittered, 16).unwrap()
         );
+        assert_eq!(cfg.filter, Filter::new(FilterKind::Tent, 1.5).unwrap());
+        for (flags, kind, n) in [
+            ("-uniform_samples 9", SamplerKind::Grid, 9),
+            ("-random_samples 7", SamplerKind::Random, 7),
+        ] {
+            let a = parse_args(&args(&format!("-input s.txt {flags}"))).unwrap();
+            assert_eq!(
+                config(&a, 9, 9).sampler,
+                PixelSampler::new(kind, n).unwrap()
+            );
+        }
+        let a = parse_args(&args("-input s.txt -box_filter 1.7")).unwrap();
+        assert_eq!(
+            config(&a, 9, 9).filter,
+            Filter::new(FilterKind::Box, 1.7).unwrap()
+        );
+        // Without the flags: one sample at the centre and the box of radius ½.
+        let cfg = config(&parse_args(&args("-input s.txt")).unwrap(), 9, 9);
+        assert_eq!(cfg.sampler, PixelSampler::CENTER);
+        assert_eq!(cfg.filter, Filter::new(FilterKind::Box, 0.5).unwrap());
+    }
+
+    #[test]
+    fn the_gaussian_covers_the_pixels_within_two_sigma() {
+        // The support radii the course's pictures show: 1 pixel for σ 0.5 and 0.6, 2 for 1.0,
+        // 3 for 1.7.
+        for (sigma, reach) in [(0.4, 1), (0.5, 1), (0.6, 1), (1.0, 2), (1.7, 3), (2.3, 5)] {
+            let g = course_gaussian(sigma).unwrap();
+            assert_eq!(g.reach(), reach, "sigma {sigma}");
+            assert_eq!(g.radius(), reach as f32 + 0.5);
+            // Unshifted: the plain exp(−d²/2σ²) relative to the centre.
+            let w = g.eval(0.8, 0.3) / g.eval(0.0, 0.0);
+            let want = (-(0.8f32 * 0.8 + 0.3 * 0.3) / (2.0 * sigma * sigma)).exp();
+            assert!((w - want).abs() < 1e-6, "sigma {sigma}: {w} vs {want}");
+        }
+        let a = parse_args(&args("-input s.txt -gaussian_filter 0.6")).unwrap();
+        assert_eq!(config(&a, 9, 9).filter, course_gaussian(0.6).unwrap());
+    }
+
+    #[test]
+    fn bad_sampling_and_filter_flags_say_what_is_wrong() {
+        let e = parse_args(&args("-uniform_samples 8")).unwrap_err();
+        assert!(
+            e.starts_with(
+                "-uniform_samples: the grid sampler needs a square number of samples per pixel"
+            ),
+            "{e}"
+        );
+        let e = parse_args(&args("-jittered_samples 0")).unwrap_err();
+        assert!(
+            e.starts_with("-jittered_samples: samples per pixel must be between 1 and"),
+            "{e}"
+        );
+        let e = parse_args(&args("-tent_filter 0")).unwrap_err();
+        assert!(
+            e.starts_with("-tent_filter 0: the tent filter's radius must be between"),
+            "{e}"
+        );
+        let e = parse_args(&args("-gaussian_filter -1")).unwrap_err();
+        assert_eq!(
+            e,
+            "-gaussian_filter -1: the Gaussian's sigma must be > 0, found -1"
+        );
+        let e = parse_args(&args("-box_filter x")).unwrap_err();
+        assert_eq!(e, "-box_filter: expected a number (radius), found `x`");
+        let e = parse_args(&args("-render_filter f.tga 0")).unwrap_err();
+        assert_eq!(e, "-render_filter: the zoom must be at least 1");
+        let e = parse_args(&args("-render_samples f.tga")).unwrap_err();
+        assert_eq!(e, "-render_samples needs a file and a zoom");
+        let e = parse_args(&args("-random_samples 4 -uniform_samples 4")).unwrap_err();
+        assert_eq!(e, "-uniform_samples: only one sampler can be given");
+        let e = parse_args(&args("-box_filter 0.5 -tent_filter 1")).unwrap_err();
+        assert_eq!(e, "-tent_filter: only one filter can be given");
     }
 
     #[test]

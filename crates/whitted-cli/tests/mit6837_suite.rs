@@ -5,12 +5,7 @@
 //!
 //! - every `consensus` row must pass, except the rows of [`KNOWN_FAILURES`], each with the reason
 //!   shown by evidence; the test asserts that list is exactly the set that fails;
-//! - the rows of [`SLOW_UNTIL_BVH`] take minutes each without a BVH and are rendered only when
-//!   `WHITTED_MIT6837_SLOW=1`; the test says so in its output;
-//! - `loose`, `heldout` and `noref` rows must render without error;
-//! - rows whose flags need supersampling or filtering must be refused with exit code 2 and the
-//!   "not yet supported in this build" message, and are asserted to be exactly
-//!   [`PENDING_ON_ANTI_ALIASING`].
+//! - `loose`, `heldout` and `noref` rows must render without error.
 //!
 //! The suite lives outside the repository, in `../shared/suites/mit6837` next to the checkout, or
 //! wherever `WHITTED_MIT6837_SUITE` points. The test writes a report, one HTML page per
@@ -20,7 +15,6 @@
 //! ```text
 //! cargo test -p whitted-cli --test mit6837_suite -- --nocapture
 //! WHITTED_MIT6837_ONLY=output4_,depth1_ cargo test -p whitted-cli --test mit6837_suite   # some rows
-//! WHITTED_MIT6837_SLOW=1 cargo test -p whitted-cli --test mit6837_suite    # also SLOW_UNTIL_BVH
 //! ```
 
 use std::collections::BTreeMap;
@@ -44,72 +38,6 @@ const KNOWN_FAILURES: &[(&str, &str)] = &[
          checker cells do not (49% of pixels differ). Two students happen to agree with each \
          other; no formula that the course documents reproduces them",
     ),
-];
-
-/// Rows that take minutes with whitted's current linear acceleration (13 852- and 40 000-triangle
-/// meshes behind glass and shadows), rendered only when `WHITTED_MIT6837_SLOW=1` until the BVH of
-/// issue 5 lands; then this list goes.
-const SLOW_UNTIL_BVH: &[&str] = &["output6_07", "output6_18a", "output7_04a"];
-
-/// Rows that need the samplers and filters of the anti-aliasing work, refused until it lands.
-const PENDING_ON_ANTI_ALIASING: &[&str] = &[
-    "samples7_01a",
-    "samples7_01b",
-    "samples7_01c",
-    "samples7_01d",
-    "samples7_01e",
-    "samples7_01f",
-    "samples7_01g",
-    "samples7_01h",
-    "samples7_01i",
-    "filter7_01a",
-    "filter7_01b",
-    "filter7_01c",
-    "filter7_01d",
-    "filter7_01e",
-    "filter7_01f",
-    "filter7_01g",
-    "filter7_01h",
-    "filter7_01i",
-    "samples7_01a_low_res",
-    "samples7_01b_low_res",
-    "samples7_01c_low_res",
-    "filter7_01a_low_res",
-    "filter7_01b_low_res",
-    "filter7_01c_low_res",
-    "output7_01a_low_res",
-    "output7_01b_low_res",
-    "output7_01c_low_res",
-    "output7_01d_low_res",
-    "output7_01e_low_res",
-    "output7_01f_low_res",
-    "output7_01g_low_res",
-    "output7_01h_low_res",
-    "output7_01i_low_res",
-    "samples7_02a",
-    "samples7_02b",
-    "samples7_02c",
-    "filter7_02a",
-    "filter7_02b",
-    "filter7_02c",
-    "output7_02a",
-    "output7_02b",
-    "output7_02c",
-    "output7_02d",
-    "output7_02e",
-    "output7_02f",
-    "output7_02g",
-    "output7_02h",
-    "output7_02i",
-    "output7_03b",
-    "output7_03c",
-    "output7_03d",
-    "output7_04b",
-    "output7_05b",
-    "output7_05c",
-    "output7_06b",
-    "output8_10",
-    "output8_11",
 ];
 
 /// A channel difference above this many 255ths makes a pixel count as different.
@@ -241,8 +169,6 @@ enum Outcome {
     Compared(f64),
     /// Rendered; no reference to compare with.
     Rendered,
-    /// Refused as needing anti-aliasing.
-    Pending,
     /// Something went wrong.
     Error(String),
 }
@@ -260,20 +186,13 @@ fn every_row_of_the_suite() {
         only.as_ref()
             .is_none_or(|o| o.iter().any(|p| id.starts_with(p.as_str())))
     };
-    let slow_too = std::env::var("WHITTED_MIT6837_SLOW").is_ok_and(|v| v == "1");
-    for id in SLOW_UNTIL_BVH {
+    for (id, _) in KNOWN_FAILURES {
         assert!(
-            cases.iter().any(|c| c.id == *id) || only.is_some(),
-            "SLOW_UNTIL_BVH names {id}, which is not a row of cases.tsv"
+            cases.iter().any(|c| c.id == *id),
+            "KNOWN_FAILURES names {id}, which is not a row of cases.tsv"
         );
     }
-    let skipped_slow: Vec<&str> = SLOW_UNTIL_BVH
-        .iter()
-        .copied()
-        .filter(|id| !slow_too && cases.iter().any(|c| c.id == *id))
-        .collect();
-    cases.retain(|c| selected(&c.id) && !skipped_slow.contains(&c.id.as_str()));
-    let selected = |id: &str| selected(id) && !skipped_slow.contains(&id);
+    cases.retain(|c| selected(&c.id));
     let report = report_dir();
     let images = report.join("images");
     std::fs::create_dir_all(&images).expect("the report folder");
@@ -329,11 +248,7 @@ fn every_row_of_the_suite() {
         }
         let stderr = String::from_utf8_lossy(&out.stderr).into_owned();
         for row in rows {
-            let outcome = if out.status.code() == Some(2)
-                && stderr.contains("not yet supported in this build")
-            {
-                Outcome::Pending
-            } else if !out.status.success() {
+            let outcome = if !out.status.success() {
                 Outcome::Error(format!("exit {:?}: {}", out.status.code(), stderr.trim()))
             } else if row.reference.is_empty() {
                 Outcome::Rendered
@@ -363,12 +278,10 @@ fn every_row_of_the_suite() {
 
     let mut failing_consensus = Vec::new();
     let mut errors = Vec::new();
-    let mut pending = Vec::new();
     let (mut consensus_total, mut consensus_passed) = (0, 0);
     for (id, (case, outcome)) in &outcomes {
         match outcome {
             Outcome::Error(e) => errors.push(format!("{id}: {e}")),
-            Outcome::Pending => pending.push(id.clone()),
             Outcome::Compared(f) if case.status == "consensus" => {
                 consensus_total += 1;
                 if *f <= allowed(case) {
@@ -382,18 +295,12 @@ fn every_row_of_the_suite() {
     }
     write_report(&report, &outcomes, consensus_passed, consensus_total);
     println!(
-        "mit6837 suite: {consensus_passed}/{consensus_total} renderable consensus rows pass, {} rows pending on anti-aliasing, {} errors, in {:.1} s; report: {}",
-        pending.len(),
+        "mit6837 suite: {consensus_passed}/{consensus_total} consensus rows pass, {} rows rendered, {} errors, in {:.1} s; report: {}",
+        outcomes.len(),
         errors.len(),
         elapsed.as_secs_f64(),
         report.join("index.html").display()
     );
-    if !skipped_slow.is_empty() {
-        println!(
-            "  not rendered, slow until the BVH lands (WHITTED_MIT6837_SLOW=1 renders them): {}",
-            skipped_slow.join(", ")
-        );
-    }
     for id in &failing_consensus {
         if let (case, Outcome::Compared(f)) = &outcomes[id] {
             println!("  FAIL {id}: {f:.4} > {:.4}", allowed(case));
@@ -403,16 +310,6 @@ fn every_row_of_the_suite() {
         errors.is_empty(),
         "rows failed to render:\n{}",
         errors.join("\n")
-    );
-    let mut expected_pending: Vec<String> = PENDING_ON_ANTI_ALIASING
-        .iter()
-        .filter(|id| selected(id))
-        .map(|s| s.to_string())
-        .collect();
-    expected_pending.sort();
-    assert_eq!(
-        pending, expected_pending,
-        "the rows refused as needing anti-aliasing"
     );
     let known: Vec<String> = KNOWN_FAILURES
         .iter()
@@ -447,7 +344,7 @@ fn write_report(
         img{image-rendering:pixelated;width:200px}.fail{color:#f66}.pass{color:#6f6}.look{color:#fc6}</style>";
     let mut index = format!(
         "<!doctype html><meta charset=utf-8><title>whitted: MIT 6.837 suite</title>{style}\
-         <h1>MIT 6.837 suite</h1><p>{passed}/{total} renderable consensus rows pass. \
+         <h1>MIT 6.837 suite</h1><p>{passed}/{total} consensus rows pass. \
          A pixel differs when a channel is more than {CHANNEL_TOLERANCE}/255 off; a consensus row \
          passes when at most max({MIN_ALLOWED_FRACTION}, {PAIR_FACTOR} × pair disagreement) of its \
          pixels differ.</p><ul>"
@@ -487,10 +384,6 @@ fn write_report(
                     )
                 }
                 Outcome::Rendered => ("rendered; no reference shipped".into(), "look"),
-                Outcome::Pending => (
-                    "pending on anti-aliasing (samplers, filters)".into(),
-                    "look",
-                ),
                 Outcome::Error(e) => (format!("error: {e}"), "fail"),
             };
             let img = |suffix: &str| {
@@ -582,31 +475,6 @@ fn help_prints_the_usage_with_an_example() {
 }
 
 #[test]
-fn sampling_flags_are_refused_until_anti_aliasing_lands() {
-    let o = course(
-        Path::new("."),
-        &[
-            "-input",
-            "x.txt",
-            "-size",
-            "9",
-            "9",
-            "-output",
-            "o.tga",
-            "-jittered_samples",
-            "9",
-            "-tent_filter",
-            "1.5",
-        ],
-    );
-    assert_eq!(o.status.code(), Some(2));
-    assert_eq!(
-        String::from_utf8_lossy(&o.stderr),
-        "error: -jittered_samples 9, -tent_filter 1.5 not yet supported in this build: supersampling and filtering arrive with the anti-aliasing work\n"
-    );
-}
-
-#[test]
 fn a_malformed_scene_is_a_clear_error_with_exit_code_2() {
     let dir = tempfile::tempdir().unwrap();
     std::fs::write(
@@ -648,4 +516,318 @@ fn course_scenes_also_render_through_whitted_render() {
     let img = read_png(&png);
     assert_eq!((img.width, img.height), (32, 32));
     assert!(img.data.iter().any(|&v| v > 0), "not a black image");
+}
+
+/// A white half-plane on black, seen by an orthographic camera of `SIZE` world units over a
+/// `W`×`W` image: the pixel (x, y) spans world x from (x/W − ½)·SIZE, y downwards from the top.
+mod edge {
+    pub(crate) const W: u32 = 16;
+    pub(crate) const SIZE: f64 = 4.0;
+    /// A point of the edge and its angle.
+    const P0: (f64, f64) = (0.13, -0.07);
+    const ANGLE_DEG: f64 = 27.0;
+
+    fn normal() -> (f64, f64) {
+        let a = ANGLE_DEG.to_radians();
+        (-a.sin(), a.cos())
+    }
+
+    /// Whether the film point (fx, fy), in pixels from the top left, sees the white side.
+    pub(crate) fn inside(fx: f64, fy: f64) -> bool {
+        let x = (fx / W as f64 - 0.5) * SIZE;
+        let y = (0.5 - fy / W as f64) * SIZE;
+        let n = normal();
+        n.0 * (x - P0.0) + n.1 * (y - P0.1) < 0.0
+    }
+
+    /// The scene: one triangle covering the side n·(p − p0) < 0 far beyond the image, facing the
+    /// camera; no lights, so the course's ambient is white.
+    pub(crate) fn scene() -> String {
+        let a = ANGLE_DEG.to_radians();
+        let (d, n) = ((a.cos(), a.sin()), normal());
+        let p = |s: f64, t: f64| (P0.0 + s * d.0 + t * n.0, P0.1 + s * d.1 + t * n.1);
+        let (a, b, c) = (p(-50.0, 0.0), p(0.0, -50.0), p(50.0, 0.0));
+        format!(
+            "OrthographicCamera {{ center 0 0 10 direction 0 0 -1 up 0 1 0 size {SIZE} }}\n\
+             Background {{ color 0 0 0 }}\n\
+             Materials {{ numMaterials 1 PhongMaterial {{ diffuseColor 1 1 1 }} }}\n\
+             Group {{ numObjects 1 MaterialIndex 0 Triangle {{ vertex0 {} {} 0 vertex1 {} {} 0 vertex2 {} {} 0 }} }}\n",
+            a.0, a.1, b.0, b.1, c.0, c.1
+        )
+    }
+
+    /// The true fraction of pixel (x, y) on the white side (256 × 256 point tests).
+    pub(crate) fn coverage(x: u32, y: u32) -> f64 {
+        let k = 256;
+        let mut n = 0;
+        for j in 0..k {
+            for i in 0..k {
+                let (fx, fy) = (
+                    x as f64 + (i as f64 + 0.5) / k as f64,
+                    y as f64 + (j as f64 + 0.5) / k as f64,
+                );
+                n += inside(fx, fy) as u32;
+            }
+        }
+        n as f64 / (k * k) as f64
+    }
+}
+
+/// Renders the half-plane with `flags` and returns the grey of each pixel in [0, 1].
+fn render_edge(dir: &Path, flags: &str) -> Vec<f64> {
+    let out = dir.join("edge.png");
+    let size = edge::W.to_string();
+    let mut args = vec!["-input", "edge.txt", "-size", &size, &size];
+    args.extend(flags.split_whitespace());
+    let out_s = out.display().to_string();
+    args.extend(["-output", &out_s]);
+    let o = course(dir, &args);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = read_png(&out);
+    assert_eq!((img.width, img.height), (edge::W, edge::W));
+    img.data
+        .chunks_exact(3)
+        .map(|p| {
+            assert!(p[0] == p[1] && p[1] == p[2], "grey pixels, found {p:?}");
+            p[0] as f64 / 255.0
+        })
+        .collect()
+}
+
+fn edge_dir() -> tempfile::TempDir {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(dir.path().join("edge.txt"), edge::scene()).unwrap();
+    dir
+}
+
+#[test]
+fn more_samples_per_pixel_bring_an_edge_closer_to_its_true_coverage() {
+    let dir = edge_dir();
+    let w = edge::W;
+    let coverage: Vec<f64> = (0..w * w).map(|i| edge::coverage(i % w, i / w)).collect();
+    let mean_error = |flags: &str| {
+        let img = render_edge(dir.path(), flags);
+        img.iter()
+            .zip(&coverage)
+            .map(|(a, b)| (a - b).abs())
+            .sum::<f64>()
+            / (w * w) as f64
+    };
+    let centre = mean_error("");
+    let errors: Vec<f64> = [4, 16, 64]
+        .iter()
+        .map(|n| mean_error(&format!("-uniform_samples {n} -box_filter 0.5")))
+        .collect();
+    println!(
+        "mean |error| against the true coverage: centre {centre:.4}, uniform 4/16/64 {errors:?}"
+    );
+    // One ray per pixel is 0 or 1: on the ~16 edge pixels of 256 the error averages ~¼.
+    assert!(centre > 0.01, "{centre}");
+    assert!(errors[0] < centre && errors[1] < errors[0] && errors[2] < errors[1]);
+    // 64 grid samples: a coverage error of at most ~1/16 on the edge pixels, and truncation to
+    // 8 bits (< 1/255) everywhere.
+    assert!(errors[2] < 0.006, "{errors:?}");
+    let jittered = mean_error("-jittered_samples 16");
+    assert!(
+        jittered < 0.5 * centre,
+        "jittered {jittered} vs centre {centre}"
+    );
+}
+
+/// A filter's weight for the offset (dx, dy) of a sample from a pixel's centre.
+type Weight = dyn Fn(f64, f64) -> f64;
+
+#[test]
+fn sampler_and_filter_flags_follow_the_courses_definitions() {
+    let dir = edge_dir();
+    let w = edge::W as i64;
+    // -uniform_samples 16: the centres of a 4 × 4 grid in each pixel.
+    let samples = |x: i64, y: i64| -> Vec<(f64, f64)> {
+        let mut s = Vec::new();
+        for b in 0..4 {
+            for a in 0..4 {
+                s.push((
+                    x as f64 + (a as f64 + 0.5) / 4.0,
+                    y as f64 + (b as f64 + 0.5) / 4.0,
+                ));
+            }
+        }
+        s
+    };
+    // Each pixel: Σ w·inside / Σ w over the samples of the pixels within `reach`, with the weight
+    // of the offset from the pixel's centre.
+    let expected = |reach: i64, weight: &Weight| -> Vec<f64> {
+        let mut out = Vec::new();
+        for y in 0..w {
+            for x in 0..w {
+                let (mut sw, mut swl) = (0.0, 0.0);
+                for ny in (y - reach).max(0)..=(y + reach).min(w - 1) {
+                    for nx in (x - reach).max(0)..=(x + reach).min(w - 1) {
+                        for (fx, fy) in samples(nx, ny) {
+                            let wt = weight(fx - (x as f64 + 0.5), fy - (y as f64 + 0.5));
+                            sw += wt;
+                            swl += wt * edge::inside(fx, fy) as u32 as f64;
+                        }
+                    }
+                }
+                out.push(swl / sw);
+            }
+        }
+        out
+    };
+    let cases: [(&str, i64, Box<Weight>); 4] = [
+        ("-box_filter 0.5", 0, Box::new(|_, _| 1.0)),
+        (
+            "-box_filter 1.7",
+            2,
+            Box::new(|dx: f64, dy: f64| (dx.abs() <= 1.7 && dy.abs() <= 1.7) as u32 as f64),
+        ),
+        (
+            "-tent_filter 1.5",
+            1,
+            Box::new(|dx: f64, dy: f64| (1.0 - dx.hypot(dy) / 1.5).max(0.0)),
+        ),
+        (
+            "-gaussian_filter 1.0",
+            2,
+            Box::new(|dx: f64, dy: f64| (-(dx * dx + dy * dy) / 2.0).exp()),
+        ),
+    ];
+    let mut images = Vec::new();
+    for (filter, reach, weight) in &cases {
+        let got = render_edge(dir.path(), &format!("-uniform_samples 16 {filter}"));
+        let want = expected(*reach, weight.as_ref());
+        for (i, (g, e)) in got.iter().zip(&want).enumerate() {
+            // 8 bits, truncated as the course wrote them.
+            assert!(
+                (g - e).abs() <= 1.5 / 255.0,
+                "{filter}: pixel ({}, {}) is {g:.4}, the course's definition gives {e:.4}",
+                i as i64 % w,
+                i as i64 / w
+            );
+        }
+        images.push(got);
+    }
+    // The filters differ from each other: wider ones blur the edge over more pixels.
+    let grey = |img: &Vec<f64>| img.iter().filter(|&&v| v > 0.02 && v < 0.98).count();
+    assert!(grey(&images[0]) < grey(&images[2]) && grey(&images[2]) < grey(&images[3]));
+}
+
+#[test]
+fn the_sample_picture_shows_the_samples_the_render_averaged() {
+    let dir = suite_dir().join("scenes/a7");
+    let out = tempfile::tempdir().unwrap();
+    let (pic, img) = (out.path().join("s.png"), out.path().join("o.png"));
+    let (pic_s, img_s) = (pic.display().to_string(), img.display().to_string());
+    let o = course(
+        &dir,
+        &[
+            "-input",
+            "scene7_01_sphere_triangle.txt",
+            "-size",
+            "9",
+            "9",
+            "-uniform_samples",
+            "4",
+            "-render_samples",
+            &pic_s,
+            "20",
+            "-output",
+            &img_s,
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let (pic, img) = (read_png(&pic), read_png(&img));
+    assert_eq!((pic.width, pic.height), (180, 180));
+    let at = |x: u32, y: u32| {
+        let i = 3 * (y * 180 + x) as usize;
+        [pic.data[i], pic.data[i + 1], pic.data[i + 2]]
+    };
+    for py in 0..9u32 {
+        for px in 0..9u32 {
+            // The film pixels alternate 0.2 grey and black, grey at the bottom left.
+            let from_bottom = 8 - py;
+            let back = if (px + from_bottom) % 2 == 0 { 51 } else { 0 };
+            let mut dots = Vec::new();
+            for y in 20 * py..20 * (py + 1) {
+                for x in 20 * px..20 * (px + 1) {
+                    if at(x, y) != [back; 3] {
+                        dots.push((x - 20 * px, y - 20 * py, at(x, y)));
+                    }
+                }
+            }
+            // The 2 × 2 cell centres, ¼ and ¾ across, counted from the bottom of the pixel.
+            let places: Vec<(u32, u32)> = dots.iter().map(|d| (d.0, d.1)).collect();
+            assert_eq!(
+                places,
+                [(5, 4), (15, 4), (5, 14), (15, 14)],
+                "pixel ({px}, {py})"
+            );
+            // The output pixel is their average (8-bit truncation on both sides).
+            let i = 3 * (py * 9 + px) as usize;
+            for c in 0..3 {
+                let mean = dots.iter().map(|d| d.2[c] as f64).sum::<f64>() / 4.0;
+                assert!(
+                    (img.data[i + c] as f64 - mean).abs() <= 2.0,
+                    "pixel ({px}, {py}) channel {c}: {} vs {mean}",
+                    img.data[i + c]
+                );
+            }
+        }
+    }
+}
+
+#[test]
+fn the_filter_picture_has_the_kernels_shape() {
+    let out = tempfile::tempdir().unwrap();
+    let dir = edge_dir();
+    let pic = out.path().join("f.png");
+    let pic_s = pic.display().to_string();
+    let o = course(
+        dir.path(),
+        &[
+            "-input",
+            "edge.txt",
+            "-size",
+            "12",
+            "12",
+            "-tent_filter",
+            "1.5",
+            "-render_filter",
+            &pic_s,
+            "15",
+        ],
+    );
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let pic = read_png(&pic);
+    assert_eq!((pic.width, pic.height), (181, 181));
+    let at = |x: u32, y: u32| {
+        let i = 3 * (y * 181 + x) as usize;
+        [pic.data[i], pic.data[i + 1], pic.data[i + 2]]
+    };
+    // The centre pixel of a 12 × 12 film is the 7th from the left and from the bottom: its centre
+    // is at picture x 97.5 and, counted from the top, y 82.5.
+    let row = 83u32;
+    let dy = (180 - row) as f64 / 15.0 - 6.5;
+    for x in 0..181u32 {
+        let c = at(x, row);
+        if x % 15 == 0 {
+            assert_eq!(c, [0, 0, 255], "pixel border at {x}");
+        } else if !(75..=120).contains(&x) {
+            // Beyond the support radius ⌈1.5 − ½⌉ = 1 pixel.
+            assert_eq!(c, [0, 0, 127], "outside the support at {x}");
+        } else {
+            let dx = x as f64 / 15.0 - 6.5;
+            let w = (1.0 - dx.hypot(dy) / 1.5).max(0.0);
+            assert!(c[0] == c[1] && c[1] == c[2], "grey at {x}: {c:?}");
+            assert!(
+                (c[0] as f64 - 255.0 * w).abs() <= 1.0,
+                "the tent at {x}: {} vs {:.1}",
+                c[0],
+                255.0 * w
+            );
+        }
+    }
+    // The weight falls off from the centre pixel's centre on both sides.
+    assert!(at(97, row)[0] > at(91, row)[0] && at(98, row)[0] > at(104, row)[0]);
 }
