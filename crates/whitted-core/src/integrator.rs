@@ -9,10 +9,13 @@ pub mod whitted;
 
 pub use medium::{Medium, MediumStack};
 
+use crate::camera::Camera;
 use crate::color::Rgb;
+use crate::interaction::SurfaceInteraction;
 use crate::math::Vec3;
 use crate::render::{RayStats, RenderConfig};
 use crate::scene::Scene;
+use crate::texture::Texture;
 
 /// What one tile's worth of tracing shares: the scene, the options, and counters.
 pub struct TraceCtx<'a> {
@@ -45,6 +48,33 @@ impl PrimaryHit {
         normal: Vec3::ZERO,
         albedo: Rgb::BLACK,
     };
+}
+
+impl TraceCtx<'_> {
+    /// Width in world units of one pixel's footprint at a hit, for texture filtering: the camera
+    /// ray cone at the hit's distance (the orthographic camera's pixel size), widened by
+    /// 1/√cos θ towards grazing angles, where the footprint stretches along one axis (the square
+    /// root splits the difference between blurring and aliasing there). Secondary rays use the
+    /// distance of their own segment only, so reflections are filtered a little too sharply.
+    pub fn footprint(&self, si: &SurfaceInteraction) -> f32 {
+        let height = self.cfg.height.max(1) as f32;
+        let width = match self.scene.camera {
+            Camera::Perspective { tan_half_fov, .. } => 2.0 * tan_half_fov / height * si.distance,
+            Camera::Orthographic { size, .. } => size / height,
+        };
+        let cos = si.ns.dot(si.wo).abs().max(1e-2);
+        width / cos.sqrt()
+    }
+
+    /// Texture `tex` at the hit, filtered over the pixel's footprint.
+    #[inline]
+    pub fn texture(&self, tex: &Texture, si: &SurfaceInteraction) -> Rgb {
+        match tex {
+            Texture::Constant(c) => *c,
+            Texture::Image(_) => self.scene.texture(tex, si, self.footprint(si)),
+            _ => tex.eval(si.uv, si.p),
+        }
+    }
 }
 
 impl<'a> TraceCtx<'a> {

@@ -50,6 +50,9 @@ pub struct LocalGeometry {
     pub ns: Vec3,
     /// Surface parameterisation for texturing.
     pub uv: [Float; 2],
+    /// World length per unit of `uv` near the hit (an isotropic estimate, the square root of
+    /// the area ratio), for the level of detail of image textures; 0 where uv was not computed.
+    pub uv_density: Float,
 }
 
 /// Everything the integrator needs to shade the closest hit of a ray.
@@ -65,6 +68,8 @@ pub struct SurfaceInteraction {
     pub ns: Vec3,
     /// Texture coordinates.
     pub uv: [Float; 2],
+    /// World length per unit of `uv` (see [`LocalGeometry::uv_density`]).
+    pub uv_density: Float,
     /// Unit direction towards the ray's origin.
     pub wo: Vec3,
     /// Whether the ray arrived on the outward side of the geometric normal.

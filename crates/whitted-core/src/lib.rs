@@ -70,4 +70,7 @@ pub use scene::{
     Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
 };
 pub use shape::{Cuboid, Instance, Mesh, Plane, Shape, Sphere, Triangle};
-pub use texture::{Checker, SolidPattern, SolidTexture, Texture};
+pub use texture::{
+    Checker, ImageId, ImageTexture, MipMap, SolidPattern, SolidTexture, TexFilter, Texture,
+    UvTransform, Wrap,
+};

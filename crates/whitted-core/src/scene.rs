@@ -19,6 +19,7 @@ use crate::material::Material;
 use crate::math::{Float, Vec3};
 use crate::ray::Ray;
 use crate::shape::{Instance, Mesh, Shape};
+use crate::texture::{MipMap, Texture};
 
 /// Index of a material in [`Scene::materials`].
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Hash, Default)]
@@ -264,10 +265,10 @@ impl Geometry {
     ) -> SurfaceInteraction {
         let (prim, instance) = self.hit_primitive(hit);
         let want_uv = want_uv(prim.material);
-        let (p, p_error, ng, ns, uv) = match instance {
+        let (p, p_error, ng, ns, uv, uv_density) = match instance {
             None => {
                 let g = prim.shape.geometry(self, ray, hit.t, hit.uv, want_uv);
-                (g.p, g.p_error, g.ng, g.ns, g.uv)
+                (g.p, g.p_error, g.ng, g.ns, g.uv, g.uv_density)
             }
             Some(inst) => {
                 let local_ray = inst.ray_to_object(ray);
@@ -278,7 +279,10 @@ impl Geometry {
                 let (p, p_error) = xf.point_with_error(g.p, g.p_error);
                 let ng = xf.normal(g.ng).normalize_or_zero();
                 let ns = xf.normal(g.ns).normalize_or_zero();
-                (p, p_error, ng, if ns == Vec3::ZERO { ng } else { ns }, g.uv)
+                // Lengths scale by about the cube root of the volume change.
+                let stretch = xf.matrix().determinant().abs().cbrt();
+                let ns = if ns == Vec3::ZERO { ng } else { ns };
+                (p, p_error, ng, ns, g.uv, g.uv_density * stretch)
             }
         };
         let dir_len = ray.dir.length();
@@ -289,6 +293,7 @@ impl Geometry {
             ng,
             ns,
             uv,
+            uv_density,
             wo,
             front_face: ng.dot(ray.dir) < 0.0,
             material: prim.material,
@@ -366,6 +371,8 @@ pub struct Scene {
     pub geometry: Geometry,
     /// Materials, indexed by [`MaterialId`].
     pub materials: Vec<Material>,
+    /// Pictures of image textures, indexed by [`crate::texture::ImageId`].
+    pub images: Vec<MipMap>,
     /// Light sources.
     pub lights: Vec<Light>,
     /// Global ambient light colour.
@@ -377,10 +384,31 @@ pub struct Scene {
 }
 
 impl Scene {
-    /// Validates and assembles a scene. After this, rendering cannot fail.
+    /// Validates and assembles a scene without pictures. After this, rendering cannot fail.
     pub fn new(
         geometry: Geometry,
         materials: Vec<Material>,
+        lights: Vec<Light>,
+        ambient: Rgb,
+        background: Rgb,
+        camera: Camera,
+    ) -> Result<Scene, SceneError> {
+        Scene::with_images(
+            geometry,
+            materials,
+            Vec::new(),
+            lights,
+            ambient,
+            background,
+            camera,
+        )
+    }
+
+    /// [`Scene::new`] with the pictures that image textures refer to by [`crate::texture::ImageId`].
+    pub fn with_images(
+        geometry: Geometry,
+        materials: Vec<Material>,
+        images: Vec<MipMap>,
         lights: Vec<Light>,
         ambient: Rgb,
         background: Rgb,
@@ -477,6 +505,20 @@ impl Scene {
                     "material {i} has a NaN, infinite or non-positive value"
                 )));
             }
+            if let Texture::Image(t) = &m.diffuse {
+                let ok = (t.image.0 as usize) < images.len()
+                    && t.tint.is_finite()
+                    && t.transform.scale.iter().all(|s| s.is_finite())
+                    && t.transform.offset.iter().all(|s| s.is_finite())
+                    && t.transform.rotate.is_finite();
+                if !ok {
+                    return Err(SceneError::Invalid(format!(
+                        "material {i}: image texture of picture {} (of {}) or its numbers are not usable",
+                        t.image.0,
+                        images.len()
+                    )));
+                }
+            }
         }
         if !ambient.is_finite() || !background.is_finite() {
             return Err(SceneError::Invalid(
@@ -488,6 +530,7 @@ impl Scene {
         Ok(Scene {
             geometry,
             materials,
+            images,
             lights,
             ambient,
             background,
@@ -517,6 +560,18 @@ impl Scene {
             || m.mix
                 .as_ref()
                 .is_some_and(|mix| self.material_needs_uv(mix.a) || self.material_needs_uv(mix.b))
+    }
+
+    /// The colour of texture `tex` at a hit, for a footprint `width` world units wide around it
+    /// (image textures turn it into a level of detail through the hit's `uv_density`).
+    #[inline]
+    pub fn texture(&self, tex: &Texture, si: &SurfaceInteraction, width: f32) -> Rgb {
+        let uv_width = if si.uv_density > 0.0 {
+            width / si.uv_density
+        } else {
+            f32::INFINITY
+        };
+        tex.eval_in(&self.images, si.uv, si.p, uv_width)
     }
 
     /// Counts for `whitted info`.

@@ -100,5 +100,6 @@ fn unreachable_instance_geometry(ray: &Ray, t: Float) -> LocalGeometry {
         ng: n,
         ns: n,
         uv: [0.0; 2],
+        uv_density: 0.0,
     }
 }

@@ -1,17 +1,21 @@
 //! Textures: colours that vary over a surface.
 //!
-//! A closed set evaluated at a hit's texture coordinates `uv` and world point `p`. Image textures
-//! come with the textures issue; here are the constant colour and the checkerboard of Whitted's
-//! floor.
+//! A closed set evaluated at a hit's texture coordinates `uv` and world point `p`: the constant
+//! colour, the checkerboard of Whitted's floor, solid procedural patterns, and image textures
+//! ([`image`]), which read pictures from the scene's image arena and so are evaluated through
+//! [`Texture::eval_in`].
 //!
 //! ```toml
 //! diffuse = { checker = { even = [1, 1, 0], odd = [1, 0, 0], size = 1.0 } }             # on uv
 //! diffuse = { checker = { even = [1, 1, 1], odd = [0, 0, 0], size = 0.5, solid = true } }  # 3-D
+//! diffuse = { image = { file = "earth.png", wrap = "repeat", scale = [2, 1] } }           # on uv
 //! ```
 
+pub mod image;
 pub mod perlin;
 pub mod solid;
 
+pub use image::{ImageId, ImageTexture, MipMap, TexFilter, UvTransform, Wrap};
 pub use solid::{SolidPattern, SolidTexture};
 
 use crate::color::Rgb;
@@ -26,6 +30,8 @@ pub enum Texture {
     Checker(Checker),
     /// Two colours blended by a solid procedural pattern (checkerboard, noise, marble, wood).
     Solid(SolidTexture),
+    /// A picture from the scene's image arena.
+    Image(ImageTexture),
 }
 
 /// A checkerboard of squares of side `size` in texture coordinates, or of cubes in world space.
@@ -42,10 +48,23 @@ pub struct Checker {
 }
 
 impl Texture {
-    /// The colour at texture coordinates `uv` and world point `p`.
+    /// The colour at texture coordinates `uv` and world point `p`, for a footprint `width`
+    /// uv units wide (which only image textures use), reading pictures from `images`.
+    #[inline]
+    pub fn eval_in(&self, images: &[MipMap], uv: [f32; 2], p: Point3, width: f32) -> Rgb {
+        match self {
+            Texture::Image(t) => t.eval(images, uv, width),
+            other => other.eval(uv, p),
+        }
+    }
+
+    /// The colour at texture coordinates `uv` and world point `p`, without the scene's
+    /// pictures: an image texture gives its mean colour here (use [`Texture::eval_in`], or
+    /// [`crate::Scene::texture`], to sample it).
     #[inline]
     pub fn eval(&self, uv: [f32; 2], p: Point3) -> Rgb {
         match self {
+            Texture::Image(t) => t.mean,
             Texture::Constant(c) => *c,
             Texture::Checker(c) => {
                 let cell = |x: f32| (x / c.size).floor() as i64;
@@ -70,6 +89,7 @@ impl Texture {
         match self {
             Texture::Constant(_) | Texture::Solid(_) => false,
             Texture::Checker(c) => !c.solid,
+            Texture::Image(_) => true,
         }
     }
 
@@ -79,6 +99,7 @@ impl Texture {
             Texture::Constant(c) => *c,
             Texture::Checker(c) => (c.even + c.odd) * 0.5,
             Texture::Solid(s) => (s.a + s.b) * 0.5,
+            Texture::Image(t) => t.mean,
         }
     }
 }

@@ -90,7 +90,7 @@ impl TraceCtx<'_> {
         if n.dot(wo) <= 0.0 {
             n = ng;
         }
-        let kd = material.diffuse.eval(si.uv, si.p);
+        let kd = self.texture(&material.diffuse, &si);
         if let Some(primary) = primary {
             *primary = PrimaryHit {
                 depth: si.distance,

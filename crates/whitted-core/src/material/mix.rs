@@ -12,7 +12,7 @@ use crate::color::Rgb;
 use crate::material::Material;
 use crate::math::{Point3, Transform};
 use crate::scene::{MaterialId, Scene};
-use crate::texture::{SolidPattern, Texture};
+use crate::texture::{MipMap, SolidPattern, Texture};
 use std::borrow::Cow;
 
 /// Two materials blended by a solid pattern.
@@ -36,7 +36,15 @@ fn lerp_rgb(x: Rgb, y: Rgb, t: f32) -> Rgb {
 /// The material `(1 − t)·a + t·b` at point `p`, field by field. For t exactly 0 or 1 (a
 /// checkerboard) this is `a` or `b` unchanged, apart from the diffuse texture, which is
 /// evaluated at `p`.
-pub fn blend(a: &Material, b: &Material, t: f32, uv: [f32; 2], p: Point3) -> Material {
+/// Image textures are sampled from `images` at their finest level.
+pub fn blend(
+    a: &Material,
+    b: &Material,
+    t: f32,
+    uv: [f32; 2],
+    p: Point3,
+    images: &[MipMap],
+) -> Material {
     if t <= 0.0 {
         return a.clone();
     }
@@ -48,12 +56,16 @@ pub fn blend(a: &Material, b: &Material, t: f32, uv: [f32; 2], p: Point3) -> Mat
         ambient: match (a.ambient, b.ambient) {
             (None, None) => None,
             (x, y) => Some(lerp_rgb(
-                x.unwrap_or(a.diffuse.eval(uv, p)),
-                y.unwrap_or(b.diffuse.eval(uv, p)),
+                x.unwrap_or(a.diffuse.eval_in(images, uv, p, 0.0)),
+                y.unwrap_or(b.diffuse.eval_in(images, uv, p, 0.0)),
                 t,
             )),
         },
-        diffuse: Texture::Constant(lerp_rgb(a.diffuse.eval(uv, p), b.diffuse.eval(uv, p), t)),
+        diffuse: Texture::Constant(lerp_rgb(
+            a.diffuse.eval_in(images, uv, p, 0.0),
+            b.diffuse.eval_in(images, uv, p, 0.0),
+            t,
+        )),
         specular: lerp_rgb(a.specular, b.specular, t),
         shininess: lerp(a.shininess, b.shininess),
         specular_model: a.specular_model,
@@ -78,7 +90,7 @@ impl Scene {
                 let t = mix.pattern.eval(mix.texture_from_world.point(p));
                 let a = self.shading_material(mix.a, uv, p);
                 let b = self.shading_material(mix.b, uv, p);
-                Cow::Owned(blend(&a, &b, t, uv, p))
+                Cow::Owned(blend(&a, &b, t, uv, p, &self.images))
             }
         }
     }

@@ -91,6 +91,7 @@ impl Cuboid {
             ng: n,
             ns: n,
             uv,
+            uv_density: (extent[ua] * extent[va]).sqrt(),
         }
     }
 }

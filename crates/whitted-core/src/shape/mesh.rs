@@ -201,14 +201,26 @@ impl Triangle {
                 }
             }
         }
-        let tex = if mesh.uvs.is_empty() {
-            [b1, b2]
+        let area2 = (p1 - p0).cross(p2 - p0).length();
+        let (tex, uv_area2) = if mesh.uvs.is_empty() {
+            ([b1, b2], 1.0)
         } else {
             let (ua, ub, uc) = (mesh.uvs[ia], mesh.uvs[ib], mesh.uvs[ic]);
-            [
-                b0 * ua[0] + b1 * ub[0] + b2 * uc[0],
-                b0 * ua[1] + b1 * ub[1] + b2 * uc[1],
-            ]
+            let uv_area2 =
+                ((ub[0] - ua[0]) * (uc[1] - ua[1]) - (uc[0] - ua[0]) * (ub[1] - ua[1])).abs();
+            (
+                [
+                    b0 * ua[0] + b1 * ub[0] + b2 * uc[0],
+                    b0 * ua[1] + b1 * ub[1] + b2 * uc[1],
+                ],
+                uv_area2,
+            )
+        };
+        // A triangle with degenerate uvs gets density 0: the coarsest level, its mean colour.
+        let uv_density = if uv_area2 > 0.0 {
+            (area2 / uv_area2).sqrt()
+        } else {
+            0.0
         };
         LocalGeometry {
             p,
@@ -216,6 +228,7 @@ impl Triangle {
             ng,
             ns,
             uv: tex,
+            uv_density,
         }
     }
 }

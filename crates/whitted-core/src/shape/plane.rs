@@ -52,6 +52,7 @@ impl Plane {
             ng: self.normal,
             ns: self.normal,
             uv,
+            uv_density: 1.0,
         }
     }
 }

@@ -63,13 +63,16 @@ impl Sphere {
         let n = local / self.radius;
         let p = self.center + local;
         let p_error = gamma(6) * (local.abs() + self.center.abs());
-        let uv = if want_uv {
+        let (uv, uv_density) = if want_uv {
             let phi = n.z.atan2(n.x);
             let phi = if phi < 0.0 { phi + 2.0 * PI } else { phi };
             let theta = n.y.clamp(-1.0, 1.0).acos();
-            [phi / (2.0 * PI), 1.0 - theta / PI]
+            // |∂p/∂u| = 2π r sin θ, |∂p/∂v| = π r; their geometric mean, kept off 0 at the poles.
+            let sin_theta = (1.0 - n.y * n.y).max(1e-6).sqrt();
+            let density = (2.0 * sin_theta).sqrt() * PI * self.radius;
+            ([phi / (2.0 * PI), 1.0 - theta / PI], density)
         } else {
-            [0.0; 2]
+            ([0.0; 2], 0.0)
         };
         LocalGeometry {
             p,
@@ -77,6 +80,7 @@ impl Sphere {
             ng: n,
             ns: n,
             uv,
+            uv_density,
         }
     }
 }
