@@ -38,11 +38,9 @@ fn info_reports_bvh_nodes_depth_sah_cost_and_memory() {
 }
 
 #[test]
-fn a_texture_the_renderer_cannot_use_is_a_warning_on_stderr() {
+fn an_mtl_texture_loads_without_a_warning() {
+    // The teapot's MTL names `map_Kd default.png`, which is now an image texture.
     let (ok, _, stderr) = whitted(&["info", "scenes/teapot.toml"]);
     assert!(ok, "{stderr}");
-    assert!(
-        stderr.contains("warning:") && stderr.contains("map_Kd default.png"),
-        "{stderr}"
-    );
+    assert!(!stderr.contains("map_Kd"), "{stderr}");
 }

@@ -8,6 +8,7 @@
 
 use crate::desc::*;
 use crate::error::LoadError;
+use crate::image::Encoding;
 use serde_spanned::Spanned;
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
@@ -47,6 +48,10 @@ pub(crate) struct Builder<'a> {
     /// Per-triangle materials of meshes whose file brought its own (OBJ with MTL).
     face_materials: HashMap<MeshId, Vec<MaterialId>>,
     warnings: Vec<String>,
+    /// Pictures of image textures, by [`ImageId`].
+    images: Vec<MipMap>,
+    /// Each picture file is read once per encoding, however many materials use it.
+    image_cache: HashMap<(PathBuf, Encoding), ImageId>,
 }
 
 fn v(v: &V3) -> Vec3 {
@@ -291,7 +296,101 @@ impl<'a> Builder<'a> {
         }
     }
 
-    fn build_material(&self, m: &MaterialDesc) -> Result<Material, LoadError> {
+    /// The picture at `path` in the image arena, loading it the first time; a failure is turned
+    /// into an error by `fail`, which knows where the file was named.
+    pub(crate) fn image(
+        &mut self,
+        path: &Path,
+        encoding: Encoding,
+        fail: impl FnOnce(String) -> LoadError,
+    ) -> Result<ImageId, LoadError> {
+        let key = (path.to_path_buf(), encoding);
+        if let Some(&id) = self.image_cache.get(&key) {
+            return Ok(id);
+        }
+        let map = crate::image::load_mipmap(path, encoding).map_err(fail)?;
+        let id = ImageId(self.images.len() as u32);
+        self.images.push(map);
+        self.image_cache.insert(key, id);
+        Ok(id)
+    }
+
+    /// An image texture table: the picture loaded relative to the scene file, its options
+    /// checked where they were written.
+    fn build_image_texture(&mut self, d: &ImageDesc) -> Result<ImageTexture, LoadError> {
+        let name = d.file.get_ref();
+        let path = self.base_dir.join(name);
+        let encoding = if d.srgb.unwrap_or(true) {
+            Encoding::Srgb
+        } else {
+            Encoding::Linear
+        };
+        let (path_ref, src, span) = (self.path, self.src, d.file.span());
+        let shown = path.display().to_string();
+        let image = self.image(&path, encoding, |e| {
+            LoadError::at(
+                path_ref,
+                src,
+                span,
+                format!("texture `{name}` ({shown}): {e}"),
+            )
+        })?;
+        let wrap = match &d.wrap {
+            None => Wrap::Repeat,
+            Some(w) => Wrap::from_name(w.get_ref()).ok_or_else(|| {
+                self.err(
+                    w.span(),
+                    format!(
+                        "unknown wrap mode `{}`; expected repeat, clamp or mirror",
+                        w.get_ref()
+                    ),
+                )
+            })?,
+        };
+        let filter = match &d.filter {
+            None => TexFilter::Trilinear,
+            Some(f) => TexFilter::from_name(f.get_ref()).ok_or_else(|| {
+                self.err(
+                    f.span(),
+                    format!(
+                        "unknown texture filter `{}`; expected trilinear, bilinear or nearest",
+                        f.get_ref()
+                    ),
+                )
+            })?,
+        };
+        let scale = d.scale.as_ref().map_or([1.0, 1.0], |s| s.get_ref().0);
+        if let Some(s) = &d.scale {
+            if scale.iter().any(|&x| x == 0.0) {
+                return Err(self.err(s.span(), "a texture scale of 0 squeezes the picture to a point; expected non-zero numbers"));
+            }
+        }
+        let tint = d.tint.as_ref().map_or(Rgb::WHITE, rgb);
+        if tint.r < 0.0 || tint.g < 0.0 || tint.b < 0.0 {
+            return Err(LoadError::file(
+                self.path,
+                "a texture tint must not be negative",
+            ));
+        }
+        let transform = UvTransform {
+            scale,
+            rotate: d
+                .rotate
+                .as_ref()
+                .map_or(0.0, |r| (*r.get_ref() as f32).to_radians()),
+            offset: d.offset.as_ref().map_or([0.0, 0.0], |o| o.get_ref().0),
+        };
+        Ok(ImageTexture {
+            image,
+            wrap,
+            filter,
+            transform,
+            tint,
+            mean: self.images[image.0 as usize].mean() * tint,
+        })
+    }
+
+    fn build_material(&mut self, m: &MaterialDesc) -> Result<Material, LoadError> {
         let mut mat = Material::matte(Rgb::splat(0.8));
         mat.specular_model = self.default_specular;
         if let Some(a) = &m.ambient {
@@ -314,6 +413,9 @@ impl<'a> Builder<'a> {
                     size: size as f32,
                     solid: c.solid.unwrap_or(false),
                 });
+            }
+            Some(ColorOrTexture::Image(d)) => {
+                mat.diffuse = Texture::Image(self.build_image_texture(d)?);
             }
         }
         if let Some(s) = &m.specular {
@@ -703,7 +805,8 @@ impl<'a> Builder<'a> {
                 if !materials.is_empty() {
                     let first = self.material_list.len() as u32;
                     for m in &materials {
-                        let (material, warnings) = m.to_material();
+                        let (mut material, warnings) = m.to_material();
+                        self.add_map_kd(m, &mut material)?;
                         self.warnings.extend(
                             warnings
                                 .into_iter()
@@ -836,6 +939,8 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
         warnings: Vec::new(),
         group_cache: HashMap::new(),
         loose_triangles: None,
+        images: Vec::new(),
+        image_cache: HashMap::new(),
         default_specular: desc.render.specular.map_or(SpecularModel::Phong, specular),
     };
     let config = b.build_config(&desc.render)?;
@@ -870,9 +975,10 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
     let ambient = desc.render.ambient.as_ref().map_or(Rgb::BLACK, rgb);
     let material_names = b.material_names;
     let warnings = b.warnings;
-    let scene = Scene::new(
+    let scene = Scene::with_images(
         b.geometry,
         b.material_list,
+        b.images,
         lights,
         ambient,
         background,
@@ -888,6 +994,44 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
 }
 
 impl Builder<'_> {
+    /// Puts an MTL material's `map_Kd` picture into its diffuse slot, `Kd` (and dissolve) as the
+    /// tint; a missing or unreadable picture is an error at the `map_Kd` line of the MTL file.
+    fn add_map_kd(
+        &mut self,
+        m: &crate::mtl::MtlMaterial,
+        material: &mut Material,
+    ) -> Result<(), LoadError> {
+        let (Some(map), Some((mtl_path, at))) = (&m.map_kd, &m.map_kd_at) else {
+            return Ok(());
+        };
+        let Texture::Constant(tint) = material.diffuse else {
+            return Ok(());
+        };
+        if m.illum == Some(0) {
+            self.warnings.push(format!(
+                "{}:{}: material `{}`: `map_Kd {map}` ignored with illum 0, whose colour is emitted, not a texture slot",
+                mtl_path.display(), at.line, m.name
+            ));
+            return Ok(());
+        }
+        let file = mtl_path.parent().unwrap_or(Path::new("")).join(map);
+        let shown = file.display().to_string();
+        let image = self.image(&file, Encoding::Srgb, |e| LoadError {
+            path: mtl_path.clone(),
+            location: Some(at.clone()),
+            message: format!("texture `{map}` ({shown}): {e}"),
+        })?;
+        material.diffuse = Texture::Image(ImageTexture {
+            image,
+            wrap: Wrap::Repeat,
+            filter: TexFilter::Trilinear,
+            transform: UvTransform::IDENTITY,
+            tint,
+            mean: self.images[image.0 as usize].mean() * tint,
+        });
+        Ok(())
+    }
+
     fn build_light(&self, l: &Spanned<LightDesc>) -> Result<Light, LoadError> {
         let span = l.span();
         let d = l.get_ref();

@@ -278,6 +278,69 @@ pub enum ColorOrTexture {
     Color(Color),
     /// `{ checker = { even, odd, size, solid } }`.
     Checker(CheckerDesc),
+    /// `{ image = { file, wrap, filter, scale, offset, rotate, tint, srgb } }`.
+    Image(ImageDesc),
+}
+
+/// An image texture.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImageDesc {
+    /// Picture file (PNG, JPEG or EXR), relative to the scene file.
+    pub file: Spanned<String>,
+    /// `repeat` (default), `clamp` or `mirror`.
+    pub wrap: Option<Spanned<String>>,
+    /// `trilinear` (default), `bilinear` or `nearest`.
+    pub filter: Option<Spanned<String>>,
+    /// Multiplies uv: one number for both, or `[su, sv]`.
+    pub scale: Option<Spanned<UvPair>>,
+    /// Added to uv after scaling and rotating.
+    pub offset: Option<Spanned<UvPair>>,
+    /// Counter-clockwise rotation of uv in degrees, after scaling.
+    pub rotate: Option<Spanned<f64>>,
+    /// Multiplies every texel.
+    pub tint: Option<Color>,
+    /// Whether 8- and 16-bit pictures are sRGB-encoded (default true; EXR is always linear).
+    pub srgb: Option<bool>,
+}
+
+/// Two finite numbers, or one for both.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UvPair(pub [f32; 2]);
+
+impl<'de> Deserialize<'de> for UvPair {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<UvPair, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = UvPair;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("two numbers [u, v] or one number for both")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<UvPair, A::Error> {
+                let mut out = [0.0f32; 2];
+                let mut n = 0usize;
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if n < 2 {
+                        out[n] = finite(v)?;
+                    }
+                    n += 1;
+                }
+                if n != 2 {
+                    return Err(de::Error::custom(format!(
+                        "expected two numbers [u, v], found {n}"
+                    )));
+                }
+                Ok(UvPair(out))
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<UvPair, E> {
+                finite(v).map(|x| UvPair([x, x]))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<UvPair, E> {
+                self.visit_f64(v as f64)
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// A checkerboard.
@@ -396,7 +459,7 @@ impl<'de> Deserialize<'de> for ColorOrTexture {
         impl<'de> Visitor<'de> for V {
             type Value = ColorOrTexture;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a colour ([r, g, b] or a number) or a texture table such as { checker = { ... } }")
+                f.write_str("a colour ([r, g, b] or a number) or a texture table such as { checker = { ... } } or { image = { file = \"...\" } }")
             }
             fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<ColorOrTexture, A::Error> {
                 ColorVisitor.visit_seq(seq).map(ColorOrTexture::Color)
@@ -415,9 +478,10 @@ impl<'de> Deserialize<'de> for ColorOrTexture {
                 };
                 let tex = match key.as_str() {
                     "checker" => ColorOrTexture::Checker(map.next_value()?),
+                    "image" => ColorOrTexture::Image(map.next_value()?),
                     other => {
                         return Err(de::Error::custom(format!(
-                            "unknown texture `{other}`, expected `checker`"
+                            "unknown texture `{other}`, expected `checker` or `image`"
                         )))
                     }
                 };

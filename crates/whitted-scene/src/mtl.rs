@@ -21,7 +21,7 @@
 //! | 9 | glass on, ray trace off | as 4, for the same reason |
 //! | 10 | shadows onto invisible surfaces | as 2 (whitted has no invisible shadow catchers) |
 
-use crate::error::LoadError;
+use crate::error::{LoadError, Location};
 use std::path::Path;
 use whitted_core::{Fresnel, Material, Rgb};
 
@@ -52,6 +52,9 @@ pub struct MtlMaterial {
     pub illum: Option<u32>,
     /// `map_Kd`, the diffuse texture's file name.
     pub map_kd: Option<String>,
+    /// The MTL file and the place in it where `map_Kd` named its file, for errors and for
+    /// resolving the name (relative to the MTL file's folder).
+    pub map_kd_at: Option<(std::path::PathBuf, Location)>,
 }
 
 /// Parses MTL text; `path` names the file in errors.
@@ -173,6 +176,11 @@ pub fn parse_mtl(src: &str, path: &Path) -> Result<Vec<MtlMaterial>, LoadError> 
                     ));
                 };
                 m.map_kd = Some(file.to_string());
+                let at = line_start + body.rfind(file).unwrap_or(0);
+                m.map_kd_at = Some((
+                    path.to_path_buf(),
+                    Location::from_span(src, at..at + file.len()),
+                ));
             }
             _ => {}
         }
@@ -192,7 +200,12 @@ impl MtlMaterial {
     /// The whitted material for this MTL material, and warnings about what could not be kept.
     pub fn to_material(&self) -> (Material, Vec<String>) {
         let mut warnings = Vec::new();
-        let kd = self.kd.unwrap_or(Rgb::splat(0.8));
+        // With a texture, Kd multiplies it and defaults to white (the caller puts the texture in).
+        let kd = self.kd.unwrap_or(if self.map_kd.is_some() {
+            Rgb::WHITE
+        } else {
+            Rgb::splat(0.8)
+        });
         let ka = self.ka.unwrap_or(kd);
         let ks = self.ks.unwrap_or(Rgb::BLACK);
         let ke = self.ke.unwrap_or(Rgb::BLACK);
@@ -205,15 +218,13 @@ impl MtlMaterial {
         let tf = self.tf.unwrap_or(Rgb::WHITE);
         let ni = self.ni.filter(|&n| n > 0.0).unwrap_or(1.0);
         let illum = self.illum.unwrap_or(2);
-        if let Some(map) = &self.map_kd {
-            warnings.push(format!(
-                "material `{}`: `map_Kd {map}` ignored: whitted has no image textures yet, so the \
-                 constant `Kd` is used instead",
-                self.name
-            ));
-        }
         let mut m = Material::phong(kd, ks, self.ns.unwrap_or(0.0).max(0.0));
-        m.ambient = Some(ka);
+        // Without `Ka`, a textured material's ambient follows the texture (None: the diffuse).
+        m.ambient = if self.ka.is_none() && self.map_kd.is_some() {
+            None
+        } else {
+            Some(ka)
+        };
         m.emission = ke;
         match illum {
             0 => {

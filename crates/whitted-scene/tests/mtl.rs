@@ -102,15 +102,18 @@ fn dissolve_lets_one_minus_d_through_unbent_and_glass_keeps_its_highlight() {
 }
 
 #[test]
-fn map_kd_gives_a_warning_and_the_constant_kd() {
-    let (m, w) = material(&format!("{BASE}map_Kd wood.png\n"));
+fn map_kd_keeps_kd_as_the_tint_and_records_where_the_file_was_named() {
+    // The picture itself is loaded by the scene builder (tests/textures.rs); the MTL material
+    // carries Kd as the tint, white when only the map is given.
+    let src = format!("{BASE}map_Kd -s 1 1 1 wood.png\n");
+    let (m, w) = material(&src);
     assert_eq!(m.diffuse, Texture::Constant(Rgb::new(0.5, 0.4, 0.3)));
-    assert_eq!(w.len(), 1);
-    assert!(
-        w[0].contains("wood.png") && w[0].contains("no image textures"),
-        "{}",
-        w[0]
-    );
+    assert!(w.is_empty(), "{w:?}");
+    let (path, at) = one(&src).map_kd_at.unwrap();
+    assert_eq!(path, Path::new("t.mtl"));
+    assert_eq!((at.line, at.column, at.width), (6, 17, 8));
+    let (m, _) = material("newmtl m\nmap_Kd wood.png\n");
+    assert_eq!(m.diffuse, Texture::Constant(Rgb::WHITE));
 }
 
 #[test]
