@@ -14,6 +14,7 @@ use crate::color::Rgb;
 use crate::interaction::SurfaceInteraction;
 use crate::math::Vec3;
 use crate::render::{RayStats, RenderConfig};
+use crate::sampling::rng::hash;
 use crate::scene::Scene;
 use crate::texture::Texture;
 
@@ -28,6 +29,11 @@ pub struct TraceCtx<'a> {
     /// The product of the magnitudes of the branch weights from the camera to the ray being
     /// traced, for [`crate::render::PruneMeasure::Magnitude`]; 1 for camera rays.
     pub path_magnitude: f32,
+    /// Key of the camera sample being traced, a hash of (seed, pixel, sample), set by the
+    /// pixel loops through [`TraceCtx::begin_sample`].
+    pub sample_key: u64,
+    /// Random streams handed out since the sample began ([`TraceCtx::next_stream`]).
+    pub streams: u64,
 }
 
 /// What the first hit of a camera ray looked like, for the arbitrary output variables.
@@ -51,6 +57,23 @@ impl PrimaryHit {
 }
 
 impl TraceCtx<'_> {
+    /// Starts camera sample `key` (a hash of seed, pixel and sample index): the random streams
+    /// that follow are a pure function of it and of the order of requests within the sample,
+    /// which the ray tree fixes.
+    #[inline]
+    pub fn begin_sample(&mut self, key: u64) {
+        self.sample_key = key;
+        self.streams = 0;
+    }
+
+    /// The key of a fresh random stream for one use (one shading point's area-light samples,
+    /// say) within the current camera sample.
+    #[inline]
+    pub fn next_stream(&mut self) -> u64 {
+        self.streams += 1;
+        hash(&[self.sample_key, self.streams])
+    }
+
     /// Width in world units of one pixel's footprint at a hit, for texture filtering: the camera
     /// ray cone at the hit's distance (the orthographic camera's pixel size), widened by
     /// 1/√cos θ towards grazing angles, where the footprint stretches along one axis (the square
@@ -85,6 +108,8 @@ impl<'a> TraceCtx<'a> {
             cfg,
             stats: RayStats::default(),
             path_magnitude: 1.0,
+            sample_key: 0,
+            streams: 0,
         }
     }
 }

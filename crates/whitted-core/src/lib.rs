@@ -57,7 +57,9 @@ pub use color::Rgb;
 pub use film::{reconstruct, FilmTile, Filter, FilterKind, Picture, Sample};
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
-pub use light::{Attenuation, DirectionalLight, Light, PointLight, SpotLight};
+pub use light::{
+    AreaLight, AreaShape, Attenuation, DirectionalLight, Light, PointLight, SpotLight,
+};
 pub use material::{Fresnel, Material, MaterialMix, SpecularModel};
 pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};

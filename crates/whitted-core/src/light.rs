@@ -24,8 +24,13 @@
 //!
 //! The ambient light is a scene-wide colour, not a `Light`.
 
+pub mod area;
+
+pub use area::{AreaLight, AreaShape};
+
 use crate::color::Rgb;
 use crate::math::{Float, Point3, Vec3};
+use crate::sampling::rng::hash;
 
 /// Light arriving at a point from one light.
 #[derive(Clone, Copy, Debug)]
@@ -47,6 +52,8 @@ pub enum Light {
     Directional(DirectionalLight),
     /// A point light emitting in a cone.
     Spot(SpotLight),
+    /// A rectangle, disk or sphere casting soft shadows ([`area`]).
+    Area(AreaLight),
 }
 
 /// Constant, linear and quadratic distance attenuation: I / (c + l·d + q·d²).
@@ -140,11 +147,39 @@ impl SpotLight {
 }
 
 impl Light {
+    /// Shadow rays this light takes per shading point: an area light's sample count, else 1.
+    #[inline]
+    pub fn samples(&self) -> u32 {
+        match self {
+            Light::Area(a) => a.samples,
+            _ => 1,
+        }
+    }
+
+    /// Light reaching `p` in sample `i` of [`Light::samples`], sample positions chosen by `key`
+    /// (only area lights have more than one, and only they use the key).
+    #[inline]
+    pub fn sample_li_at(&self, p: Point3, i: u32, key: u64) -> Option<LightSample> {
+        match self {
+            Light::Area(a) => a.sample_li(p, i, key),
+            other => other.sample_li(p),
+        }
+    }
+
     /// Light reaching `p`, or `None` if this light sends none there (behind a spot's cone, or at
-    /// the light's own position).
+    /// the light's own position). An area light answers as one point light of its whole colour
+    /// at its centre (its disk's centre, for a sphere): use [`Light::sample_li_at`] for its soft
+    /// shadows.
     #[inline]
     pub fn sample_li(&self, p: Point3) -> Option<LightSample> {
         match self {
+            Light::Area(a) => {
+                let q = a.point(0.5, 0.5, p);
+                a.sample_li_from(p, q).map(|s| LightSample {
+                    li: s.li * a.samples.max(1) as f32,
+                    ..s
+                })
+            }
             Light::Point(l) => {
                 let to = l.position - p;
                 let d = to.length();
@@ -182,6 +217,19 @@ impl Light {
             }
         }
     }
+}
+
+/// Every light sample reaching `p` from `lights`, the area lights' positions drawn from the
+/// stream `key` (one sub-stream per light).
+pub fn light_samples(
+    lights: &[Light],
+    p: Point3,
+    key: u64,
+) -> impl Iterator<Item = LightSample> + '_ {
+    lights.iter().enumerate().flat_map(move |(j, light)| {
+        let light_key = hash(&[key, j as u64]);
+        (0..light.samples()).filter_map(move |i| light.sample_li_at(p, i, light_key))
+    })
 }
 
 #[cfg(test)]

@@ -520,6 +520,12 @@ impl Scene {
                 }
             }
         }
+        for (i, light) in lights.iter().enumerate() {
+            if let Light::Area(a) = light {
+                a.validate()
+                    .map_err(|e| SceneError::Invalid(format!("light {i}: {e}")))?;
+            }
+        }
         if !ambient.is_finite() || !background.is_finite() {
             return Err(SceneError::Invalid(
                 "ambient or background colour is not finite".into(),

@@ -1070,6 +1070,20 @@ impl Builder<'_> {
                 }
             }
         };
+        let area_fields = d.corner.is_some()
+            || d.edge_u.is_some()
+            || d.edge_v.is_some()
+            || d.normal.is_some()
+            || d.radius.is_some()
+            || d.samples.is_some()
+            || d.visible.is_some();
+        if !matches!(kind, "rect" | "disk" | "sphere") {
+            forbid(
+                area_fields,
+                "corner, edge_u, edge_v, normal, radius, samples or visible (those are for rect, disk and sphere lights)",
+                span.clone(),
+            )?;
+        }
         let unit = |f: &Option<Spanned<V3>>, what: &str| -> Result<Vec3, LoadError> {
             let dir = need(f, what)?;
             dir.try_normalize().ok_or_else(|| {
@@ -1130,9 +1144,70 @@ impl Builder<'_> {
                     cos_falloff_start: (falloff as f32).to_radians().cos(),
                 }))
             }
+            "rect" | "disk" | "sphere" => {
+                forbid(
+                    d.cone_angle.is_some() || d.falloff_angle.is_some(),
+                    "cone_angle",
+                    span.clone(),
+                )?;
+                forbid(d.direction.is_some(), "direction", span.clone())?;
+                let radius = || -> Result<f32, LoadError> {
+                    let Some(r) = &d.radius else {
+                        return Err(self.err(span.clone(), format!("a {kind} light needs `radius`")));
+                    };
+                    let v = *r.get_ref();
+                    if !(v > 0.0 && v.is_finite()) {
+                        return Err(self.err(r.span(), format!("expected a positive radius, found {v}")));
+                    }
+                    Ok(v as f32)
+                };
+                let shape = match kind {
+                    "rect" => {
+                        forbid(d.position.is_some(), "position", span.clone())?;
+                        let edge_u = need(&d.edge_u, "`edge_u`")?;
+                        let edge_v = need(&d.edge_v, "`edge_v`")?;
+                        if edge_u.cross(edge_v).length() == 0.0 {
+                            let at = d.edge_v.as_ref().map_or(span.clone(), Spanned::span);
+                            return Err(self.err(at, "the rectangle's edges are parallel or zero; expected two edges spanning a plane"));
+                        }
+                        AreaShape::Rect {
+                            corner: need(&d.corner, "`corner`")?,
+                            edge_u,
+                            edge_v,
+                        }
+                    }
+                    "disk" => AreaShape::Disk {
+                        center: need(&d.position, "`position`")?,
+                        normal: unit(&d.normal, "`normal`")?,
+                        radius: radius()?,
+                    },
+                    _ => AreaShape::Sphere {
+                        center: need(&d.position, "`position`")?,
+                        radius: radius()?,
+                    },
+                };
+                let max = light::area::MAX_AREA_LIGHT_SAMPLES as i64;
+                let samples = match &d.samples {
+                    None => 16,
+                    Some(s) if (1..=max).contains(s.get_ref()) => *s.get_ref() as u32,
+                    Some(s) => {
+                        return Err(self.err(
+                            s.span(),
+                            format!("expected samples between 1 and {max}, found {}", s.get_ref()),
+                        ))
+                    }
+                };
+                Ok(Light::Area(AreaLight {
+                    shape,
+                    color,
+                    attenuation,
+                    samples,
+                    visible: d.visible.unwrap_or(true),
+                }))
+            }
             other => Err(self.err(
                 d.kind.span(),
-                format!("unknown light type `{other}`, expected `point`, `directional` or `spot`"),
+                format!("unknown light type `{other}`, expected `point`, `directional`, `spot`, `rect`, `disk` or `sphere`"),
             )),
         }
     }

@@ -181,6 +181,20 @@ pub struct LightDesc {
     pub cone_angle: Option<Spanned<f64>>,
     /// Start of the smooth falloff, degrees from the axis (spot).
     pub falloff_angle: Option<Spanned<f64>>,
+    /// A corner of a rectangle light.
+    pub corner: Option<Spanned<V3>>,
+    /// The rectangle's first edge from the corner.
+    pub edge_u: Option<Spanned<V3>>,
+    /// The rectangle's second edge from the corner.
+    pub edge_v: Option<Spanned<V3>>,
+    /// The normal of a disk light.
+    pub normal: Option<Spanned<V3>>,
+    /// Radius of a disk or sphere light.
+    pub radius: Option<Spanned<f64>>,
+    /// Shadow rays per shading point (area lights).
+    pub samples: Option<Spanned<i64>>,
+    /// Whether camera and mirror rays see an area light (default true).
+    pub visible: Option<bool>,
 }
 
 /// `[[objects]]`: fields by `type`.

@@ -37,7 +37,7 @@
 use super::{MediumStack, PrimaryHit, TraceCtx};
 use crate::color::Rgb;
 use crate::interaction::SurfaceInteraction;
-use crate::light::LightSample;
+use crate::light::{area, light_samples, LightSample};
 use crate::material::fresnel::{dielectric, reflect, refract, schlick, schlick_rgb};
 use crate::material::{Fresnel, SpecularModel};
 use crate::ray::{Ray, RayKind};
@@ -75,7 +75,11 @@ impl TraceCtx<'_> {
         self.stats.count(kind);
         let scene = self.scene;
         let medium = media.current(&scene.materials);
-        let Some(hit) = scene.geometry.intersect(ray) else {
+        let hit = scene.geometry.intersect(ray);
+        if let Some((seen, t)) = area::seen(&scene.lights, ray, hit.map_or(ray.t_max, |h| h.t)) {
+            return seen * medium.absorption.beer_lambert(t * ray.dir.length());
+        }
+        let Some(hit) = hit else {
             // A ray that leaves into nothing from inside an absorbing medium is absorbed entirely.
             return scene.background * medium.absorption.beer_lambert(f32::INFINITY);
         };
@@ -103,10 +107,7 @@ impl TraceCtx<'_> {
         }
 
         let mut color = material.emission + scene.ambient * material.ambient.unwrap_or(kd);
-        for light in &scene.lights {
-            let Some(ls) = light.sample_li(si.p) else {
-                continue;
-            };
+        for ls in light_samples(&scene.lights, si.p, self.next_stream()) {
             let cos_theta = n.dot(ls.wi);
             // A light below the geometric surface cannot reach it, whatever the shading normal
             // says; only the course's ungated Blinn lobe still adds a highlight from there.

@@ -153,6 +153,14 @@ impl Lattice<'_, '_> {
             self.aspect,
         );
         let before = self.ctx.stats.total();
+        // Keyed by the lattice point, which tiles share, so both tiles trace it alike.
+        let seed = self.ctx.cfg.seed;
+        self.ctx.begin_sample(crate::sampling::rng::hash(&[
+            seed,
+            lx as u64,
+            ly as u64,
+            self.scale as u64,
+        ]));
         let (l, primary) = self.ctx.trace_camera_ray(&ray);
         let rays = (self.ctx.stats.total() - before).min(u32::MAX as u64) as u32;
         let p = Point { l, primary, rays };

@@ -4,6 +4,7 @@
 use super::{AovAccumulator, RenderConfig, TileRect};
 use crate::film::{PixelRecord, Sample};
 use crate::integrator::TraceCtx;
+use crate::sampling::rng::hash;
 
 /// Traces every sample of `rect`'s pixels, handing each to `sink`; returns the pixels' records in
 /// row-major order.
@@ -26,6 +27,7 @@ pub fn trace_rect(
                 let [u, v] = sampler.sample(cfg.seed, x, y, sample_idx);
                 let (fx, fy) = (x as f32 + u, y as f32 + v);
                 let ray = camera.generate_ray(fx * inv_w, fy * inv_h, aspect);
+                ctx.begin_sample(hash(&[cfg.seed, x as u64, y as u64, sample_idx as u64]));
                 let (l, primary) = ctx.trace_camera_ray(&ray);
                 sink(Sample {
                     x: fx,
