@@ -4,6 +4,7 @@
 //! through [`TraceCtx`], which carries the scene, the configuration and the per-tile counters, so
 //! that no function takes seven arguments.
 
+pub mod ao;
 pub mod medium;
 pub mod whitted;
 

@@ -38,6 +38,7 @@
 pub mod accel;
 pub mod camera;
 pub mod color;
+pub mod environment;
 pub mod film;
 pub mod integrator;
 pub mod interaction;
@@ -54,7 +55,9 @@ pub mod texture;
 pub use accel::{Aabb, Accel};
 pub use camera::{Camera, CameraFrame};
 pub use color::Rgb;
+pub use environment::Environment;
 pub use film::{reconstruct, FilmTile, Filter, FilterKind, Picture, Sample};
+pub use integrator::ao::{AoConfig, IntegratorKind};
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
 pub use light::{

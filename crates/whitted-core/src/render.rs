@@ -114,6 +114,10 @@ pub struct RenderConfig {
     pub back_faces: BackFaces,
     /// How a branch's weight is measured against `min_weight`.
     pub prune: PruneMeasure,
+    /// Ambient occlusion for the ambient term (and the AO integrator's settings), if on.
+    pub ao: Option<crate::integrator::ao::AoConfig>,
+    /// Which integrator computes camera rays.
+    pub integrator: crate::integrator::ao::IntegratorKind,
 }
 
 impl Default for RenderConfig {
@@ -135,6 +139,8 @@ impl Default for RenderConfig {
             aovs: AovSet::default(),
             back_faces: BackFaces::Shade,
             prune: PruneMeasure::MaxComponent,
+            ao: None,
+            integrator: crate::integrator::ao::IntegratorKind::Whitted,
         }
     }
 }
@@ -176,6 +182,9 @@ impl RenderConfig {
             ));
         }
         self.sampler.validate()?;
+        if let Some(ao) = &self.ao {
+            ao.validate()?;
+        }
         if let Some(a) = &self.adaptive {
             a.validate()?;
         }

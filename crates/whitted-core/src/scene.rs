@@ -13,6 +13,7 @@
 use crate::accel::{Aabb, Accel};
 use crate::camera::Camera;
 use crate::color::Rgb;
+use crate::environment::Environment;
 use crate::interaction::{Hit, SurfaceInteraction};
 use crate::light::Light;
 use crate::material::Material;
@@ -377,8 +378,10 @@ pub struct Scene {
     pub lights: Vec<Light>,
     /// Global ambient light colour.
     pub ambient: Rgb,
-    /// Colour of rays that hit nothing.
+    /// Colour of rays that hit nothing (without an environment map).
     pub background: Rgb,
+    /// The lat-long picture that rays leaving the scene see, if any ([`Scene::set_environment`]).
+    pub environment: Option<Environment>,
     /// The camera.
     pub camera: Camera,
 }
@@ -540,6 +543,7 @@ impl Scene {
             lights,
             ambient,
             background,
+            environment: None,
             camera,
         })
     }
@@ -578,6 +582,32 @@ impl Scene {
             f32::INFINITY
         };
         tex.eval_in(&self.images, si.uv, si.p, uv_width)
+    }
+
+    /// Puts the scene inside the environment map `env` (whose picture must be in `images`).
+    pub fn set_environment(&mut self, env: Environment) -> Result<(), SceneError> {
+        let ok = (env.image.0 as usize) < self.images.len()
+            && env.intensity.is_finite()
+            && env.rotation.is_finite();
+        if !ok {
+            return Err(SceneError::Invalid(format!(
+                "environment of picture {} (of {}) or its numbers are not usable",
+                env.image.0,
+                self.images.len()
+            )));
+        }
+        self.environment = Some(env);
+        Ok(())
+    }
+
+    /// What a ray in direction `dir` that leaves the scene sees: the environment, or the
+    /// background colour.
+    #[inline]
+    pub fn background_along(&self, dir: Vec3) -> Rgb {
+        match &self.environment {
+            Some(env) => env.radiance(&self.images, dir),
+            None => self.background,
+        }
     }
 
     /// Counts for `whitted info`.

@@ -34,6 +34,7 @@
 //! shadows = "opaque"         # or "tinted": transparent occluders tint by their transparent colour
 //! ```
 
+use super::ao::IntegratorKind;
 use super::{MediumStack, PrimaryHit, TraceCtx};
 use crate::color::Rgb;
 use crate::interaction::SurfaceInteraction;
@@ -49,6 +50,9 @@ const MAX_TINTED_SHADOW_CROSSINGS: u32 = 32;
 impl TraceCtx<'_> {
     /// Traces a camera ray and also reports its first hit for the output variables.
     pub fn trace_camera_ray(&mut self, ray: &Ray) -> (Rgb, PrimaryHit) {
+        if self.cfg.integrator == IntegratorKind::AmbientOcclusion {
+            return (self.trace_ao_ray(ray), PrimaryHit::MISS);
+        }
         let mut primary = PrimaryHit::MISS;
         let l = self.li(
             ray,
@@ -81,7 +85,7 @@ impl TraceCtx<'_> {
         }
         let Some(hit) = hit else {
             // A ray that leaves into nothing from inside an absorbing medium is absorbed entirely.
-            return scene.background * medium.absorption.beer_lambert(f32::INFINITY);
+            return scene.background_along(ray.dir) * medium.absorption.beer_lambert(f32::INFINITY);
         };
         let si = scene.interaction(ray, &hit);
         let material = scene.shading_material(si.material, si.uv, si.p);
@@ -106,7 +110,7 @@ impl TraceCtx<'_> {
             return Rgb::BLACK;
         }
 
-        let mut color = material.emission + scene.ambient * material.ambient.unwrap_or(kd);
+        let mut color = material.emission + self.ambient_term(&si, material.ambient.unwrap_or(kd));
         for ls in light_samples(&scene.lights, si.p, self.next_stream()) {
             let cos_theta = n.dot(ls.wi);
             // A light below the geometric surface cannot reach it, whatever the shading normal

@@ -78,7 +78,7 @@ pub struct AreaLight {
 }
 
 /// Shirley and Chiu's concentric map from [0, 1]² to the unit disk.
-fn concentric_disk(u: f32, v: f32) -> (f32, f32) {
+pub fn concentric_disk(u: f32, v: f32) -> (f32, f32) {
     let (a, b) = (2.0 * u - 1.0, 2.0 * v - 1.0);
     if a == 0.0 && b == 0.0 {
         return (0.0, 0.0);
