@@ -61,6 +61,16 @@ pub(crate) struct RenderArgs {
     /// Shadows through transparent objects: opaque, or tinted by their transparent colour.
     #[arg(long, value_enum)]
     pub(crate) shadows: Option<ShadowsArg>,
+    /// Ambient occlusion with N rays per shading point for the ambient term (and the `ao`
+    /// integrator); 0 turns off what the scene chose.
+    #[arg(long, value_name = "N")]
+    pub(crate) ao: Option<u32>,
+    /// Occluders farther than D do not count for ambient occlusion (default: any distance).
+    #[arg(long, value_name = "D")]
+    pub(crate) ao_distance: Option<f32>,
+    /// What computes a camera ray's colour: the Whitted tracer, or ambient occlusion as grey.
+    #[arg(long, value_enum)]
+    pub(crate) integrator: Option<IntegratorArg>,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub(crate) threads: Option<usize>,
@@ -147,6 +157,14 @@ pub(crate) enum ShadowsArg {
     Opaque,
     /// Transparent objects tint the light passing through.
     Tinted,
+}
+
+#[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]
+pub(crate) enum IntegratorArg {
+    /// Recursive ray tracing with Phong shading, reflection and refraction.
+    Whitted,
+    /// Ambient occlusion of the first hit.
+    Ao,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]

@@ -4,7 +4,7 @@
 //! in milliseconds rather than after the render; the files themselves are written atomically by
 //! `output.rs`.
 
-use crate::args::{AovArg, FresnelArg, RenderArgs, ShadowsArg};
+use crate::args::{AovArg, FresnelArg, IntegratorArg, RenderArgs, ShadowsArg};
 use crate::output::{
     self, AovKind, ExrPrecision, GrayImage, ImageFormat, OutputOptions, PngDepth, RgbImage,
 };
@@ -12,7 +12,9 @@ use crate::Failure;
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use whitted_core::{render, Fresnel, PixelSampler, RenderConfig, SamplerKind, ShadowMode};
+use whitted_core::{
+    render, AoConfig, Fresnel, IntegratorKind, PixelSampler, RenderConfig, SamplerKind, ShadowMode,
+};
 
 pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
     let loaded =
@@ -89,6 +91,29 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
         cfg.shadows = match s {
             ShadowsArg::Opaque => ShadowMode::Opaque,
             ShadowsArg::Tinted => ShadowMode::Tinted,
+        };
+    }
+    match args.ao {
+        Some(0) => cfg.ao = None,
+        Some(n) => {
+            cfg.ao = Some(AoConfig {
+                samples: n,
+                ..cfg.ao.unwrap_or_default()
+            })
+        }
+        None => {}
+    }
+    if let Some(d) = args.ao_distance {
+        let base = cfg.ao.unwrap_or_default();
+        cfg.ao = Some(AoConfig {
+            max_distance: d,
+            ..base
+        });
+    }
+    if let Some(i) = args.integrator {
+        cfg.integrator = match i {
+            IntegratorArg::Whitted => IntegratorKind::Whitted,
+            IntegratorArg::Ao => IntegratorKind::AmbientOcclusion,
         };
     }
     if args.threads.is_some() {

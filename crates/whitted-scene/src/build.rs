@@ -121,6 +121,30 @@ impl<'a> Builder<'a> {
             cfg.seed = *s.get_ref() as u64;
         }
         self.build_sampling(r, &mut cfg)?;
+        if let Some(a) = &r.ao {
+            let d = a.get_ref();
+            let mut ao = AoConfig::default();
+            if let Some(n) = d.samples {
+                ao.samples = n.clamp(0, u32::MAX as i64) as u32;
+            }
+            if let Some(m) = d.max_distance {
+                ao.max_distance = m as f32;
+            }
+            ao.validate().map_err(|msg| self.err(a.span(), msg))?;
+            cfg.ao = Some(ao);
+        }
+        if let Some(i) = &r.integrator {
+            cfg.integrator = match i.get_ref().as_str() {
+                "whitted" => IntegratorKind::Whitted,
+                "ao" => IntegratorKind::AmbientOcclusion,
+                other => {
+                    return Err(self.err(
+                        i.span(),
+                        format!("unknown integrator `{other}`; expected whitted or ao"),
+                    ))
+                }
+            };
+        }
         if let Some(f) = r.fresnel {
             cfg.fresnel = fresnel(f);
         }
@@ -973,6 +997,10 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
     }
     let background = desc.render.background.as_ref().map_or(Rgb::BLACK, rgb);
     let ambient = desc.render.ambient.as_ref().map_or(Rgb::BLACK, rgb);
+    let environment = match &desc.environment {
+        None => None,
+        Some(e) => Some(b.build_environment(e.get_ref())?),
+    };
     let material_names = b.material_names;
     let warnings = b.warnings;
     let scene = Scene::with_images(
@@ -985,6 +1013,12 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
         camera,
     )
     .map_err(|e| LoadError::file(path, format!("the scene is not renderable: {e}")))?;
+    let mut scene = scene;
+    if let Some(env) = environment {
+        scene
+            .set_environment(env)
+            .map_err(|e| LoadError::file(path, format!("the scene is not renderable: {e}")))?;
+    }
     Ok(LoadedScene {
         scene,
         config,
@@ -994,6 +1028,37 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
 }
 
 impl Builder<'_> {
+    /// `[environment]`: the picture (linear for EXR, sRGB-decoded otherwise), its turn and scale.
+    fn build_environment(&mut self, e: &EnvironmentDesc) -> Result<Environment, LoadError> {
+        let name = e.file.get_ref();
+        let file = self.base_dir.join(name);
+        let shown = file.display().to_string();
+        let (path_ref, src, span) = (self.path, self.src, e.file.span());
+        let image = self.image(&file, Encoding::Srgb, |msg| {
+            LoadError::at(
+                path_ref,
+                src,
+                span,
+                format!("environment `{name}` ({shown}): {msg}"),
+            )
+        })?;
+        let intensity = e.intensity.as_ref().map_or(Rgb::WHITE, rgb);
+        if intensity.r < 0.0 || intensity.g < 0.0 || intensity.b < 0.0 {
+            return Err(self.err(
+                e.file.span(),
+                "the environment's intensity must not be negative",
+            ));
+        }
+        Ok(Environment {
+            image,
+            rotation: e
+                .rotate
+                .as_ref()
+                .map_or(0.0, |r| (*r.get_ref() as f32).to_radians()),
+            intensity,
+        })
+    }
+
     /// Puts an MTL material's `map_Kd` picture into its diffuse slot, `Kd` (and dissolve) as the
     /// tint; a missing or unreadable picture is an error at the `map_Kd` line of the MTL file.
     fn add_map_kd(

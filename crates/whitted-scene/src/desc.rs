@@ -31,6 +31,30 @@ pub struct SceneDesc {
     /// Geometry.
     #[serde(default)]
     pub objects: Vec<Spanned<ObjectDesc>>,
+    /// A lat-long picture around the scene.
+    pub environment: Option<Spanned<EnvironmentDesc>>,
+}
+
+/// `[environment]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentDesc {
+    /// Picture file (EXR for HDR; PNG and JPEG are sRGB-decoded), relative to the scene file.
+    pub file: Spanned<String>,
+    /// Turn about +y in degrees, carrying +x towards +z.
+    pub rotate: Option<Spanned<f64>>,
+    /// Multiplies the picture.
+    pub intensity: Option<Color>,
+}
+
+/// `ao = { samples = 16, max_distance = 2 }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AoDesc {
+    /// Rays per shading point.
+    pub samples: Option<i64>,
+    /// Occluders farther than this do not count.
+    pub max_distance: Option<f64>,
 }
 
 /// `[render]`.
@@ -69,6 +93,10 @@ pub struct RenderDesc {
     pub filter: Option<Spanned<String>>,
     /// Filter radius in pixels.
     pub filter_radius: Option<Spanned<f64>>,
+    /// Ambient occlusion for the ambient term.
+    pub ao: Option<Spanned<AoDesc>>,
+    /// `whitted` or `ao`.
+    pub integrator: Option<Spanned<String>>,
 }
 
 /// `adaptive = { threshold = 0.1, max_depth = 2 }`.
