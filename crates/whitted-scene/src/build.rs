@@ -385,7 +385,7 @@ impl<'a> Builder<'a> {
         };
         let scale = d.scale.as_ref().map_or([1.0, 1.0], |s| s.get_ref().0);
         if let Some(s) = &d.scale {
-            if scale.iter().any(|&x| x == 0.0) {
+            if scale.contains(&0.0) {
                 return Err(self.err(s.span(), "a texture scale of 0 squeezes the picture to a point; expected non-zero numbers"));
             }
         }
