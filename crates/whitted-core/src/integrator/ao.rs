@@ -15,7 +15,8 @@
 //!   term. With an environment map it becomes `k_a · E(p)` instead: the environment seen by the
 //!   open directions, averaged with the cosine weighting;
 //! - an **integrator**: `integrator = "ao"` (or `--integrator ao`) renders AO(first hit) as grey,
-//!   with 1 for camera rays that hit nothing.
+//!   with 1 for camera rays that hit nothing. It records no first-hit output variables (depth,
+//!   normal, albedo stay at their miss values).
 //!
 //! The hemisphere is around the geometric normal on the side the ray came from. Shading normals
 //! are not used because they can tilt the hemisphere into the surface.
@@ -127,6 +128,10 @@ impl TraceCtx<'_> {
         };
         let n = if si.front_face { si.ng } else { -si.ng };
         let scene = self.scene;
+        if scene.environment.is_none() && (scene.ambient * ka).is_black() {
+            // Nothing to occlude: trace no rays.
+            return Rgb::BLACK;
+        }
         match scene.environment {
             Some(env) => {
                 ka * self.occlusion_weighted(si, n, &cfg, |w| env.radiance(&scene.images, w))
