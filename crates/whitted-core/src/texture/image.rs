@@ -131,8 +131,10 @@ impl Level {
         let x = u * self.width as f32 - 0.5;
         let y = (1.0 - v) * self.height as f32 - 0.5;
         let (x0, y0) = (x.floor(), y.floor());
-        let (fx, fy) = (x - x0, y - y0);
-        let (x0, y0) = (x0 as i64, y0 as i64);
+        // Infinite or NaN coordinates have no fraction: read the (clamped) texel itself.
+        let frac = |f: f32| if f.is_finite() { f } else { 0.0 };
+        let (fx, fy) = (frac(x - x0), frac(y - y0));
+        let (x0, y0) = (texel_index(x0), texel_index(y0));
         let top = self.at(x0, y0, wrap) * (1.0 - fx) + self.at(x0 + 1, y0, wrap) * fx;
         let bottom = self.at(x0, y0 + 1, wrap) * (1.0 - fx) + self.at(x0 + 1, y0 + 1, wrap) * fx;
         top * (1.0 - fy) + bottom * fy
@@ -141,8 +143,8 @@ impl Level {
     /// The texel containing picture coordinates `(u, v)`.
     #[inline]
     pub fn nearest(&self, u: f32, v: f32, wrap: Wrap) -> Rgb {
-        let x = (u * self.width as f32).floor() as i64;
-        let y = ((1.0 - v) * self.height as f32).floor() as i64;
+        let x = texel_index((u * self.width as f32).floor());
+        let y = texel_index(((1.0 - v) * self.height as f32).floor());
         self.at(x, y, wrap)
     }
 
@@ -188,6 +190,14 @@ fn box_weights(i: usize, n_in: usize, n_out: usize) -> Vec<(usize, f32)> {
         k += 1;
     }
     out
+}
+
+/// A texel index from a floored coordinate, kept within ±2⁴⁰ so that neighbours (i + 1) never
+/// overflow, whatever the coordinate (huge, infinite or NaN, which becomes 0).
+#[inline]
+fn texel_index(x: f32) -> i64 {
+    const LIMIT: i64 = 1 << 40;
+    (x as i64).clamp(-LIMIT, LIMIT)
 }
 
 /// A picture with its chain of ever smaller averages, down to 1×1.
@@ -509,6 +519,30 @@ mod tests {
         let b = srgb_to_linear(0.040_450_001);
         assert!((a - b).abs() < 1e-8);
         assert!(t.windows(2).all(|w| w[0] < w[1]));
+    }
+
+    #[test]
+    fn huge_infinite_and_nan_coordinates_read_some_texel_without_panicking() {
+        let m = ramp();
+        for uv in [
+            [1e30, -1e30],
+            [f32::INFINITY, 0.5],
+            [f32::NEG_INFINITY, f32::INFINITY],
+            [f32::NAN, f32::NAN],
+        ] {
+            for wrap in [Wrap::Repeat, Wrap::Clamp, Wrap::Mirror] {
+                for f in [
+                    TexFilter::Nearest,
+                    TexFilter::Bilinear,
+                    TexFilter::Trilinear,
+                ] {
+                    for width in [0.0, 1.0, f32::INFINITY, f32::NAN] {
+                        let c = m.lookup(uv, width, wrap, f);
+                        assert!(c.is_finite(), "{uv:?} {wrap:?} {f:?} {width}: {c:?}");
+                    }
+                }
+            }
+        }
     }
 
     #[test]
