@@ -4,15 +4,20 @@
 //! through [`TraceCtx`], which carries the scene, the configuration and the per-tile counters, so
 //! that no function takes seven arguments.
 
+pub mod ao;
 pub mod medium;
 pub mod whitted;
 
 pub use medium::{Medium, MediumStack};
 
+use crate::camera::Camera;
 use crate::color::Rgb;
+use crate::interaction::SurfaceInteraction;
 use crate::math::Vec3;
 use crate::render::{RayStats, RenderConfig};
+use crate::sampling::rng::hash;
 use crate::scene::Scene;
+use crate::texture::Texture;
 
 /// What one tile's worth of tracing shares: the scene, the options, and counters.
 pub struct TraceCtx<'a> {
@@ -25,6 +30,11 @@ pub struct TraceCtx<'a> {
     /// The product of the magnitudes of the branch weights from the camera to the ray being
     /// traced, for [`crate::render::PruneMeasure::Magnitude`]; 1 for camera rays.
     pub path_magnitude: f32,
+    /// Key of the camera sample being traced, a hash of (seed, pixel, sample), set by the
+    /// pixel loops through [`TraceCtx::begin_sample`].
+    pub sample_key: u64,
+    /// Random streams handed out since the sample began ([`TraceCtx::next_stream`]).
+    pub streams: u64,
 }
 
 /// What the first hit of a camera ray looked like, for the arbitrary output variables.
@@ -47,6 +57,50 @@ impl PrimaryHit {
     };
 }
 
+impl TraceCtx<'_> {
+    /// Starts camera sample `key` (a hash of seed, pixel and sample index): the random streams
+    /// that follow are a pure function of it and of the order of requests within the sample,
+    /// which the ray tree fixes.
+    #[inline]
+    pub fn begin_sample(&mut self, key: u64) {
+        self.sample_key = key;
+        self.streams = 0;
+    }
+
+    /// The key of a fresh random stream for one use (one shading point's area-light samples,
+    /// say) within the current camera sample.
+    #[inline]
+    pub fn next_stream(&mut self) -> u64 {
+        self.streams += 1;
+        hash(&[self.sample_key, self.streams])
+    }
+
+    /// Width in world units of one pixel's footprint at a hit, for texture filtering: the camera
+    /// ray cone at the hit's distance (the orthographic camera's pixel size), widened by
+    /// 1/√cos θ towards grazing angles, where the footprint stretches along one axis (the square
+    /// root splits the difference between blurring and aliasing there). Secondary rays use the
+    /// distance of their own segment only, so reflections are filtered a little too sharply.
+    pub fn footprint(&self, si: &SurfaceInteraction) -> f32 {
+        let height = self.cfg.height.max(1) as f32;
+        let width = match self.scene.camera {
+            Camera::Perspective { tan_half_fov, .. } => 2.0 * tan_half_fov / height * si.distance,
+            Camera::Orthographic { size, .. } => size / height,
+        };
+        let cos = si.ns.dot(si.wo).abs().max(1e-2);
+        width / cos.sqrt()
+    }
+
+    /// Texture `tex` at the hit, filtered over the pixel's footprint.
+    #[inline]
+    pub fn texture(&self, tex: &Texture, si: &SurfaceInteraction) -> Rgb {
+        match tex {
+            Texture::Constant(c) => *c,
+            Texture::Image(_) => self.scene.texture(tex, si, self.footprint(si)),
+            _ => tex.eval(si.uv, si.p),
+        }
+    }
+}
+
 impl<'a> TraceCtx<'a> {
     /// A context with zeroed counters.
     pub fn new(scene: &'a Scene, cfg: &'a RenderConfig) -> TraceCtx<'a> {
@@ -55,6 +109,8 @@ impl<'a> TraceCtx<'a> {
             cfg,
             stats: RayStats::default(),
             path_magnitude: 1.0,
+            sample_key: 0,
+            streams: 0,
         }
     }
 }

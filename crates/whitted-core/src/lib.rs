@@ -38,6 +38,7 @@
 pub mod accel;
 pub mod camera;
 pub mod color;
+pub mod environment;
 pub mod film;
 pub mod integrator;
 pub mod interaction;
@@ -54,10 +55,14 @@ pub mod texture;
 pub use accel::{Aabb, Accel};
 pub use camera::{Camera, CameraFrame};
 pub use color::Rgb;
+pub use environment::Environment;
 pub use film::{reconstruct, FilmTile, Filter, FilterKind, Picture, Sample};
+pub use integrator::ao::{AoConfig, IntegratorKind};
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
-pub use light::{Attenuation, DirectionalLight, Light, PointLight, SpotLight};
+pub use light::{
+    AreaLight, AreaShape, Attenuation, DirectionalLight, Light, PointLight, SpotLight,
+};
 pub use material::{Fresnel, Material, MaterialMix, SpecularModel};
 pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
@@ -70,4 +75,7 @@ pub use scene::{
     Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
 };
 pub use shape::{Cuboid, Instance, Mesh, Plane, Shape, Sphere, Triangle};
-pub use texture::{Checker, SolidPattern, SolidTexture, Texture};
+pub use texture::{
+    Checker, ImageId, ImageTexture, MipMap, SolidPattern, SolidTexture, TexFilter, Texture,
+    UvTransform, Wrap,
+};

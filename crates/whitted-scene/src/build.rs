@@ -8,6 +8,7 @@
 
 use crate::desc::*;
 use crate::error::LoadError;
+use crate::image::Encoding;
 use serde_spanned::Spanned;
 use std::collections::{BTreeMap, HashMap};
 use std::ops::Range;
@@ -47,6 +48,10 @@ pub(crate) struct Builder<'a> {
     /// Per-triangle materials of meshes whose file brought its own (OBJ with MTL).
     face_materials: HashMap<MeshId, Vec<MaterialId>>,
     warnings: Vec<String>,
+    /// Pictures of image textures, by [`ImageId`].
+    images: Vec<MipMap>,
+    /// Each picture file is read once per encoding, however many materials use it.
+    image_cache: HashMap<(PathBuf, Encoding), ImageId>,
 }
 
 fn v(v: &V3) -> Vec3 {
@@ -116,6 +121,30 @@ impl<'a> Builder<'a> {
             cfg.seed = *s.get_ref() as u64;
         }
         self.build_sampling(r, &mut cfg)?;
+        if let Some(a) = &r.ao {
+            let d = a.get_ref();
+            let mut ao = AoConfig::default();
+            if let Some(n) = d.samples {
+                ao.samples = n.clamp(0, u32::MAX as i64) as u32;
+            }
+            if let Some(m) = d.max_distance {
+                ao.max_distance = m as f32;
+            }
+            ao.validate().map_err(|msg| self.err(a.span(), msg))?;
+            cfg.ao = Some(ao);
+        }
+        if let Some(i) = &r.integrator {
+            cfg.integrator = match i.get_ref().as_str() {
+                "whitted" => IntegratorKind::Whitted,
+                "ao" => IntegratorKind::AmbientOcclusion,
+                other => {
+                    return Err(self.err(
+                        i.span(),
+                        format!("unknown integrator `{other}`; expected whitted or ao"),
+                    ))
+                }
+            };
+        }
         if let Some(f) = r.fresnel {
             cfg.fresnel = fresnel(f);
         }
@@ -291,7 +320,101 @@ impl<'a> Builder<'a> {
         }
     }
 
-    fn build_material(&self, m: &MaterialDesc) -> Result<Material, LoadError> {
+    /// The picture at `path` in the image arena, loading it the first time; a failure is turned
+    /// into an error by `fail`, which knows where the file was named.
+    pub(crate) fn image(
+        &mut self,
+        path: &Path,
+        encoding: Encoding,
+        fail: impl FnOnce(String) -> LoadError,
+    ) -> Result<ImageId, LoadError> {
+        let key = (path.to_path_buf(), encoding);
+        if let Some(&id) = self.image_cache.get(&key) {
+            return Ok(id);
+        }
+        let map = crate::image::load_mipmap(path, encoding).map_err(fail)?;
+        let id = ImageId(self.images.len() as u32);
+        self.images.push(map);
+        self.image_cache.insert(key, id);
+        Ok(id)
+    }
+
+    /// An image texture table: the picture loaded relative to the scene file, its options
+    /// checked where they were written.
+    fn build_image_texture(&mut self, d: &ImageDesc) -> Result<ImageTexture, LoadError> {
+        let name = d.file.get_ref();
+        let path = self.base_dir.join(name);
+        let encoding = if d.srgb.unwrap_or(true) {
+            Encoding::Srgb
+        } else {
+            Encoding::Linear
+        };
+        let (path_ref, src, span) = (self.path, self.src, d.file.span());
+        let shown = path.display().to_string();
+        let image = self.image(&path, encoding, |e| {
+            LoadError::at(
+                path_ref,
+                src,
+                span,
+                format!("texture `{name}` ({shown}): {e}"),
+            )
+        })?;
+        let wrap = match &d.wrap {
+            None => Wrap::Repeat,
+            Some(w) => Wrap::from_name(w.get_ref()).ok_or_else(|| {
+                self.err(
+                    w.span(),
+                    format!(
+                        "unknown wrap mode `{}`; expected repeat, clamp or mirror",
+                        w.get_ref()
+                    ),
+                )
+            })?,
+        };
+        let filter = match &d.filter {
+            None => TexFilter::Trilinear,
+            Some(f) => TexFilter::from_name(f.get_ref()).ok_or_else(|| {
+                self.err(
+                    f.span(),
+                    format!(
+                        "unknown texture filter `{}`; expected trilinear, bilinear or nearest",
+                        f.get_ref()
+                    ),
+                )
+            })?,
+        };
+        let scale = d.scale.as_ref().map_or([1.0, 1.0], |s| s.get_ref().0);
+        if let Some(s) = &d.scale {
+            if scale.contains(&0.0) {
+                return Err(self.err(s.span(), "a texture scale of 0 squeezes the picture to a point; expected non-zero numbers"));
+            }
+        }
+        let tint = d.tint.as_ref().map_or(Rgb::WHITE, rgb);
+        if tint.r < 0.0 || tint.g < 0.0 || tint.b < 0.0 {
+            return Err(LoadError::file(
+                self.path,
+                "a texture tint must not be negative",
+            ));
+        }
+        let transform = UvTransform {
+            scale,
+            rotate: d
+                .rotate
+                .as_ref()
+                .map_or(0.0, |r| (*r.get_ref() as f32).to_radians()),
+            offset: d.offset.as_ref().map_or([0.0, 0.0], |o| o.get_ref().0),
+        };
+        Ok(ImageTexture {
+            image,
+            wrap,
+            filter,
+            transform,
+            tint,
+            mean: self.images[image.0 as usize].mean() * tint,
+        })
+    }
+
+    fn build_material(&mut self, m: &MaterialDesc) -> Result<Material, LoadError> {
         let mut mat = Material::matte(Rgb::splat(0.8));
         mat.specular_model = self.default_specular;
         if let Some(a) = &m.ambient {
@@ -314,6 +437,9 @@ impl<'a> Builder<'a> {
                     size: size as f32,
                     solid: c.solid.unwrap_or(false),
                 });
+            }
+            Some(ColorOrTexture::Image(d)) => {
+                mat.diffuse = Texture::Image(self.build_image_texture(d)?);
             }
         }
         if let Some(s) = &m.specular {
@@ -703,7 +829,8 @@ impl<'a> Builder<'a> {
                 if !materials.is_empty() {
                     let first = self.material_list.len() as u32;
                     for m in &materials {
-                        let (material, warnings) = m.to_material();
+                        let (mut material, warnings) = m.to_material();
+                        self.add_map_kd(m, &mut material)?;
                         self.warnings.extend(
                             warnings
                                 .into_iter()
@@ -836,6 +963,8 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
         warnings: Vec::new(),
         group_cache: HashMap::new(),
         loose_triangles: None,
+        images: Vec::new(),
+        image_cache: HashMap::new(),
         default_specular: desc.render.specular.map_or(SpecularModel::Phong, specular),
     };
     let config = b.build_config(&desc.render)?;
@@ -868,17 +997,28 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
     }
     let background = desc.render.background.as_ref().map_or(Rgb::BLACK, rgb);
     let ambient = desc.render.ambient.as_ref().map_or(Rgb::BLACK, rgb);
+    let environment = match &desc.environment {
+        None => None,
+        Some(e) => Some(b.build_environment(e.get_ref())?),
+    };
     let material_names = b.material_names;
     let warnings = b.warnings;
-    let scene = Scene::new(
+    let scene = Scene::with_images(
         b.geometry,
         b.material_list,
+        b.images,
         lights,
         ambient,
         background,
         camera,
     )
     .map_err(|e| LoadError::file(path, format!("the scene is not renderable: {e}")))?;
+    let mut scene = scene;
+    if let Some(env) = environment {
+        scene
+            .set_environment(env)
+            .map_err(|e| LoadError::file(path, format!("the scene is not renderable: {e}")))?;
+    }
     Ok(LoadedScene {
         scene,
         config,
@@ -888,6 +1028,75 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
 }
 
 impl Builder<'_> {
+    /// `[environment]`: the picture (linear for EXR, sRGB-decoded otherwise), its turn and scale.
+    fn build_environment(&mut self, e: &EnvironmentDesc) -> Result<Environment, LoadError> {
+        let name = e.file.get_ref();
+        let file = self.base_dir.join(name);
+        let shown = file.display().to_string();
+        let (path_ref, src, span) = (self.path, self.src, e.file.span());
+        let image = self.image(&file, Encoding::Srgb, |msg| {
+            LoadError::at(
+                path_ref,
+                src,
+                span,
+                format!("environment `{name}` ({shown}): {msg}"),
+            )
+        })?;
+        let intensity = e.intensity.as_ref().map_or(Rgb::WHITE, rgb);
+        if intensity.r < 0.0 || intensity.g < 0.0 || intensity.b < 0.0 {
+            return Err(self.err(
+                e.file.span(),
+                "the environment's intensity must not be negative",
+            ));
+        }
+        Ok(Environment {
+            image,
+            rotation: e
+                .rotate
+                .as_ref()
+                .map_or(0.0, |r| (*r.get_ref() as f32).to_radians()),
+            intensity,
+        })
+    }
+
+    /// Puts an MTL material's `map_Kd` picture into its diffuse slot, `Kd` (and dissolve) as the
+    /// tint; a missing or unreadable picture is an error at the `map_Kd` line of the MTL file.
+    fn add_map_kd(
+        &mut self,
+        m: &crate::mtl::MtlMaterial,
+        material: &mut Material,
+    ) -> Result<(), LoadError> {
+        let (Some(map), Some((mtl_path, at))) = (&m.map_kd, &m.map_kd_at) else {
+            return Ok(());
+        };
+        let Texture::Constant(tint) = material.diffuse else {
+            return Ok(());
+        };
+        if m.illum == Some(0) {
+            self.warnings.push(format!(
+                "{}:{}: material `{}`: `map_Kd {map}` ignored with illum 0, whose colour is emitted, not a texture slot",
+                mtl_path.display(), at.line, m.name
+            ));
+            return Ok(());
+        }
+        let file = mtl_path.parent().unwrap_or(Path::new("")).join(map);
+        let shown = file.display().to_string();
+        let image = self.image(&file, Encoding::Srgb, |e| LoadError {
+            path: mtl_path.clone(),
+            location: Some(at.clone()),
+            message: format!("texture `{map}` ({shown}): {e}"),
+        })?;
+        material.diffuse = Texture::Image(ImageTexture {
+            image,
+            wrap: Wrap::Repeat,
+            filter: TexFilter::Trilinear,
+            transform: UvTransform::IDENTITY,
+            tint,
+            mean: self.images[image.0 as usize].mean() * tint,
+        });
+        Ok(())
+    }
+
     fn build_light(&self, l: &Spanned<LightDesc>) -> Result<Light, LoadError> {
         let span = l.span();
         let d = l.get_ref();
@@ -926,6 +1135,20 @@ impl Builder<'_> {
                 }
             }
         };
+        let area_fields = d.corner.is_some()
+            || d.edge_u.is_some()
+            || d.edge_v.is_some()
+            || d.normal.is_some()
+            || d.radius.is_some()
+            || d.samples.is_some()
+            || d.visible.is_some();
+        if !matches!(kind, "rect" | "disk" | "sphere") {
+            forbid(
+                area_fields,
+                "corner, edge_u, edge_v, normal, radius, samples or visible (those are for rect, disk and sphere lights)",
+                span.clone(),
+            )?;
+        }
         let unit = |f: &Option<Spanned<V3>>, what: &str| -> Result<Vec3, LoadError> {
             let dir = need(f, what)?;
             dir.try_normalize().ok_or_else(|| {
@@ -986,9 +1209,70 @@ impl Builder<'_> {
                     cos_falloff_start: (falloff as f32).to_radians().cos(),
                 }))
             }
+            "rect" | "disk" | "sphere" => {
+                forbid(
+                    d.cone_angle.is_some() || d.falloff_angle.is_some(),
+                    "cone_angle",
+                    span.clone(),
+                )?;
+                forbid(d.direction.is_some(), "direction", span.clone())?;
+                let radius = || -> Result<f32, LoadError> {
+                    let Some(r) = &d.radius else {
+                        return Err(self.err(span.clone(), format!("a {kind} light needs `radius`")));
+                    };
+                    let v = *r.get_ref();
+                    if !(v > 0.0 && v.is_finite()) {
+                        return Err(self.err(r.span(), format!("expected a positive radius, found {v}")));
+                    }
+                    Ok(v as f32)
+                };
+                let shape = match kind {
+                    "rect" => {
+                        forbid(d.position.is_some(), "position", span.clone())?;
+                        let edge_u = need(&d.edge_u, "`edge_u`")?;
+                        let edge_v = need(&d.edge_v, "`edge_v`")?;
+                        if edge_u.cross(edge_v).length() == 0.0 {
+                            let at = d.edge_v.as_ref().map_or(span.clone(), Spanned::span);
+                            return Err(self.err(at, "the rectangle's edges are parallel or zero; expected two edges spanning a plane"));
+                        }
+                        AreaShape::Rect {
+                            corner: need(&d.corner, "`corner`")?,
+                            edge_u,
+                            edge_v,
+                        }
+                    }
+                    "disk" => AreaShape::Disk {
+                        center: need(&d.position, "`position`")?,
+                        normal: unit(&d.normal, "`normal`")?,
+                        radius: radius()?,
+                    },
+                    _ => AreaShape::Sphere {
+                        center: need(&d.position, "`position`")?,
+                        radius: radius()?,
+                    },
+                };
+                let max = light::area::MAX_AREA_LIGHT_SAMPLES as i64;
+                let samples = match &d.samples {
+                    None => 16,
+                    Some(s) if (1..=max).contains(s.get_ref()) => *s.get_ref() as u32,
+                    Some(s) => {
+                        return Err(self.err(
+                            s.span(),
+                            format!("expected samples between 1 and {max}, found {}", s.get_ref()),
+                        ))
+                    }
+                };
+                Ok(Light::Area(AreaLight {
+                    shape,
+                    color,
+                    attenuation,
+                    samples,
+                    visible: d.visible.unwrap_or(true),
+                }))
+            }
             other => Err(self.err(
                 d.kind.span(),
-                format!("unknown light type `{other}`, expected `point`, `directional` or `spot`"),
+                format!("unknown light type `{other}`, expected `point`, `directional`, `spot`, `rect`, `disk` or `sphere`"),
             )),
         }
     }

@@ -31,6 +31,30 @@ pub struct SceneDesc {
     /// Geometry.
     #[serde(default)]
     pub objects: Vec<Spanned<ObjectDesc>>,
+    /// A lat-long picture around the scene.
+    pub environment: Option<Spanned<EnvironmentDesc>>,
+}
+
+/// `[environment]`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct EnvironmentDesc {
+    /// Picture file (EXR for HDR; PNG and JPEG are sRGB-decoded), relative to the scene file.
+    pub file: Spanned<String>,
+    /// Turn about +y in degrees, carrying +x towards +z.
+    pub rotate: Option<Spanned<f64>>,
+    /// Multiplies the picture.
+    pub intensity: Option<Color>,
+}
+
+/// `ao = { samples = 16, max_distance = 2 }`.
+#[derive(Debug, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct AoDesc {
+    /// Rays per shading point.
+    pub samples: Option<i64>,
+    /// Occluders farther than this do not count.
+    pub max_distance: Option<f64>,
 }
 
 /// `[render]`.
@@ -69,6 +93,10 @@ pub struct RenderDesc {
     pub filter: Option<Spanned<String>>,
     /// Filter radius in pixels.
     pub filter_radius: Option<Spanned<f64>>,
+    /// Ambient occlusion for the ambient term.
+    pub ao: Option<Spanned<AoDesc>>,
+    /// `whitted` or `ao`.
+    pub integrator: Option<Spanned<String>>,
 }
 
 /// `adaptive = { threshold = 0.1, max_depth = 2 }`.
@@ -181,6 +209,20 @@ pub struct LightDesc {
     pub cone_angle: Option<Spanned<f64>>,
     /// Start of the smooth falloff, degrees from the axis (spot).
     pub falloff_angle: Option<Spanned<f64>>,
+    /// A corner of a rectangle light.
+    pub corner: Option<Spanned<V3>>,
+    /// The rectangle's first edge from the corner.
+    pub edge_u: Option<Spanned<V3>>,
+    /// The rectangle's second edge from the corner.
+    pub edge_v: Option<Spanned<V3>>,
+    /// The normal of a disk light.
+    pub normal: Option<Spanned<V3>>,
+    /// Radius of a disk or sphere light.
+    pub radius: Option<Spanned<f64>>,
+    /// Shadow rays per shading point (area lights).
+    pub samples: Option<Spanned<i64>>,
+    /// Whether camera and mirror rays see an area light (default true).
+    pub visible: Option<bool>,
 }
 
 /// `[[objects]]`: fields by `type`.
@@ -278,6 +320,69 @@ pub enum ColorOrTexture {
     Color(Color),
     /// `{ checker = { even, odd, size, solid } }`.
     Checker(CheckerDesc),
+    /// `{ image = { file, wrap, filter, scale, offset, rotate, tint, srgb } }`.
+    Image(ImageDesc),
+}
+
+/// An image texture.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ImageDesc {
+    /// Picture file (PNG, JPEG or EXR), relative to the scene file.
+    pub file: Spanned<String>,
+    /// `repeat` (default), `clamp` or `mirror`.
+    pub wrap: Option<Spanned<String>>,
+    /// `trilinear` (default), `bilinear` or `nearest`.
+    pub filter: Option<Spanned<String>>,
+    /// Multiplies uv: one number for both, or `[su, sv]`.
+    pub scale: Option<Spanned<UvPair>>,
+    /// Added to uv after scaling and rotating.
+    pub offset: Option<Spanned<UvPair>>,
+    /// Counter-clockwise rotation of uv in degrees, after scaling.
+    pub rotate: Option<Spanned<f64>>,
+    /// Multiplies every texel.
+    pub tint: Option<Color>,
+    /// Whether 8- and 16-bit pictures are sRGB-encoded (default true; EXR is always linear).
+    pub srgb: Option<bool>,
+}
+
+/// Two finite numbers, or one for both.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct UvPair(pub [f32; 2]);
+
+impl<'de> Deserialize<'de> for UvPair {
+    fn deserialize<D: Deserializer<'de>>(d: D) -> Result<UvPair, D::Error> {
+        struct V;
+        impl<'de> Visitor<'de> for V {
+            type Value = UvPair;
+            fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
+                f.write_str("two numbers [u, v] or one number for both")
+            }
+            fn visit_seq<A: SeqAccess<'de>>(self, mut seq: A) -> Result<UvPair, A::Error> {
+                let mut out = [0.0f32; 2];
+                let mut n = 0usize;
+                while let Some(v) = seq.next_element::<f64>()? {
+                    if n < 2 {
+                        out[n] = finite(v)?;
+                    }
+                    n += 1;
+                }
+                if n != 2 {
+                    return Err(de::Error::custom(format!(
+                        "expected two numbers [u, v], found {n}"
+                    )));
+                }
+                Ok(UvPair(out))
+            }
+            fn visit_f64<E: de::Error>(self, v: f64) -> Result<UvPair, E> {
+                finite(v).map(|x| UvPair([x, x]))
+            }
+            fn visit_i64<E: de::Error>(self, v: i64) -> Result<UvPair, E> {
+                self.visit_f64(v as f64)
+            }
+        }
+        d.deserialize_any(V)
+    }
 }
 
 /// A checkerboard.
@@ -396,7 +501,7 @@ impl<'de> Deserialize<'de> for ColorOrTexture {
         impl<'de> Visitor<'de> for V {
             type Value = ColorOrTexture;
             fn expecting(&self, f: &mut fmt::Formatter) -> fmt::Result {
-                f.write_str("a colour ([r, g, b] or a number) or a texture table such as { checker = { ... } }")
+                f.write_str("a colour ([r, g, b] or a number) or a texture table such as { checker = { ... } } or { image = { file = \"...\" } }")
             }
             fn visit_seq<A: SeqAccess<'de>>(self, seq: A) -> Result<ColorOrTexture, A::Error> {
                 ColorVisitor.visit_seq(seq).map(ColorOrTexture::Color)
@@ -415,9 +520,10 @@ impl<'de> Deserialize<'de> for ColorOrTexture {
                 };
                 let tex = match key.as_str() {
                     "checker" => ColorOrTexture::Checker(map.next_value()?),
+                    "image" => ColorOrTexture::Image(map.next_value()?),
                     other => {
                         return Err(de::Error::custom(format!(
-                            "unknown texture `{other}`, expected `checker`"
+                            "unknown texture `{other}`, expected `checker` or `image`"
                         )))
                     }
                 };

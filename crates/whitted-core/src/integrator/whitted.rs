@@ -34,10 +34,11 @@
 //! shadows = "opaque"         # or "tinted": transparent occluders tint by their transparent colour
 //! ```
 
+use super::ao::IntegratorKind;
 use super::{MediumStack, PrimaryHit, TraceCtx};
 use crate::color::Rgb;
 use crate::interaction::SurfaceInteraction;
-use crate::light::LightSample;
+use crate::light::{area, light_samples, LightSample};
 use crate::material::fresnel::{dielectric, reflect, refract, schlick, schlick_rgb};
 use crate::material::{Fresnel, SpecularModel};
 use crate::ray::{Ray, RayKind};
@@ -49,6 +50,9 @@ const MAX_TINTED_SHADOW_CROSSINGS: u32 = 32;
 impl TraceCtx<'_> {
     /// Traces a camera ray and also reports its first hit for the output variables.
     pub fn trace_camera_ray(&mut self, ray: &Ray) -> (Rgb, PrimaryHit) {
+        if self.cfg.integrator == IntegratorKind::AmbientOcclusion {
+            return (self.trace_ao_ray(ray), PrimaryHit::MISS);
+        }
         let mut primary = PrimaryHit::MISS;
         let l = self.li(
             ray,
@@ -75,9 +79,13 @@ impl TraceCtx<'_> {
         self.stats.count(kind);
         let scene = self.scene;
         let medium = media.current(&scene.materials);
-        let Some(hit) = scene.geometry.intersect(ray) else {
+        let hit = scene.geometry.intersect(ray);
+        if let Some((seen, t)) = area::seen(&scene.lights, ray, hit.map_or(ray.t_max, |h| h.t)) {
+            return seen * medium.absorption.beer_lambert(t * ray.dir.length());
+        }
+        let Some(hit) = hit else {
             // A ray that leaves into nothing from inside an absorbing medium is absorbed entirely.
-            return scene.background * medium.absorption.beer_lambert(f32::INFINITY);
+            return scene.background_along(ray.dir) * medium.absorption.beer_lambert(f32::INFINITY);
         };
         let si = scene.interaction(ray, &hit);
         let material = scene.shading_material(si.material, si.uv, si.p);
@@ -90,7 +98,7 @@ impl TraceCtx<'_> {
         if n.dot(wo) <= 0.0 {
             n = ng;
         }
-        let kd = material.diffuse.eval(si.uv, si.p);
+        let kd = self.texture(&material.diffuse, &si);
         if let Some(primary) = primary {
             *primary = PrimaryHit {
                 depth: si.distance,
@@ -102,11 +110,8 @@ impl TraceCtx<'_> {
             return Rgb::BLACK;
         }
 
-        let mut color = material.emission + scene.ambient * material.ambient.unwrap_or(kd);
-        for light in &scene.lights {
-            let Some(ls) = light.sample_li(si.p) else {
-                continue;
-            };
+        let mut color = material.emission + self.ambient_term(&si, material.ambient.unwrap_or(kd));
+        for ls in light_samples(&scene.lights, si.p, self.next_stream()) {
             let cos_theta = n.dot(ls.wi);
             // A light below the geometric surface cannot reach it, whatever the shading normal
             // says; only the course's ungated Blinn lobe still adds a highlight from there.
