@@ -5,9 +5,11 @@
 //! that no function takes seven arguments.
 
 pub mod medium;
+pub mod ray_tree;
 pub mod whitted;
 
 pub use medium::{Medium, MediumStack};
+pub use ray_tree::RayTree;
 
 use crate::color::Rgb;
 use crate::math::Vec3;
@@ -25,6 +27,8 @@ pub struct TraceCtx<'a> {
     /// The product of the magnitudes of the branch weights from the camera to the ray being
     /// traced, for [`crate::render::PruneMeasure::Magnitude`]; 1 for camera rays.
     pub path_magnitude: f32,
+    /// Where the ray tree is recorded, if it is ([`ray_tree`]); `None` for ordinary renders.
+    pub recorder: Option<&'a mut RayTree>,
 }
 
 /// What the first hit of a camera ray looked like, for the arbitrary output variables.
@@ -55,6 +59,7 @@ impl<'a> TraceCtx<'a> {
             cfg,
             stats: RayStats::default(),
             path_magnitude: 1.0,
+            recorder: None,
         }
     }
 }

@@ -55,6 +55,7 @@ pub use accel::{Aabb, Accel};
 pub use camera::{Camera, CameraFrame};
 pub use color::Rgb;
 pub use film::{reconstruct, FilmTile, Filter, FilterKind, Picture, Sample};
+pub use integrator::ray_tree::{record_pixel, record_ray, RayNode, RayTree, StopReason};
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
 pub use light::{Attenuation, DirectionalLight, Light, PointLight, SpotLight};

@@ -34,6 +34,7 @@
 //! shadows = "opaque"         # or "tinted": transparent occluders tint by their transparent colour
 //! ```
 
+use super::ray_tree::{Interface, ShadowRay};
 use super::{MediumStack, PrimaryHit, TraceCtx};
 use crate::color::Rgb;
 use crate::interaction::SurfaceInteraction;
@@ -77,6 +78,10 @@ impl TraceCtx<'_> {
         let medium = media.current(&scene.materials);
         let Some(hit) = scene.geometry.intersect(ray) else {
             // A ray that leaves into nothing from inside an absorbing medium is absorbed entirely.
+            if let Some(rec) = self.recorder.as_deref_mut() {
+                let att = medium.absorption.beer_lambert(f32::INFINITY);
+                rec.miss(scene.background, att, medium.ior);
+            }
             return scene.background * medium.absorption.beer_lambert(f32::INFINITY);
         };
         let si = scene.interaction(ray, &hit);
@@ -91,6 +96,10 @@ impl TraceCtx<'_> {
             n = ng;
         }
         let kd = material.diffuse.eval(si.uv, si.p);
+        if let Some(rec) = self.recorder.as_deref_mut() {
+            let att = medium.absorption.beer_lambert(si.distance);
+            rec.hit(&si, &hit, n, material, att, medium.ior);
+        }
         if let Some(primary) = primary {
             *primary = PrimaryHit {
                 depth: si.distance,
@@ -99,11 +108,14 @@ impl TraceCtx<'_> {
             };
         }
         if !si.front_face && self.cfg.back_faces == BackFaces::Black {
+            if let Some(rec) = self.recorder.as_deref_mut() {
+                rec.back_face();
+            }
             return Rgb::BLACK;
         }
 
         let mut color = material.emission + scene.ambient * material.ambient.unwrap_or(kd);
-        for light in &scene.lights {
+        for (light_index, light) in scene.lights.iter().enumerate() {
             let Some(ls) = light.sample_li(si.p) else {
                 continue;
             };
@@ -116,6 +128,12 @@ impl TraceCtx<'_> {
                 continue;
             }
             let visibility = self.visibility(&si, &ls);
+            if self.recorder.is_some() {
+                let shadow = self.shadow_record(&si, &ls, light_index, visibility);
+                if let Some(rec) = self.recorder.as_deref_mut() {
+                    rec.shadow(shadow);
+                }
+            }
             if visibility.is_black() {
                 continue;
             }
@@ -132,6 +150,12 @@ impl TraceCtx<'_> {
                 }
             }
             color += ls.li * visibility * reflected;
+            if let Some(rec) = self.recorder.as_deref_mut() {
+                rec.light_term(ls.li * visibility * reflected);
+            }
+        }
+        if let Some(rec) = self.recorder.as_deref_mut() {
+            rec.local(color);
         }
 
         if depth < self.cfg.max_depth {
@@ -154,33 +178,102 @@ impl TraceCtx<'_> {
                 if let Some(f) = f {
                     w_reflect = material.reflective * f;
                 }
+                if let Some(rec) = self.recorder.as_deref_mut() {
+                    let tir = refracted.is_none();
+                    rec.interface(Interface {
+                        eta_i,
+                        eta_t,
+                        fresnel_mode: fresnel,
+                        fresnel: f,
+                        tir,
+                    });
+                }
                 if let Some(wt_dir) = refracted {
                     let w_transmit = match f {
                         Some(f) => material.transparent * (1.0 - f),
                         None => material.transparent,
                     };
-                    if self.worth_tracing(throughput, w_transmit) {
+                    let traced = self.worth_tracing(throughput, w_transmit);
+                    if let Some(rec) = self.recorder.as_deref_mut() {
+                        rec.branch(RayKind::Refraction, w_transmit, traced);
+                    }
+                    if traced {
                         let ray_t = si.spawn_ray(wt_dir);
                         let child = throughput * w_transmit;
+                        if let Some(rec) = self.recorder.as_deref_mut() {
+                            rec.descend(RayKind::Refraction, &ray_t, w_transmit, child);
+                        }
                         let parent = self.enter_branch(w_transmit);
-                        color += w_transmit
-                            * self.li(&ray_t, RayKind::Refraction, depth + 1, child, &inside, None);
+                        let lt =
+                            self.li(&ray_t, RayKind::Refraction, depth + 1, child, &inside, None);
+                        if let Some(rec) = self.recorder.as_deref_mut() {
+                            rec.ascend(lt);
+                        }
+                        color += w_transmit * lt;
                         self.path_magnitude = parent;
                     }
                 }
             } else if fresnel != Fresnel::None && !material.reflective.is_black() {
                 w_reflect = schlick_rgb(cos_theta_i, material.reflective);
             }
-            if self.worth_tracing(throughput, w_reflect) {
+            let traced = self.worth_tracing(throughput, w_reflect);
+            if let Some(rec) = self.recorder.as_deref_mut() {
+                rec.branch(RayKind::Reflection, w_reflect, traced);
+            }
+            if traced {
                 let ray_r = si.spawn_ray(reflect(wo, n));
                 let child = throughput * w_reflect;
+                if let Some(rec) = self.recorder.as_deref_mut() {
+                    rec.descend(RayKind::Reflection, &ray_r, w_reflect, child);
+                }
                 let parent = self.enter_branch(w_reflect);
-                color +=
-                    w_reflect * self.li(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
+                let lr = self.li(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
+                if let Some(rec) = self.recorder.as_deref_mut() {
+                    rec.ascend(lr);
+                }
+                color += w_reflect * lr;
                 self.path_magnitude = parent;
             }
         }
         color * medium.absorption.beer_lambert(si.distance)
+    }
+
+    /// The record of the shadow ray `visibility` traced towards `ls`, with the first surface in
+    /// its way (found by a second, closest-hit query: only ever run while recording a tree).
+    fn shadow_record(
+        &self,
+        si: &SurfaceInteraction,
+        ls: &LightSample,
+        light: usize,
+        visibility: Rgb,
+    ) -> ShadowRay {
+        let ray = match ls.position {
+            Some(p) => si.spawn_ray_to(p),
+            None => si.spawn_ray(ls.wi),
+        };
+        let scale = ray.dir.length();
+        let blocker = if self.cfg.shadows == ShadowMode::None {
+            None
+        } else {
+            self.scene.geometry.intersect(&ray).map(|h| {
+                let b = self.scene.geometry.interaction_with(&ray, &h, |_| false);
+                (h.t * scale, h.prim_idx, b.material.0)
+            })
+        };
+        ShadowRay {
+            light,
+            origin: ray.origin,
+            dir: ray.dir.normalize_or_zero(),
+            distance: if ray.t_max.is_finite() {
+                ray.t_max * scale
+            } else {
+                f32::INFINITY
+            },
+            traced: self.cfg.shadows != ShadowMode::None,
+            visibility,
+            blocker,
+            contribution: Rgb::BLACK,
+        }
     }
 
     /// Whether a branch of weight `w` below a path of weight `throughput` is traced, by the
