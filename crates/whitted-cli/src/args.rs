@@ -36,6 +36,14 @@ pub(crate) enum Command {
         after_help = "Example:\n  whitted compare-aa scenes/whitted_1980.toml -o sheet.png --spp 16"
     )]
     CompareAa(CompareAaArgs),
+    /// Print or draw the ray tree of one pixel: every ray, hit, shadow ray, Fresnel weight and
+    /// contribution.
+    #[command(after_help = "Examples:\n  \
+        whitted tree scenes/whitted_1980.toml --pixel 400,225\n  \
+        whitted tree scenes/whitted_1980.toml --pixel 400,225 --json > tree.json\n  \
+        whitted tree scenes/whitted_1980.toml --pixel 400,225 --svg tree.svg\n\n\
+        The JSON schema is documented in docs/ray-tree.md.")]
+    Tree(crate::tree::TreeArgs),
 }
 
 /// `whitted render`.
@@ -268,7 +276,7 @@ fn parse_filter(s: &str) -> Result<whitted_core::Filter, String> {
     whitted_core::Filter::new(kind, radius)
 }
 
-fn parse_point(s: &str) -> Result<(u32, u32), String> {
+pub(crate) fn parse_point(s: &str) -> Result<(u32, u32), String> {
     let (x, y) = s
         .split_once(',')
         .ok_or_else(|| format!("expected X,Y such as 40,30, found `{s}`"))?;
@@ -280,7 +288,7 @@ fn parse_point(s: &str) -> Result<(u32, u32), String> {
     Ok((n(x)?, n(y)?))
 }
 
-fn parse_size(s: &str) -> Result<(u32, u32), String> {
+pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
     let (w, h) = s
         .split_once(['x', 'X'])
         .ok_or_else(|| format!("expected WIDTHxHEIGHT such as 640x480, found `{s}`"))?;

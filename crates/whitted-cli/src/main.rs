@@ -13,6 +13,7 @@ mod info;
 mod output;
 mod render;
 mod sheet;
+mod tree;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -37,6 +38,7 @@ fn main() -> ExitCode {
         args::Command::Info(a) => info::run(&a),
         args::Command::Diff(a) => diff::run(&a),
         args::Command::CompareAa(a) => compare_aa::run(&a),
+        args::Command::Tree(a) => tree::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,
