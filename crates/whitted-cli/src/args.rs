@@ -44,6 +44,11 @@ pub(crate) enum Command {
         whitted tree scenes/whitted_1980.toml --pixel 400,225 --svg tree.svg\n\n\
         The JSON schema is documented in docs/ray-tree.md.")]
     Tree(crate::tree::TreeArgs),
+    /// Draw one contact sheet of the scene at each maximum depth of a range.
+    #[command(
+        after_help = "Example:\n  whitted sweep scenes/whitted_1980.toml --max-depth 0..3 -o sweep.png"
+    )]
+    Sweep(crate::sweep::SweepArgs),
 }
 
 /// `whitted render`.

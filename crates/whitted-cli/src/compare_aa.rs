@@ -56,12 +56,12 @@ const ACCENT: Rgb = Rgb {
 };
 
 /// One picture on the sheet with its two label lines.
-struct Panel {
-    width: u32,
-    height: u32,
-    pixels: Vec<Rgb>,
-    title: String,
-    detail: String,
+pub(crate) struct Panel {
+    pub(crate) width: u32,
+    pub(crate) height: u32,
+    pub(crate) pixels: Vec<Rgb>,
+    pub(crate) title: String,
+    pub(crate) detail: String,
 }
 
 /// A rendered image with what it cost.
@@ -551,7 +551,7 @@ fn with_box(img: &[Rgb], w: u32, crop: TileRect, pattern: TileRect) -> Vec<Rgb> 
 }
 
 /// Stacks the rows of panels under a title, each row under its heading, labels under panels.
-fn layout(title: &str, rows: &[(String, Vec<Panel>)]) -> Canvas {
+pub(crate) fn layout(title: &str, rows: &[(String, Vec<Panel>)]) -> Canvas {
     let row_width = |panels: &[Panel]| -> u32 {
         panels
             .iter()

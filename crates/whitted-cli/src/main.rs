@@ -13,6 +13,7 @@ mod info;
 mod output;
 mod render;
 mod sheet;
+mod sweep;
 mod tree;
 
 use clap::Parser;
@@ -39,6 +40,7 @@ fn main() -> ExitCode {
         args::Command::Diff(a) => diff::run(&a),
         args::Command::CompareAa(a) => compare_aa::run(&a),
         args::Command::Tree(a) => tree::run(&a),
+        args::Command::Sweep(a) => sweep::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -172,3 +172,48 @@ fn bad_pixels_are_input_errors() {
     let o = whitted(&["tree", "no/such/scene.toml", "--pixel", "1,1"]);
     assert_eq!(o.status.code(), Some(2));
 }
+
+#[test]
+fn sweep_draws_one_labelled_panel_per_depth() {
+    let s = scene("whitted_1980.toml");
+    let dir = tempfile::tempdir().unwrap();
+    let out = dir.path().join("sweep.png");
+    let o = whitted(&[
+        "sweep",
+        s.to_str().unwrap(),
+        "--max-depth",
+        "0..3",
+        "--size",
+        "160x90",
+        "-q",
+        "-o",
+        out.to_str().unwrap(),
+    ]);
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let img = image::open(&out).unwrap().to_rgb8();
+    assert!(img.width() >= 4 * 160 + 3 * 12, "four panels side by side");
+    // The first two panels (depth 0 and depth 1) start at the sheet's margin, one panel and a
+    // gap apart; with reflections the mirror sphere changes, so they differ.
+    let (y0, x0, x1) = (62, 16, 16 + 160 + 12);
+    let mut diff = 0u64;
+    for y in 0..90 {
+        for x in 0..160 {
+            let a = img.get_pixel(x0 + x, y0 + y);
+            let b = img.get_pixel(x1 + x, y0 + y);
+            diff += (0..3).map(|c| a[c].abs_diff(b[c]) as u64).sum::<u64>();
+        }
+    }
+    assert!(
+        diff > 160 * 90 * 3,
+        "depth 0 and depth 1 look alike: {diff}"
+    );
+    let bad = whitted(&[
+        "sweep",
+        s.to_str().unwrap(),
+        "--max-depth",
+        "3..1",
+        "-o",
+        "x.png",
+    ]);
+    assert_eq!(bad.status.code(), Some(2));
+}

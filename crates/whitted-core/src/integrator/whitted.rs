@@ -240,6 +240,8 @@ impl TraceCtx<'_> {
 
     /// The record of the shadow ray `visibility` traced towards `ls`, with the first surface in
     /// its way (found by a second, closest-hit query: only ever run while recording a tree).
+    #[cold]
+    #[inline(never)]
     fn shadow_record(
         &self,
         si: &SurfaceInteraction,
