@@ -243,11 +243,9 @@ impl RayTree {
     }
 
     // Hooks called by the integrator, all through `if let Some(rec) = …` so that they cost
-    // nothing when no tree is recorded. They are cold and never inlined, so that the code
-    // they need stays out of `li`'s hot path.
+    // nothing when no tree is recorded: `li` is compiled twice, and the copy that ordinary
+    // renders run has no hooks at all.
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn begin_camera(&mut self, ray: &Ray) {
         self.nodes.clear();
         self.nodes
@@ -255,8 +253,6 @@ impl RayTree {
         self.cursor = 0;
     }
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn descend(&mut self, kind: RayKind, ray: &Ray, weight: Rgb, throughput: Rgb) {
         let parent = self.cursor;
         let depth = self.nodes[parent].depth + 1;
@@ -268,8 +264,6 @@ impl RayTree {
         self.cursor = id;
     }
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn ascend(&mut self, radiance: Rgb) {
         self.node().radiance = radiance;
         if let Some(p) = self.nodes[self.cursor].parent {
@@ -277,8 +271,6 @@ impl RayTree {
         }
     }
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn miss(&mut self, background: Rgb, attenuation: Rgb, ior: f32) {
         let n = self.node();
         n.local = background;
@@ -287,8 +279,6 @@ impl RayTree {
         n.stop = Some(StopReason::Miss);
     }
 
-    #[cold]
-    #[inline(never)]
     #[allow(clippy::too_many_arguments)]
     pub(crate) fn hit(
         &mut self,
@@ -317,40 +307,28 @@ impl RayTree {
         node.medium_ior = ior;
     }
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn back_face(&mut self) {
         self.node().stop = Some(StopReason::BackFace);
     }
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn shadow(&mut self, shadow: ShadowRay) {
         self.node().shadows.push(shadow);
     }
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn light_term(&mut self, term: Rgb) {
         if let Some(s) = self.node().shadows.last_mut() {
             s.contribution = term;
         }
     }
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn local(&mut self, local: Rgb) {
         self.node().local = local;
     }
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn interface(&mut self, interface: Interface) {
         self.node().interface = Some(interface);
     }
 
-    #[cold]
-    #[inline(never)]
     pub(crate) fn branch(&mut self, kind: RayKind, w: Rgb, traced: bool) {
         let node = self.node();
         match kind {

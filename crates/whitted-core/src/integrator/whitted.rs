@@ -73,12 +73,30 @@ impl TraceCtx<'_> {
         media: &MediumStack,
         primary: Option<&mut PrimaryHit>,
     ) -> Rgb {
+        // Two copies of the recursion: with the ray-tree hooks, and without any (renders).
+        if self.recorder.is_some() {
+            self.li_impl::<true>(ray, kind, depth, throughput, media, primary)
+        } else {
+            self.li_impl::<false>(ray, kind, depth, throughput, media, primary)
+        }
+    }
+
+    /// [`TraceCtx::li`], with the ray-tree hooks compiled in when `REC`.
+    fn li_impl<const REC: bool>(
+        &mut self,
+        ray: &Ray,
+        kind: RayKind,
+        depth: u32,
+        throughput: Rgb,
+        media: &MediumStack,
+        primary: Option<&mut PrimaryHit>,
+    ) -> Rgb {
         self.stats.count(kind);
         let scene = self.scene;
         let medium = media.current(&scene.materials);
         let Some(hit) = scene.geometry.intersect(ray) else {
             // A ray that leaves into nothing from inside an absorbing medium is absorbed entirely.
-            if let Some(rec) = self.recorder.as_deref_mut() {
+            if let Some(rec) = self.hook(REC) {
                 let att = medium.absorption.beer_lambert(f32::INFINITY);
                 rec.miss(scene.background, att, medium.ior);
             }
@@ -96,7 +114,7 @@ impl TraceCtx<'_> {
             n = ng;
         }
         let kd = material.diffuse.eval(si.uv, si.p);
-        if let Some(rec) = self.recorder.as_deref_mut() {
+        if let Some(rec) = self.hook(REC) {
             let att = medium.absorption.beer_lambert(si.distance);
             rec.hit(&si, &hit, n, material, att, medium.ior);
         }
@@ -108,7 +126,7 @@ impl TraceCtx<'_> {
             };
         }
         if !si.front_face && self.cfg.back_faces == BackFaces::Black {
-            if let Some(rec) = self.recorder.as_deref_mut() {
+            if let Some(rec) = self.hook(REC) {
                 rec.back_face();
             }
             return Rgb::BLACK;
@@ -128,9 +146,9 @@ impl TraceCtx<'_> {
                 continue;
             }
             let visibility = self.visibility(&si, &ls);
-            if self.recorder.is_some() {
+            if REC && self.recorder.is_some() {
                 let shadow = self.shadow_record(&si, &ls, light_index, visibility);
-                if let Some(rec) = self.recorder.as_deref_mut() {
+                if let Some(rec) = self.hook(REC) {
                     rec.shadow(shadow);
                 }
             }
@@ -150,11 +168,11 @@ impl TraceCtx<'_> {
                 }
             }
             color += ls.li * visibility * reflected;
-            if let Some(rec) = self.recorder.as_deref_mut() {
+            if let Some(rec) = self.hook(REC) {
                 rec.light_term(ls.li * visibility * reflected);
             }
         }
-        if let Some(rec) = self.recorder.as_deref_mut() {
+        if let Some(rec) = self.hook(REC) {
             rec.local(color);
         }
 
@@ -178,7 +196,7 @@ impl TraceCtx<'_> {
                 if let Some(f) = f {
                     w_reflect = material.reflective * f;
                 }
-                if let Some(rec) = self.recorder.as_deref_mut() {
+                if let Some(rec) = self.hook(REC) {
                     let tir = refracted.is_none();
                     rec.interface(Interface {
                         eta_i,
@@ -194,19 +212,19 @@ impl TraceCtx<'_> {
                         None => material.transparent,
                     };
                     let traced = self.worth_tracing(throughput, w_transmit);
-                    if let Some(rec) = self.recorder.as_deref_mut() {
+                    if let Some(rec) = self.hook(REC) {
                         rec.branch(RayKind::Refraction, w_transmit, traced);
                     }
                     if traced {
                         let ray_t = si.spawn_ray(wt_dir);
                         let child = throughput * w_transmit;
-                        if let Some(rec) = self.recorder.as_deref_mut() {
+                        if let Some(rec) = self.hook(REC) {
                             rec.descend(RayKind::Refraction, &ray_t, w_transmit, child);
                         }
                         let parent = self.enter_branch(w_transmit);
                         let lt =
-                            self.li(&ray_t, RayKind::Refraction, depth + 1, child, &inside, None);
-                        if let Some(rec) = self.recorder.as_deref_mut() {
+                            self.li_impl::<REC>(&ray_t, RayKind::Refraction, depth + 1, child, &inside, None);
+                        if let Some(rec) = self.hook(REC) {
                             rec.ascend(lt);
                         }
                         color += w_transmit * lt;
@@ -217,18 +235,18 @@ impl TraceCtx<'_> {
                 w_reflect = schlick_rgb(cos_theta_i, material.reflective);
             }
             let traced = self.worth_tracing(throughput, w_reflect);
-            if let Some(rec) = self.recorder.as_deref_mut() {
+            if let Some(rec) = self.hook(REC) {
                 rec.branch(RayKind::Reflection, w_reflect, traced);
             }
             if traced {
                 let ray_r = si.spawn_ray(reflect(wo, n));
                 let child = throughput * w_reflect;
-                if let Some(rec) = self.recorder.as_deref_mut() {
+                if let Some(rec) = self.hook(REC) {
                     rec.descend(RayKind::Reflection, &ray_r, w_reflect, child);
                 }
                 let parent = self.enter_branch(w_reflect);
-                let lr = self.li(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
-                if let Some(rec) = self.recorder.as_deref_mut() {
+                let lr = self.li_impl::<REC>(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
+                if let Some(rec) = self.hook(REC) {
                     rec.ascend(lr);
                 }
                 color += w_reflect * lr;
@@ -238,10 +256,19 @@ impl TraceCtx<'_> {
         color * medium.absorption.beer_lambert(si.distance)
     }
 
+    /// The recorder, when `REC` (a constant) and one is set: with `REC` false this is `None` at
+    /// compile time and the hook it guards disappears.
+    #[inline(always)]
+    fn hook(&mut self, rec: bool) -> Option<&mut super::RayTree> {
+        if rec {
+            self.recorder.as_deref_mut()
+        } else {
+            None
+        }
+    }
+
     /// The record of the shadow ray `visibility` traced towards `ls`, with the first surface in
     /// its way (found by a second, closest-hit query: only ever run while recording a tree).
-    #[cold]
-    #[inline(never)]
     fn shadow_record(
         &self,
         si: &SurfaceInteraction,
