@@ -49,6 +49,9 @@ pub(crate) enum Command {
         after_help = "Example:\n  whitted sweep scenes/whitted_1980.toml --max-depth 0..3 -o sweep.png"
     )]
     Sweep(crate::sweep::SweepArgs),
+    /// Explore ray trees in a web browser: a local page on 127.0.0.1 (click a pixel for its tree).
+    #[command(after_help = "Example:\n  whitted view scenes/whitted_1980.toml --port 8037   (then open http://127.0.0.1:8037/)")]
+    View(crate::view::ViewArgs),
 }
 
 /// `whitted render`.

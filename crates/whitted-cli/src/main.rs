@@ -15,6 +15,7 @@ mod render;
 mod sheet;
 mod sweep;
 mod tree;
+mod view;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -41,6 +42,7 @@ fn main() -> ExitCode {
         args::Command::CompareAa(a) => compare_aa::run(&a),
         args::Command::Tree(a) => tree::run(&a),
         args::Command::Sweep(a) => sweep::run(&a),
+        args::Command::View(a) => view::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

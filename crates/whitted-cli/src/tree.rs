@@ -129,7 +129,12 @@ pub(crate) fn run(args: &TreeArgs) -> Result<(), Failure> {
             .map_err(|e| Failure::Other(format!("cannot write {}: {e}", svg_path.display())))?;
     }
     let text = if args.json {
-        json(&l, &trees, &args.scene.display().to_string())
+        json(
+            &l.cfg,
+            &l.material_names,
+            &trees,
+            &args.scene.display().to_string(),
+        )
     } else {
         print(&l, &trees, std::io::stdout().is_terminal())
     };
@@ -167,9 +172,11 @@ fn fresnel_name(f: Fresnel) -> &'static str {
 }
 
 fn material_name(l: &Loaded, id: u32) -> &str {
-    l.material_names
-        .get(id as usize)
-        .map_or("?", |s| s.as_str())
+    name_of(&l.material_names, id)
+}
+
+fn name_of(names: &[String], id: u32) -> &str {
+    names.get(id as usize).map_or("?", |s| s.as_str())
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -394,7 +401,12 @@ pub(crate) fn jstr(out: &mut String, s: &str) {
 }
 
 /// The trees as JSON, schema `whitted-ray-tree` version [`SCHEMA_VERSION`].
-pub(crate) fn json(l: &Loaded, trees: &PixelTrees, scene_name: &str) -> String {
+pub(crate) fn json(
+    cfg: &RenderConfig,
+    names: &[String],
+    trees: &PixelTrees,
+    scene_name: &str,
+) -> String {
     let mut o = String::new();
     o.push_str("{\"schema\":\"whitted-ray-tree\",\"version\":");
     let _ = write!(o, "{SCHEMA_VERSION}");
@@ -403,23 +415,23 @@ pub(crate) fn json(l: &Loaded, trees: &PixelTrees, scene_name: &str) -> String {
     let _ = write!(
         o,
         ",\"pixel\":[{},{}],\"image_size\":[{},{}]",
-        trees.pixel.0, trees.pixel.1, l.cfg.width, l.cfg.height
+        trees.pixel.0, trees.pixel.1, cfg.width, cfg.height
     );
     let _ = write!(
         o,
         ",\"config\":{{\"max_depth\":{},\"min_weight\":",
-        l.cfg.max_depth
+        cfg.max_depth
     );
-    jnum(&mut o, l.cfg.min_weight);
+    jnum(&mut o, cfg.min_weight);
     o.push_str(",\"fresnel\":");
     jstr(
         &mut o,
-        l.cfg.force_fresnel.map_or("per-material", fresnel_name),
+        cfg.force_fresnel.map_or("per-material", fresnel_name),
     );
     o.push_str(",\"shadows\":");
     jstr(
         &mut o,
-        match l.cfg.shadows {
+        match cfg.shadows {
             ShadowMode::Opaque => "opaque",
             ShadowMode::Tinted => "tinted",
             ShadowMode::None => "none",
@@ -450,7 +462,7 @@ pub(crate) fn json(l: &Loaded, trees: &PixelTrees, scene_name: &str) -> String {
             if id > 0 {
                 o.push(',');
             }
-            json_node(&mut o, l, id, n);
+            json_node(&mut o, names, id, n);
         }
         o.push_str("]}");
     }
@@ -458,7 +470,7 @@ pub(crate) fn json(l: &Loaded, trees: &PixelTrees, scene_name: &str) -> String {
     o
 }
 
-fn json_node(o: &mut String, l: &Loaded, id: usize, n: &RayNode) {
+fn json_node(o: &mut String, names: &[String], id: usize, n: &RayNode) {
     let _ = write!(o, "{{\"id\":{id},\"parent\":");
     match n.parent {
         Some(p) => {
@@ -505,7 +517,7 @@ fn json_node(o: &mut String, l: &Loaded, id: usize, n: &RayNode) {
                 None => o.push_str("null"),
             }
             let _ = write!(o, ",\"material\":{},\"material_name\":", h.material);
-            jstr(o, material_name(l, h.material));
+            jstr(o, name_of(names, h.material));
             o.push_str(",\"uv\":[");
             jnum(o, h.uv[0]);
             o.push(',');
@@ -591,7 +603,7 @@ fn json_node(o: &mut String, l: &Loaded, id: usize, n: &RayNode) {
                     o,
                     ",\"primitive\":{prim},\"material\":{m},\"material_name\":"
                 );
-                jstr(o, material_name(l, m));
+                jstr(o, name_of(names, m));
                 o.push('}');
             }
             _ => o.push_str("null"),

@@ -55,7 +55,9 @@ pub use accel::{Aabb, Accel};
 pub use camera::{Camera, CameraFrame};
 pub use color::Rgb;
 pub use film::{reconstruct, FilmTile, Filter, FilterKind, Picture, Sample};
-pub use integrator::ray_tree::{record_pixel, record_ray, RayNode, RayTree, StopReason};
+pub use integrator::ray_tree::{
+    record_pixel, record_ray, summarize, RayNode, RayTree, StopReason, TreeSummary,
+};
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
 pub use light::{Attenuation, DirectionalLight, Light, PointLight, SpotLight};

@@ -255,7 +255,7 @@ impl Geometry {
     }
 
     /// [`Geometry::interaction`], computing texture coordinates only where `want_uv(material)`.
-    #[inline]
+    #[inline(always)]
     pub fn interaction_with(
         &self,
         ray: &Ray,
@@ -503,7 +503,8 @@ impl Scene {
 
     /// The surface interaction of a hit, with texture coordinates only where the hit's material
     /// uses them.
-    #[inline]
+    // Always inlined into both copies of `li` (with and without the ray-tree hooks).
+    #[inline(always)]
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         self.geometry
             .interaction_with(ray, hit, |m| self.material_needs_uv(m))

@@ -420,6 +420,25 @@ pub struct TreeSummary {
     pub pruned: u32,
 }
 
+/// The [`TreeSummary`] of every pixel's first sample, row-major, traced in parallel.
+pub fn summarize(scene: &Scene, cfg: &RenderConfig) -> Vec<TreeSummary> {
+    use rayon::prelude::*;
+    let aspect = cfg.width as f32 / cfg.height as f32;
+    (0..cfg.width * cfg.height)
+        .into_par_iter()
+        .map(|i| {
+            let (x, y) = (i % cfg.width, i / cfg.width);
+            let (fx, fy) = sample_position(cfg, x, y, 0);
+            let ray = scene.camera.generate_ray(
+                fx / cfg.width as f32,
+                fy / cfg.height as f32,
+                aspect,
+            );
+            TreeSummary::from(&record_ray(scene, cfg, &ray))
+        })
+        .collect()
+}
+
 impl From<&RayTree> for TreeSummary {
     fn from(t: &RayTree) -> TreeSummary {
         TreeSummary {

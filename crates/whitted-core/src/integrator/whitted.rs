@@ -285,8 +285,8 @@ impl TraceCtx<'_> {
             None
         } else {
             self.scene.geometry.intersect(&ray).map(|h| {
-                let b = self.scene.geometry.interaction_with(&ray, &h, |_| false);
-                (h.t * scale, h.prim_idx, b.material.0)
+                let (prim, _) = self.scene.geometry.hit_primitive(&h);
+                (h.t * scale, h.prim_idx, prim.material.0)
             })
         };
         ShadowRay {
@@ -325,6 +325,9 @@ impl TraceCtx<'_> {
 
     /// How much of a light's sample reaches the shading point: 0 or 1 with opaque shadows, the
     /// product of the transparent colours crossed with tinted shadows, 1 without shadow rays.
+    // Always inlined: `li` has two copies (with and without the ray-tree hooks), and the extra
+    // caller would otherwise make LLVM call this out of line from the hot one.
+    #[inline(always)]
     fn visibility(&mut self, si: &SurfaceInteraction, ls: &LightSample) -> Rgb {
         if self.cfg.shadows == ShadowMode::None {
             return Rgb::WHITE;
