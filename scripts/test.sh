@@ -20,6 +20,15 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 step "Rust tests"
 cargo test --workspace --locked
 
+step "browser test of whitted view (headless Chromium via Playwright)"
+# Debian's Chromium and Playwright for Python; never `playwright install` (it downloads browsers).
+if ! command -v chromium >/dev/null 2>&1; then
+    apt-get update && apt-get install -y chromium
+fi
+python3 -m pip install --quiet playwright pytest
+cargo build -p whitted-cli --locked
+python3 -m pytest -q tests/browser
+
 step "documentation"
 RUSTDOCFLAGS=-Dwarnings cargo doc --workspace --no-deps --locked --quiet
 

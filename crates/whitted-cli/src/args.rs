@@ -50,7 +50,9 @@ pub(crate) enum Command {
     )]
     Sweep(crate::sweep::SweepArgs),
     /// Explore ray trees in a web browser: a local page on 127.0.0.1 (click a pixel for its tree).
-    #[command(after_help = "Example:\n  whitted view scenes/whitted_1980.toml --port 8037   (then open http://127.0.0.1:8037/)")]
+    #[command(
+        after_help = "Example:\n  whitted view scenes/whitted_1980.toml --port 8037   (then open http://127.0.0.1:8037/)"
+    )]
     View(crate::view::ViewArgs),
 }
 

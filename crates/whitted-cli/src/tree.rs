@@ -747,9 +747,9 @@ pub(crate) fn svg(l: &Loaded, trees: &PixelTrees, color: &[Rgb]) -> Result<Strin
     let far = 2.0 * extent;
     let mut s = String::new();
     let side_w = h;
-    let _ = write!(
+    let _ = writeln!(
         s,
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\" font-family=\"monospace\" font-size=\"11\">\n",
+        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\" font-family=\"monospace\" font-size=\"11\">",
         w + side_w + 10,
         h + 20,
         w + side_w + 10,

@@ -26,8 +26,8 @@ use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use tiny_http::{Header, Method, Response, Server};
 use whitted_core::{
-    record_pixel, render, summarize, Camera, Fresnel, PixelSampler, RenderConfig, Rgb,
-    SamplerKind, TreeSummary,
+    record_pixel, render, summarize, Camera, Fresnel, PixelSampler, RenderConfig, Rgb, SamplerKind,
+    TreeSummary,
 };
 
 const INDEX_HTML: &str = include_str!("../assets/index.html");
@@ -79,7 +79,13 @@ pub(crate) fn run(args: &ViewArgs) -> Result<(), Failure> {
     let folder = args
         .scene
         .parent()
-        .map(|p| if p.as_os_str().is_empty() { Path::new(".") } else { p })
+        .map(|p| {
+            if p.as_os_str().is_empty() {
+                Path::new(".")
+            } else {
+                p
+            }
+        })
         .unwrap_or(Path::new("."))
         .canonicalize()
         .map_err(|e| Failure::Input(format!("cannot resolve the scene's folder: {e}")))?;
@@ -162,7 +168,10 @@ fn parse_query(q: &str) -> Result<HashMap<String, String>, String> {
     Ok(m)
 }
 
-fn number<T: std::str::FromStr>(q: &HashMap<String, String>, key: &str) -> Result<Option<T>, String> {
+fn number<T: std::str::FromStr>(
+    q: &HashMap<String, String>,
+    key: &str,
+) -> Result<Option<T>, String> {
     match q.get(key) {
         None => Ok(None),
         Some(v) => v
@@ -177,14 +186,20 @@ impl State {
         let base = &self.loaded.cfg;
         let max_depth = number(q, "max_depth")?.unwrap_or(base.max_depth);
         if max_depth > 64 {
-            return Err(format!("max_depth {max_depth} is too deep for the viewer (at most 64)"));
+            return Err(format!(
+                "max_depth {max_depth} is too deep for the viewer (at most 64)"
+            ));
         }
         let fresnel = match q.get("fresnel").map(String::as_str) {
             None | Some("scene") => base.force_fresnel,
             Some("none") => Some(Fresnel::None),
             Some("schlick") => Some(Fresnel::Schlick),
             Some("exact") => Some(Fresnel::Exact),
-            Some(f) => return Err(format!("unknown fresnel `{f}`; expected none, schlick, exact or scene")),
+            Some(f) => {
+                return Err(format!(
+                    "unknown fresnel `{f}`; expected none, schlick, exact or scene"
+                ))
+            }
         };
         let spp = number(q, "spp")?.unwrap_or(base.sampler.n_samples);
         if !(1..=64).contains(&spp) {
@@ -248,7 +263,10 @@ impl State {
         };
         let b = self.loaded.scene.geometry.finite_bounds();
         let (lo, hi) = if b.is_empty() || !b.is_finite() {
-            (whitted_core::Vec3::splat(-1.0), whitted_core::Vec3::splat(1.0))
+            (
+                whitted_core::Vec3::splat(-1.0),
+                whitted_core::Vec3::splat(1.0),
+            )
         } else {
             (b.min, b.max)
         };
@@ -289,7 +307,10 @@ impl State {
             return Err("the tree needs x=COLUMN&y=ROW".into());
         };
         if x >= cfg.width || y >= cfg.height {
-            return Err(format!("pixel {x},{y} is outside the {}x{} image", cfg.width, cfg.height));
+            return Err(format!(
+                "pixel {x},{y} is outside the {}x{} image",
+                cfg.width, cfg.height
+            ));
         }
         let trees = PixelTrees {
             pixel: (x, y),
@@ -317,7 +338,12 @@ impl State {
             let s = summarize(&self.loaded.scene, &cfg);
             self.summaries.push((o, s));
         }
-        let summaries = &self.summaries.iter().find(|(k, _)| *k == o).expect("just added").1;
+        let summaries = &self
+            .summaries
+            .iter()
+            .find(|(k, _)| *k == o)
+            .expect("just added")
+            .1;
         let values: Vec<u32> = summaries.iter().map(pick).collect();
         let top = values.iter().copied().max().unwrap_or(0).max(1) as f32;
         let color: Vec<Rgb> = values

@@ -429,11 +429,10 @@ pub fn summarize(scene: &Scene, cfg: &RenderConfig) -> Vec<TreeSummary> {
         .map(|i| {
             let (x, y) = (i % cfg.width, i / cfg.width);
             let (fx, fy) = sample_position(cfg, x, y, 0);
-            let ray = scene.camera.generate_ray(
-                fx / cfg.width as f32,
-                fy / cfg.height as f32,
-                aspect,
-            );
+            let ray =
+                scene
+                    .camera
+                    .generate_ray(fx / cfg.width as f32, fy / cfg.height as f32, aspect);
             TreeSummary::from(&record_ray(scene, cfg, &ray))
         })
         .collect()

@@ -222,8 +222,14 @@ impl TraceCtx<'_> {
                             rec.descend(RayKind::Refraction, &ray_t, w_transmit, child);
                         }
                         let parent = self.enter_branch(w_transmit);
-                        let lt =
-                            self.li_impl::<REC>(&ray_t, RayKind::Refraction, depth + 1, child, &inside, None);
+                        let lt = self.li_impl::<REC>(
+                            &ray_t,
+                            RayKind::Refraction,
+                            depth + 1,
+                            child,
+                            &inside,
+                            None,
+                        );
                         if let Some(rec) = self.hook(REC) {
                             rec.ascend(lt);
                         }
@@ -245,7 +251,8 @@ impl TraceCtx<'_> {
                     rec.descend(RayKind::Reflection, &ray_r, w_reflect, child);
                 }
                 let parent = self.enter_branch(w_reflect);
-                let lr = self.li_impl::<REC>(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
+                let lr =
+                    self.li_impl::<REC>(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
                 if let Some(rec) = self.hook(REC) {
                     rec.ascend(lr);
                 }
