@@ -151,7 +151,9 @@ impl PixelSampler {
 
     /// Position of sample `sample_idx` of pixel `(x, y)` under `seed`, as an offset in [0, 1)²
     /// from the pixel's top-left corner (y grows downwards, as on the film).
-    #[inline]
+    // Always inlined: the ray-tree recorder is a second caller, which would push it out of the
+    // pixel loop.
+    #[inline(always)]
     pub fn sample(&self, seed: u64, x: u32, y: u32, sample_idx: u32) -> [f32; 2] {
         let pixel_hash = hash(&[seed, x as u64, y as u64, self.kind as u64]);
         let rng = || Pcg32::new(pixel_hash, rng::mix_bits(seed));

@@ -205,6 +205,8 @@ impl Geometry {
     }
 
     /// Whether anything blocks `ray` in `(0, ray.t_max)`.
+    // Always inlined into both copies of `li` (with and without the ray-tree hooks).
+    #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let root = &self.root;
         if let Some(blocked) = root.accel.occluded_cached_triangles(ray) {
