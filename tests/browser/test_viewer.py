@@ -167,11 +167,11 @@ def test_click_a_pixel_shows_its_ray_tree(viewer, browser, tmp_path):
     colours = {row[i : i + 3] for row in rows[::4] for i in range(0, w * bpp, bpp * 4)}
     assert len(colours) > 200, f"the screenshot looks blank: {len(colours)} colours"
     view3d = page.query_selector("#view3d").screenshot()
-    _, _, _, rows3d = png_pixels(view3d)
+    _, _, bpp3d, rows3d = png_pixels(view3d)
     magenta = sum(
         1
         for row in rows3d
-        for i in range(0, len(row) - 2, 3 if len(row) % 3 == 0 and len(row) % 4 else 4)
+        for i in range(0, len(row), bpp3d)
         if row[i] > 200 and row[i + 1] < 120 and row[i + 2] > 170
     )
     assert magenta > 10, "no transmitted ray in the 3-D view"
