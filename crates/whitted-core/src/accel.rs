@@ -94,7 +94,9 @@ impl Accel {
     }
 
     /// Whether any primitive blocks the ray before `ray.t_max`; stops at the first one found.
-    #[inline]
+    // Always inlined, as before the ray-tree recorder gave `li` a second copy and this a second
+    // caller.
+    #[inline(always)]
     pub fn occluded(
         &self,
         n_prims: usize,
