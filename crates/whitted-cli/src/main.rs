@@ -13,6 +13,9 @@ mod info;
 mod output;
 mod render;
 mod sheet;
+mod sweep;
+mod tree;
+mod view;
 
 use clap::Parser;
 use std::process::ExitCode;
@@ -37,6 +40,9 @@ fn main() -> ExitCode {
         args::Command::Info(a) => info::run(&a),
         args::Command::Diff(a) => diff::run(&a),
         args::Command::CompareAa(a) => compare_aa::run(&a),
+        args::Command::Tree(a) => tree::run(&a),
+        args::Command::Sweep(a) => sweep::run(&a),
+        args::Command::View(a) => view::run(&a),
     };
     match result {
         Ok(()) => ExitCode::SUCCESS,

@@ -6,9 +6,11 @@
 
 pub mod ao;
 pub mod medium;
+pub mod ray_tree;
 pub mod whitted;
 
 pub use medium::{Medium, MediumStack};
+pub use ray_tree::RayTree;
 
 use crate::camera::Camera;
 use crate::color::Rgb;
@@ -35,6 +37,8 @@ pub struct TraceCtx<'a> {
     pub sample_key: u64,
     /// Random streams handed out since the sample began ([`TraceCtx::next_stream`]).
     pub streams: u64,
+    /// Where the ray tree is recorded, if it is ([`ray_tree`]); `None` for ordinary renders.
+    pub recorder: Option<&'a mut RayTree>,
 }
 
 /// What the first hit of a camera ray looked like, for the arbitrary output variables.
@@ -111,6 +115,7 @@ impl<'a> TraceCtx<'a> {
             path_magnitude: 1.0,
             sample_key: 0,
             streams: 0,
+            recorder: None,
         }
     }
 }

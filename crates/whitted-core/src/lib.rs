@@ -58,6 +58,9 @@ pub use color::Rgb;
 pub use environment::Environment;
 pub use film::{reconstruct, FilmTile, Filter, FilterKind, Picture, Sample};
 pub use integrator::ao::{AoConfig, IntegratorKind};
+pub use integrator::ray_tree::{
+    record_pixel, record_ray, summarize, RayNode, RayTree, StopReason, TreeSummary,
+};
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
 pub use light::{

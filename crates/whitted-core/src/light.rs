@@ -219,16 +219,17 @@ impl Light {
     }
 }
 
-/// Every light sample reaching `p` from `lights`, the area lights' positions drawn from the
-/// stream `key` (one sub-stream per light).
+/// Every light sample reaching `p` from `lights`, with the index of its light, the area lights'
+/// positions drawn from the stream `key` (one sub-stream per light).
 pub fn light_samples(
     lights: &[Light],
     p: Point3,
     key: u64,
-) -> impl Iterator<Item = LightSample> + '_ {
+) -> impl Iterator<Item = (usize, LightSample)> + '_ {
     lights.iter().enumerate().flat_map(move |(j, light)| {
         let light_key = hash(&[key, j as u64]);
-        (0..light.samples()).filter_map(move |i| light.sample_li_at(p, i, light_key))
+        (0..light.samples())
+            .filter_map(move |i| light.sample_li_at(p, i, light_key).map(|s| (j, s)))
     })
 }
 

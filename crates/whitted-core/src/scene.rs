@@ -233,6 +233,8 @@ impl Geometry {
     }
 
     /// Whether anything blocks `ray` in `(0, ray.t_max)`.
+    // Always inlined into both copies of `li` (with and without the ray-tree hooks).
+    #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let root = &self.root;
         if let Some(blocked) = root.accel.occluded_cached_triangles(ray) {
@@ -292,7 +294,7 @@ impl Geometry {
     }
 
     /// [`Geometry::interaction`], computing texture coordinates only where `want_uv(material)`.
-    #[inline]
+    #[inline(always)]
     pub fn interaction_with(
         &self,
         ray: &Ray,
@@ -591,7 +593,8 @@ impl Scene {
 
     /// The surface interaction of a hit, with texture coordinates only where the hit's material
     /// uses them.
-    #[inline]
+    // Always inlined into both copies of `li` (with and without the ray-tree hooks).
+    #[inline(always)]
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         self.geometry
             .interaction_with(ray, hit, |m| self.material_needs_uv(m))

@@ -35,6 +35,7 @@
 //! ```
 
 use super::ao::IntegratorKind;
+use super::ray_tree::{Interface, ShadowRay};
 use super::{MediumStack, PrimaryHit, TraceCtx};
 use crate::color::Rgb;
 use crate::interaction::SurfaceInteraction;
@@ -76,16 +77,44 @@ impl TraceCtx<'_> {
         media: &MediumStack,
         primary: Option<&mut PrimaryHit>,
     ) -> Rgb {
+        // Two copies of the recursion: with the ray-tree hooks, and without any (renders).
+        if self.recorder.is_some() {
+            self.li_impl::<true>(ray, kind, depth, throughput, media, primary)
+        } else {
+            self.li_impl::<false>(ray, kind, depth, throughput, media, primary)
+        }
+    }
+
+    /// [`TraceCtx::li`], with the ray-tree hooks compiled in when `REC`.
+    fn li_impl<const REC: bool>(
+        &mut self,
+        ray: &Ray,
+        kind: RayKind,
+        depth: u32,
+        throughput: Rgb,
+        media: &MediumStack,
+        primary: Option<&mut PrimaryHit>,
+    ) -> Rgb {
         self.stats.count(kind);
         let scene = self.scene;
         let medium = media.current(&scene.materials);
         let hit = scene.geometry.intersect(ray);
         if let Some((seen, t)) = area::seen(&scene.lights, ray, hit.map_or(ray.t_max, |h| h.t)) {
-            return seen * medium.absorption.beer_lambert(t * ray.dir.length());
+            let att = medium.absorption.beer_lambert(t * ray.dir.length());
+            if let Some(rec) = self.hook(REC) {
+                // An area light seen directly ends the ray as a miss does, its radiance the colour.
+                rec.miss(seen, att, medium.ior);
+            }
+            return seen * att;
         }
         let Some(hit) = hit else {
             // A ray that leaves into nothing from inside an absorbing medium is absorbed entirely.
-            return scene.background_along(ray.dir) * medium.absorption.beer_lambert(f32::INFINITY);
+            let background = scene.background_along(ray.dir);
+            if let Some(rec) = self.hook(REC) {
+                let att = medium.absorption.beer_lambert(f32::INFINITY);
+                rec.miss(background, att, medium.ior);
+            }
+            return background * medium.absorption.beer_lambert(f32::INFINITY);
         };
         let si = scene.interaction(ray, &hit);
         let material = scene.shading_material(si.material, si.uv, si.p);
@@ -99,6 +128,10 @@ impl TraceCtx<'_> {
             n = ng;
         }
         let kd = self.texture(&material.diffuse, &si);
+        if let Some(rec) = self.hook(REC) {
+            let att = medium.absorption.beer_lambert(si.distance);
+            rec.hit(&si, &hit, n, material, att, medium.ior);
+        }
         if let Some(primary) = primary {
             *primary = PrimaryHit {
                 depth: si.distance,
@@ -107,11 +140,14 @@ impl TraceCtx<'_> {
             };
         }
         if !si.front_face && self.cfg.back_faces == BackFaces::Black {
+            if let Some(rec) = self.hook(REC) {
+                rec.back_face();
+            }
             return Rgb::BLACK;
         }
 
         let mut color = material.emission + self.ambient_term(&si, material.ambient.unwrap_or(kd));
-        for ls in light_samples(&scene.lights, si.p, self.next_stream()) {
+        for (light_index, ls) in light_samples(&scene.lights, si.p, self.next_stream()) {
             let cos_theta = n.dot(ls.wi);
             // A light below the geometric surface cannot reach it, whatever the shading normal
             // says; only the course's ungated Blinn lobe still adds a highlight from there.
@@ -121,6 +157,12 @@ impl TraceCtx<'_> {
                 continue;
             }
             let visibility = self.visibility(&si, &ls);
+            if REC && self.recorder.is_some() {
+                let shadow = self.shadow_record(&si, &ls, light_index, visibility);
+                if let Some(rec) = self.hook(REC) {
+                    rec.shadow(shadow);
+                }
+            }
             if visibility.is_black() {
                 continue;
             }
@@ -137,6 +179,12 @@ impl TraceCtx<'_> {
                 }
             }
             color += ls.li * visibility * reflected;
+            if let Some(rec) = self.hook(REC) {
+                rec.light_term(ls.li * visibility * reflected);
+            }
+        }
+        if let Some(rec) = self.hook(REC) {
+            rec.local(color);
         }
 
         if depth < self.cfg.max_depth {
@@ -159,33 +207,120 @@ impl TraceCtx<'_> {
                 if let Some(f) = f {
                     w_reflect = material.reflective * f;
                 }
+                if let Some(rec) = self.hook(REC) {
+                    let tir = refracted.is_none();
+                    rec.interface(Interface {
+                        eta_i,
+                        eta_t,
+                        fresnel_mode: fresnel,
+                        fresnel: f,
+                        tir,
+                    });
+                }
                 if let Some(wt_dir) = refracted {
                     let w_transmit = match f {
                         Some(f) => material.transparent * (1.0 - f),
                         None => material.transparent,
                     };
-                    if self.worth_tracing(throughput, w_transmit) {
+                    let traced = self.worth_tracing(throughput, w_transmit);
+                    if let Some(rec) = self.hook(REC) {
+                        rec.branch(RayKind::Refraction, w_transmit, traced);
+                    }
+                    if traced {
                         let ray_t = si.spawn_ray(wt_dir);
                         let child = throughput * w_transmit;
+                        if let Some(rec) = self.hook(REC) {
+                            rec.descend(RayKind::Refraction, &ray_t, w_transmit, child);
+                        }
                         let parent = self.enter_branch(w_transmit);
-                        color += w_transmit
-                            * self.li(&ray_t, RayKind::Refraction, depth + 1, child, &inside, None);
+                        let lt = self.li_impl::<REC>(
+                            &ray_t,
+                            RayKind::Refraction,
+                            depth + 1,
+                            child,
+                            &inside,
+                            None,
+                        );
+                        if let Some(rec) = self.hook(REC) {
+                            rec.ascend(lt);
+                        }
+                        color += w_transmit * lt;
                         self.path_magnitude = parent;
                     }
                 }
             } else if fresnel != Fresnel::None && !material.reflective.is_black() {
                 w_reflect = schlick_rgb(cos_theta_i, material.reflective);
             }
-            if self.worth_tracing(throughput, w_reflect) {
+            let traced = self.worth_tracing(throughput, w_reflect);
+            if let Some(rec) = self.hook(REC) {
+                rec.branch(RayKind::Reflection, w_reflect, traced);
+            }
+            if traced {
                 let ray_r = si.spawn_ray(reflect(wo, n));
                 let child = throughput * w_reflect;
+                if let Some(rec) = self.hook(REC) {
+                    rec.descend(RayKind::Reflection, &ray_r, w_reflect, child);
+                }
                 let parent = self.enter_branch(w_reflect);
-                color +=
-                    w_reflect * self.li(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
+                let lr =
+                    self.li_impl::<REC>(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
+                if let Some(rec) = self.hook(REC) {
+                    rec.ascend(lr);
+                }
+                color += w_reflect * lr;
                 self.path_magnitude = parent;
             }
         }
         color * medium.absorption.beer_lambert(si.distance)
+    }
+
+    /// The recorder, when `REC` (a constant) and one is set: with `REC` false this is `None` at
+    /// compile time and the hook it guards disappears.
+    #[inline(always)]
+    fn hook(&mut self, rec: bool) -> Option<&mut super::RayTree> {
+        if rec {
+            self.recorder.as_deref_mut()
+        } else {
+            None
+        }
+    }
+
+    /// The record of the shadow ray `visibility` traced towards `ls`, with the first surface in
+    /// its way (found by a second, closest-hit query: only ever run while recording a tree).
+    fn shadow_record(
+        &self,
+        si: &SurfaceInteraction,
+        ls: &LightSample,
+        light: usize,
+        visibility: Rgb,
+    ) -> ShadowRay {
+        let ray = match ls.position {
+            Some(p) => si.spawn_ray_to(p),
+            None => si.spawn_ray(ls.wi),
+        };
+        let scale = ray.dir.length();
+        let blocker = if self.cfg.shadows == ShadowMode::None {
+            None
+        } else {
+            self.scene.geometry.intersect(&ray).map(|h| {
+                let (prim, _) = self.scene.geometry.hit_primitive(&h);
+                (h.t * scale, h.prim_idx, prim.material.0)
+            })
+        };
+        ShadowRay {
+            light,
+            origin: ray.origin,
+            dir: ray.dir.normalize_or_zero(),
+            distance: if ray.t_max.is_finite() {
+                ray.t_max * scale
+            } else {
+                f32::INFINITY
+            },
+            traced: self.cfg.shadows != ShadowMode::None,
+            visibility,
+            blocker,
+            contribution: Rgb::BLACK,
+        }
     }
 
     /// Whether a branch of weight `w` below a path of weight `throughput` is traced, by the
@@ -208,6 +343,9 @@ impl TraceCtx<'_> {
 
     /// How much of a light's sample reaches the shading point: 0 or 1 with opaque shadows, the
     /// product of the transparent colours crossed with tinted shadows, 1 without shadow rays.
+    // Always inlined: `li` has two copies (with and without the ray-tree hooks), and the extra
+    // caller would otherwise make LLVM call this out of line from the hot one.
+    #[inline(always)]
     fn visibility(&mut self, si: &SurfaceInteraction, ls: &LightSample) -> Rgb {
         if self.cfg.shadows == ShadowMode::None {
             return Rgb::WHITE;
