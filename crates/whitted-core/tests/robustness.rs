@@ -96,9 +96,20 @@ proptest! {
             if outward || kind >= 2 {
                 prop_assert!(again.is_none(), "re-hit at t = {:?} (scale {scale}, kind {kind}, instanced {instanced})", again.map(|h| h.t));
             } else if let Some(h) = again {
-                // The far side of a solid of size `scale` is not within a millionth of it.
-                let d = h.t * spawned.dir.length();
-                prop_assert!(d > 1e-4 * scale, "re-hit at distance {d} (scale {scale}, kind {kind})");
+                // Into a solid, the ray must reach another part of its surface, not the point it
+                // left: the new hit lies beyond the start's error box along the normal. (Near an
+                // edge of a box that other part can be an adjacent face a hair away, so a bound
+                // on the distance travelled would be wrong.)
+                let p2 = scene.geometry.interaction(&spawned, &h).p;
+                let separation = si.ng.dot(p2 - si.p).abs();
+                let error_box = si.ng.abs().dot(si.p_error);
+                prop_assert!(
+                    separation > error_box,
+                    "re-hit {separation} from the tangent plane, within the error box {error_box} (scale {scale}, kind {kind})"
+                );
+                if kind == 1 {
+                    prop_assert!(h.uv[0] != hit.uv[0], "a box re-hit on the face it left (scale {scale})");
+                }
             }
         }
     }
