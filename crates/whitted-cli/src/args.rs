@@ -28,6 +28,13 @@ pub(crate) enum Command {
     /// Compare two images (PNG, EXR or PFM): error figures and an optional heat map.
     #[command(after_help = "Example:\n  whitted diff ours.png reference.png --heatmap diff.png")]
     Diff(DiffArgs),
+    /// Assemble the partial renders of `whitted render --tile I/N` into the whole image.
+    #[command(
+        after_help = "Example (a render split in 4, e.g. over a Slurm array job):\n  \
+        for i in 0 1 2 3; do whitted render scene.toml --tile $i/4 -o part$i.wtile; done\n  \
+        whitted merge part0.wtile part1.wtile part2.wtile part3.wtile -o scene.exr"
+    )]
+    Merge(MergeArgs),
 }
 
 /// `whitted render`.
@@ -62,6 +69,10 @@ pub(crate) struct RenderArgs {
     /// Tile side in pixels (the image does not depend on it).
     #[arg(long, value_name = "N")]
     pub(crate) tile_size: Option<u32>,
+    /// Render only part I (from 0) of N of the tiles and write it to OUT, a partial render
+    /// (.wtile) that `whitted merge` assembles with the other parts.
+    #[arg(long, value_name = "I/N", value_parser = parse_part)]
+    pub(crate) tile: Option<(u32, u32)>,
     /// Extra outputs, written beside OUT as `STEM.AOV.EXT` (out.png gives out.depth.png): depth, normal, albedo, rays.
     #[arg(long, value_enum, value_delimiter = ',', value_name = "LIST")]
     pub(crate) aov: Vec<AovArg>,
@@ -72,6 +83,27 @@ pub(crate) struct RenderArgs {
     #[arg(long)]
     pub(crate) exr_float: bool,
     /// No progress bar and no summary line.
+    #[arg(short, long)]
+    pub(crate) quiet: bool,
+}
+
+/// `whitted merge`.
+#[derive(Debug, Args)]
+pub(crate) struct MergeArgs {
+    /// The partial renders (.wtile) written by `whitted render --tile I/N`.
+    #[arg(required = true, value_name = "PARTS")]
+    pub(crate) parts: Vec<PathBuf>,
+    /// Output image: .png, .exr or .pfm (AOVs are written beside it as for `render`), or .wtile
+    /// to merge some parts into a larger partial render.
+    #[arg(short, long, value_name = "OUT")]
+    pub(crate) output: PathBuf,
+    /// Write 16-bit PNGs instead of 8-bit.
+    #[arg(long)]
+    pub(crate) png16: bool,
+    /// Write 32-bit float EXRs instead of half floats.
+    #[arg(long)]
+    pub(crate) exr_float: bool,
+    /// No summary line.
     #[arg(short, long)]
     pub(crate) quiet: bool,
 }
@@ -145,4 +177,15 @@ fn parse_size(s: &str) -> Result<(u32, u32), String> {
         Ok(n)
     };
     Ok((parse(w, "width")?, parse(h, "height")?))
+}
+
+fn parse_part(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected I/N with 0 <= I < N, such as 0/4, found `{s}`");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let i: u32 = i.trim().parse().map_err(|_| bad())?;
+    let n: u32 = n.trim().parse().map_err(|_| bad())?;
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
 }

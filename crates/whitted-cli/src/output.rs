@@ -695,6 +695,18 @@ fn png_rgb(
     encode_png(&buf, img.width, img.height, color, srgb_tagged)
 }
 
+/// Encodes a colour image as the body of an 8-bit sRGB PNG file, exactly as [`write_color`]
+/// writes it (for in-memory uses such as notebook previews).
+pub(crate) fn png_bytes(img: &RgbImage) -> Result<Vec<u8>, String> {
+    check_dimensions(img.width, img.height, img.data.len(), 3)?;
+    png_rgb(img, PngDepth::Eight, true, |v, _| Sample::U8(srgb8(v)))
+}
+
+/// Writes `bytes` to `path` atomically, like the image writers (for partial renders).
+pub(crate) fn write_file_atomic(path: &Path, bytes: &[u8]) -> Result<(), OutputError> {
+    write_atomic(path, |w| write_bytes(w, bytes))
+}
+
 /// Encodes a depth AOV as a grey PNG: finite values are normalised over
 /// their range with near = 1.0 and far = 0.1, misses (and NaN) are 0.
 fn png_depth(img: &GrayImage, depth: PngDepth) -> Result<Vec<u8>, String> {

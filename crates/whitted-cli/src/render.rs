@@ -8,37 +8,45 @@ use crate::args::{AovArg, FresnelArg, RenderArgs, ShadowsArg};
 use crate::output::{
     self, AovKind, ExrPrecision, GrayImage, ImageFormat, OutputOptions, PngDepth, RgbImage,
 };
-use crate::Failure;
+use crate::partial::{self, PartIndex, Partial};
+use crate::{Failure, RenderHook};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
-use whitted_core::{render, Fresnel, RenderConfig, ShadowMode};
+use std::time::Instant;
+use whitted_core::{render, Fresnel, RenderConfig, RenderOutput, Scene, ShadowMode};
 
-pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
+pub(crate) fn run(args: &RenderArgs, hook: Option<RenderHook<'_>>) -> Result<(), Failure> {
     let loaded =
         whitted_scene::load_file(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
     let cfg = config(loaded.config.clone(), args)?;
+    if let Some((index, count)) = args.tile {
+        return render_part(args, &loaded.scene, &cfg, PartIndex { index, count });
+    }
     let out = match &args.output {
         Some(p) => p.clone(),
         None => PathBuf::from(args.scene.file_stem().unwrap_or_default()).with_extension("png"),
     };
     check_output(&out)?;
-    let opts = OutputOptions {
-        png_depth: if args.png16 {
-            PngDepth::Sixteen
-        } else {
-            PngDepth::Eight
-        },
-        exr_precision: if args.exr_float {
-            ExrPrecision::Float
-        } else {
-            ExrPrecision::Half
-        },
-    };
+    let opts = output_options(args.png16, args.exr_float);
 
-    let bar = progress_bar(args.quiet, cfg.width as u64 * cfg.height as u64);
-    let result = render(&loaded.scene, &cfg, &|done, _| bar.set_position(done));
-    bar.finish_and_clear();
+    let result = match hook {
+        None => {
+            let bar = progress_bar(args.quiet, cfg.width as u64 * cfg.height as u64);
+            let result = render(&loaded.scene, &cfg, &|done, _| bar.set_position(done));
+            bar.finish_and_clear();
+            result
+        }
+        Some(hook) => {
+            let start = Instant::now();
+            let (image, stats) = hook(&args.scene, &cfg).map_err(Failure::Other)?;
+            RenderOutput {
+                image,
+                stats,
+                elapsed: start.elapsed(),
+            }
+        }
+    };
 
     write_outputs(&out, &result.image, &opts)?;
     if !args.quiet {
@@ -59,6 +67,64 @@ pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// `--tile I/N`: renders that part's tiles and writes them as a partial render.
+fn render_part(
+    args: &RenderArgs,
+    scene: &Scene,
+    cfg: &RenderConfig,
+    part: PartIndex,
+) -> Result<(), Failure> {
+    let out = args.output.clone().ok_or_else(|| {
+        Failure::Input("--tile needs -o OUT.wtile, the partial render to write".into())
+    })?;
+    if out.extension().and_then(|e| e.to_str()) != Some("wtile") {
+        return Err(Failure::Input(format!(
+            "--tile writes a partial render, so OUT must end in .wtile; found {}",
+            out.display()
+        )));
+    }
+    // The scene text goes into the fingerprint, so that `merge` refuses parts of different scenes.
+    let source = std::fs::read_to_string(&args.scene)
+        .map_err(|e| Failure::Input(format!("{}: {e}", args.scene.display())))?;
+    let rects = partial::part_tiles(cfg, part);
+    let area: u64 = rects.iter().map(|r| r.area() as u64).sum();
+    let bar = progress_bar(args.quiet, area);
+    let start = Instant::now();
+    let tiles = partial::render_tiles(scene, cfg, &rects, &|done, _| bar.set_position(done));
+    bar.finish_and_clear();
+    let mut p = Partial::new(cfg, partial::fingerprint(&source, cfg));
+    p.parts.push(part);
+    p.tiles = tiles;
+    output::write_file_atomic(&out, &p.to_bytes()).map_err(|e| Failure::Other(e.to_string()))?;
+    if !args.quiet {
+        eprintln!(
+            "rendered part {}/{} ({} tiles, {area} pixels) in {:.3} s -> {}",
+            part.index,
+            part.count,
+            rects.len(),
+            start.elapsed().as_secs_f64(),
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// The encoding flags as options.
+pub(crate) fn output_options(png16: bool, exr_float: bool) -> OutputOptions {
+    OutputOptions {
+        png_depth: if png16 {
+            PngDepth::Sixteen
+        } else {
+            PngDepth::Eight
+        },
+        exr_precision: if exr_float {
+            ExrPrecision::Float
+        } else {
+            ExrPrecision::Half
+        },
+    }
 }
 
 /// The scene's settings with the command line's overrides, validated.
@@ -108,7 +174,7 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
 }
 
 /// Fails fast, before rendering, on an output whose format or directory is unusable.
-fn check_output(out: &Path) -> Result<(), Failure> {
+pub(crate) fn check_output(out: &Path) -> Result<(), Failure> {
     ImageFormat::from_path(out).map_err(|e| Failure::Input(e.to_string()))?;
     let dir = match out.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -137,7 +203,7 @@ fn aov_path(out: &Path, aov: &str) -> PathBuf {
     out.with_file_name(format!("{stem}.{aov}.{ext}"))
 }
 
-fn write_outputs(
+pub(crate) fn write_outputs(
     out: &Path,
     image: &whitted_core::Image,
     opts: &OutputOptions,

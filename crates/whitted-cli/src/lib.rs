@@ -1,0 +1,77 @@
+//! The `whitted` command line as a library: [`run`] takes the arguments and returns the exit code.
+//!
+//! The binary (`main.rs`) is a one-line call of [`run`]; the Python package's console script calls
+//! the same function through the `whitted-py` extension, so both offer exactly the same
+//! subcommands and flags. [`run_with`] lets the Python front end replace the render step (to
+//! render on a Dask cluster) while everything else, from flag parsing to file writing, stays here.
+//!
+//! Exit codes: 0 success; 2 a bad scene or bad arguments (nothing written); 1 any other failure,
+//! such as an output file that cannot be written.
+
+mod args;
+mod diff;
+pub mod image_io;
+mod info;
+mod merge;
+mod output;
+pub mod partial;
+mod render;
+
+use clap::Parser;
+use std::ffi::OsString;
+use std::path::Path;
+use whitted_core::{Image, RayStats, RenderConfig};
+
+/// A failure and the exit code it deserves.
+pub(crate) enum Failure {
+    /// The input was wrong: the scene file or the arguments (exit code 2).
+    Input(String),
+    /// Something else went wrong, e.g. the output could not be written (exit code 1).
+    Other(String),
+}
+
+/// Renders in place of [`whitted_core::render`]: given the scene file and the validated
+/// configuration, returns the image and the rays traced, or a message.
+pub type RenderHook<'a> = &'a dyn Fn(&Path, &RenderConfig) -> Result<(Image, RayStats), String>;
+
+/// Runs the command line `argv` (program name first) and returns the process exit code.
+pub fn run<I, T>(argv: I) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    run_with(argv, None)
+}
+
+/// Like [`run`], with `render_hook` (if any) doing the rendering of `whitted render`.
+pub fn run_with<I, T>(argv: I, render_hook: Option<RenderHook<'_>>) -> u8
+where
+    I: IntoIterator<Item = T>,
+    T: Into<OsString> + Clone,
+{
+    let cli = match args::Cli::try_parse_from(argv) {
+        Ok(cli) => cli,
+        Err(e) => {
+            // Help and version requests are "errors" that print to stdout and exit with 0.
+            let _ = e.print();
+            return e.exit_code().clamp(0, 255) as u8;
+        }
+    };
+    let result = match cli.command {
+        args::Command::Render(a) => render::run(&a, render_hook),
+        args::Command::Info(a) => info::run(&a),
+        args::Command::Diff(a) => diff::run(&a),
+        args::Command::Merge(a) => merge::run(&a),
+    };
+    match result {
+        Ok(()) => 0,
+        Err(Failure::Input(msg)) => {
+            eprintln!("error: {msg}");
+            2
+        }
+        Err(Failure::Other(msg)) => {
+            eprintln!("error: {msg}");
+            1
+        }
+    }
+}

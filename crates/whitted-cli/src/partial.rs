@@ -1,0 +1,593 @@
+//! Partial renders: sets of film tiles that are merged by adding their sums, then developed.
+//!
+//! A [`Partial`] is what `whitted render --tile I/N` writes and `whitted merge` reads, and what
+//! the Python package passes between Dask workers. Merging partials collects their tiles; the
+//! image is developed by adding every tile's Σw·L and Σw into one full-size buffer, in a fixed
+//! order (by tile position, whatever order the parts arrived in), and dividing, which is
+//! [`whitted_core::assemble`] applied to that buffer. The buffers start at −0.0, the exact
+//! identity of IEEE addition, so a pixel's sums pass through unchanged and the merged image equals
+//! the single-process render byte for byte.
+//!
+//! Output variables (depth, normal, albedo, rays) are first-hit values, not sums: each pixel takes
+//! the value of the tile that covers it.
+//!
+//! # File format (`.wtile`), all numbers little-endian
+//!
+//! ```text
+//! magic        8 bytes  "WHTILE01"
+//! width        u32      image width in pixels
+//! height       u32      image height in pixels
+//! aovs         u32      bit 0 depth, 1 normal, 2 albedo, 3 rays
+//! fingerprint  u64      FNV-1a of the scene text and the pixel-affecting settings
+//! part, parts  u32 u32  which part of how many (`--tile I/N`); 0 0 when not from --tile
+//! n_tiles      u32
+//! n_tiles times:
+//!   x0 y0 x1 y1                u32 ×4    the tile's pixels [x0, x1) × [y0, y1)
+//!   weighted_sum               f32 ×3n   Σ w·L, row-major, n = (x1 − x0)(y1 − y0)
+//!   weight_sum                 f32 ×n    Σ w
+//!   depth, normal, albedo, rays          f32 ×n, f32 ×3n, f32 ×3n, u32 ×n, each only if in aovs
+//!   camera shadow reflection refraction  u64 ×4   rays traced in the tile
+//! checksum     u64      FNV-1a of every byte before it
+//! ```
+
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+use whitted_core::{AovSet, FilmTile, Image, RayStats, RenderConfig, Rgb, Scene, TileRect, Vec3};
+
+const MAGIC: &[u8; 8] = b"WHTILE01";
+
+/// Which part of a split render a partial is (`--tile I/N`: `index` = I, `count` = N).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PartIndex {
+    /// This part, from 0.
+    pub index: u32,
+    /// How many parts the render was split into.
+    pub count: u32,
+}
+
+/// Some tiles of one render, with what is needed to check and develop them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Partial {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Output variables the tiles carry.
+    pub aovs: AovSet,
+    /// Identifies the scene and settings, so parts of different renders are not merged.
+    pub fingerprint: u64,
+    /// The parts of a `--tile I/N` split this holds, in order.
+    pub parts: Vec<PartIndex>,
+    /// The tiles.
+    pub tiles: Vec<FilmTile>,
+}
+
+/// FNV-1a, 64 bits: small, stable across platforms and versions, and enough to tell renders apart.
+fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// The fingerprint of a render: the scene's text and every setting that changes a pixel (not the
+/// thread count or the tile size, which never do).
+pub fn fingerprint(scene_source: &str, cfg: &RenderConfig) -> u64 {
+    let mut c = cfg.clone();
+    c.threads = None;
+    c.tile_size = 0;
+    let h = fnv1a(scene_source.as_bytes(), FNV_OFFSET);
+    fnv1a(format!("{c:?}").as_bytes(), h)
+}
+
+/// Part `part.index` of `part.count` of the tiles of `cfg`: a contiguous run of the row-major tile
+/// list, the runs of all parts covering every tile once.
+pub fn part_tiles(cfg: &RenderConfig, part: PartIndex) -> Vec<TileRect> {
+    let all = whitted_core::tiles(cfg);
+    let (n, count, i) = (all.len(), part.count.max(1) as usize, part.index as usize);
+    let (start, end) = (i * n / count, ((i + 1) * n / count).min(n));
+    all[start.min(end)..end].to_vec()
+}
+
+/// Renders the tiles `rects` of `cfg` on `cfg.threads` threads (all cores by default), calling
+/// `progress(pixels_done, pixels_total)` as tiles finish. The tiles come back in `rects`' order.
+pub fn render_tiles(
+    scene: &Scene,
+    cfg: &RenderConfig,
+    rects: &[TileRect],
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Vec<FilmTile> {
+    let total: u64 = rects.iter().map(|r| r.area() as u64).sum();
+    let done = AtomicU64::new(0);
+    let work = || -> Vec<FilmTile> {
+        rects
+            .par_iter()
+            .map(|&rect| {
+                let tile = whitted_core::render_tile(scene, cfg, rect);
+                let a = rect.area() as u64;
+                progress(done.fetch_add(a, Ordering::Relaxed) + a, total);
+                tile
+            })
+            .collect()
+    };
+    match rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.threads.unwrap_or(0))
+        .build()
+    {
+        Ok(pool) => pool.install(work),
+        // Without a pool of our own (the system refused threads), render on the caller's thread.
+        Err(_) => rects
+            .iter()
+            .map(|&rect| whitted_core::render_tile(scene, cfg, rect))
+            .collect(),
+    }
+}
+
+impl Partial {
+    /// An empty partial of a render with settings `cfg` and fingerprint `fingerprint`.
+    pub fn new(cfg: &RenderConfig, fingerprint: u64) -> Partial {
+        Partial {
+            width: cfg.width,
+            height: cfg.height,
+            aovs: cfg.aovs,
+            fingerprint,
+            parts: Vec::new(),
+            tiles: Vec::new(),
+        }
+    }
+
+    /// Adds `other`'s tiles to these, refusing parts of a different render or a part seen twice.
+    pub fn merge(&mut self, other: Partial) -> Result<(), String> {
+        if (self.width, self.height) != (other.width, other.height) {
+            return Err(format!(
+                "a {}x{} part cannot be merged with a {}x{} one",
+                other.width, other.height, self.width, self.height
+            ));
+        }
+        if self.aovs != other.aovs {
+            return Err("the parts carry different output variables (--aov)".into());
+        }
+        if self.fingerprint != other.fingerprint {
+            return Err(
+                "the parts come from different scenes or settings (their fingerprints differ)"
+                    .into(),
+            );
+        }
+        for p in &other.parts {
+            if let Some(q) = self.parts.iter().find(|q| q.index == p.index) {
+                return Err(format!("part {}/{} is given twice", q.index + 1, q.count));
+            }
+            if self.parts.iter().any(|q| q.count != p.count) {
+                return Err(format!(
+                    "parts of splits into different numbers of parts ({} and {}) cannot be merged",
+                    self.parts[0].count, p.count
+                ));
+            }
+        }
+        self.parts.extend(other.parts);
+        self.parts.sort_by_key(|p| p.index);
+        self.tiles.extend(other.tiles);
+        Ok(())
+    }
+
+    /// The settings that develop this partial: its size and output variables.
+    pub fn config(&self) -> RenderConfig {
+        RenderConfig {
+            width: self.width,
+            height: self.height,
+            aovs: self.aovs,
+            ..RenderConfig::default()
+        }
+    }
+
+    /// Adds the tiles' sums into one full-image tile (in tile-position order, so the result does
+    /// not depend on the order the tiles were merged in) and checks that every pixel is covered
+    /// exactly once.
+    pub fn accumulate(&self) -> Result<FilmTile, String> {
+        let (w, h) = (self.width as usize, self.height as usize);
+        let n = w * h;
+        let aovs = self.aovs;
+        let mut full = FilmTile {
+            rect: TileRect {
+                x0: 0,
+                y0: 0,
+                x1: self.width,
+                y1: self.height,
+            },
+            weighted_sum: vec![Rgb::splat(-0.0); n],
+            weight_sum: vec![-0.0; n],
+            depth: if aovs.depth {
+                vec![f32::INFINITY; n]
+            } else {
+                Vec::new()
+            },
+            normal: if aovs.normal {
+                vec![Vec3::ZERO; n]
+            } else {
+                Vec::new()
+            },
+            albedo: if aovs.albedo {
+                vec![Rgb::BLACK; n]
+            } else {
+                Vec::new()
+            },
+            rays: if aovs.rays { vec![0; n] } else { Vec::new() },
+            stats: RayStats::default(),
+        };
+        let mut coverage = vec![0u32; n];
+        let mut order: Vec<&FilmTile> = self.tiles.iter().collect();
+        order.sort_by_key(|t| (t.rect.y0, t.rect.x0, t.rect.y1, t.rect.x1));
+        for tile in order {
+            let r = tile.rect;
+            if r.x1 > self.width || r.y1 > self.height || r.x0 > r.x1 || r.y0 > r.y1 {
+                return Err(format!(
+                    "tile [{}, {}) x [{}, {}) lies outside the {}x{} image",
+                    r.x0, r.x1, r.y0, r.y1, self.width, self.height
+                ));
+            }
+            full.stats = full.stats.add(&tile.stats);
+            for (j, y) in (r.y0..r.y1).enumerate() {
+                for (i, x) in (r.x0..r.x1).enumerate() {
+                    let src = j * r.width() as usize + i;
+                    let dst = y as usize * w + x as usize;
+                    coverage[dst] += 1;
+                    full.weighted_sum[dst] += tile.weighted_sum[src];
+                    full.weight_sum[dst] += tile.weight_sum[src];
+                    if aovs.depth {
+                        full.depth[dst] = tile.depth[src];
+                    }
+                    if aovs.normal {
+                        full.normal[dst] = tile.normal[src];
+                    }
+                    if aovs.albedo {
+                        full.albedo[dst] = tile.albedo[src];
+                    }
+                    if aovs.rays {
+                        full.rays[dst] = tile.rays[src];
+                    }
+                }
+            }
+        }
+        if let Some(p) = coverage.iter().position(|&c| c != 1) {
+            let (x, y) = (p % w, p / w);
+            let missing = self.missing_parts();
+            let hint = if missing.is_empty() {
+                String::new()
+            } else {
+                format!(" (missing parts: {missing})")
+            };
+            return Err(if coverage[p] == 0 {
+                format!("pixel ({x}, {y}) is in no part; the parts do not cover the image{hint}")
+            } else {
+                format!("pixel ({x}, {y}) is in {} parts; expected one", coverage[p])
+            });
+        }
+        Ok(full)
+    }
+
+    /// The parts of the `--tile I/N` split that are absent, as "2/4, 3/4" (1-based for people).
+    fn missing_parts(&self) -> String {
+        let Some(count) = self.parts.first().map(|p| p.count) else {
+            return String::new();
+        };
+        (0..count)
+            .filter(|i| !self.parts.iter().any(|p| p.index == *i))
+            .map(|i| format!("{}/{count}", i + 1))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The finished image and the rays traced: [`Self::accumulate`], then
+    /// [`whitted_core::assemble`].
+    pub fn develop(&self) -> Result<(Image, RayStats), String> {
+        let full = self.accumulate()?;
+        Ok(whitted_core::assemble(&self.config(), &[full]))
+    }
+
+    /// The file format described in the module documentation.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(
+            64 + self
+                .tiles
+                .iter()
+                .map(|t| 16 + 32 + t.rect.area() * 16)
+                .sum::<usize>(),
+        );
+        out.extend_from_slice(MAGIC);
+        let a = self.aovs;
+        let flags =
+            a.depth as u32 | (a.normal as u32) << 1 | (a.albedo as u32) << 2 | (a.rays as u32) << 3;
+        let (part, parts) = match self.parts.as_slice() {
+            [p] => (p.index, p.count),
+            _ => (0, 0),
+        };
+        for v in [self.width, self.height, flags] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend_from_slice(&self.fingerprint.to_le_bytes());
+        for v in [part, parts, self.tiles.len() as u32] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        let f32s = |out: &mut Vec<u8>, vs: &mut dyn Iterator<Item = f32>| {
+            for v in vs {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        };
+        for t in &self.tiles {
+            for v in [t.rect.x0, t.rect.y0, t.rect.x1, t.rect.y1] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+            f32s(
+                &mut out,
+                &mut t.weighted_sum.iter().flat_map(|c| c.to_array()),
+            );
+            f32s(&mut out, &mut t.weight_sum.iter().copied());
+            if a.depth {
+                f32s(&mut out, &mut t.depth.iter().copied());
+            }
+            if a.normal {
+                f32s(&mut out, &mut t.normal.iter().flat_map(|n| n.to_array()));
+            }
+            if a.albedo {
+                f32s(&mut out, &mut t.albedo.iter().flat_map(|c| c.to_array()));
+            }
+            if a.rays {
+                for r in &t.rays {
+                    out.extend_from_slice(&r.to_le_bytes());
+                }
+            }
+            let s = t.stats;
+            for v in [s.camera, s.shadow, s.reflection, s.refraction] {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
+        }
+        let sum = fnv1a(&out, FNV_OFFSET);
+        out.extend_from_slice(&sum.to_le_bytes());
+        out
+    }
+
+    /// Parses [`Self::to_bytes`]'s format, with a sentence about what is wrong if it is not one.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Partial, String> {
+        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+            return Err("not a whitted partial render (expected a file written by `whitted render --tile I/N`)".into());
+        }
+        if bytes.len() < MAGIC.len() + 8 {
+            return Err("the partial render is truncated".into());
+        }
+        let (body, tail) = bytes.split_at(bytes.len() - 8);
+        let stored = u64::from_le_bytes(tail.try_into().unwrap_or_default());
+        if fnv1a(body, FNV_OFFSET) != stored {
+            return Err(
+                "the partial render is truncated or corrupt (its checksum does not match)".into(),
+            );
+        }
+        let mut r = Reader {
+            bytes: body,
+            pos: MAGIC.len(),
+        };
+        let width = r.u32()?;
+        let height = r.u32()?;
+        let flags = r.u32()?;
+        let aovs = AovSet {
+            depth: flags & 1 != 0,
+            normal: flags & 2 != 0,
+            albedo: flags & 4 != 0,
+            rays: flags & 8 != 0,
+        };
+        let fingerprint = r.u64()?;
+        let (part, parts) = (r.u32()?, r.u32()?);
+        let n_tiles = r.u32()? as usize;
+        let mut tiles = Vec::with_capacity(n_tiles.min(1 << 20));
+        for _ in 0..n_tiles {
+            let rect = TileRect {
+                x0: r.u32()?,
+                y0: r.u32()?,
+                x1: r.u32()?,
+                y1: r.u32()?,
+            };
+            if rect.x0 > rect.x1 || rect.y0 > rect.y1 || rect.x1 > width || rect.y1 > height {
+                return Err(format!(
+                    "tile [{}, {}) x [{}, {}) lies outside the {width}x{height} image",
+                    rect.x0, rect.x1, rect.y0, rect.y1
+                ));
+            }
+            let n = rect.area();
+            let rgbs = |r: &mut Reader, n: usize| -> Result<Vec<Rgb>, String> {
+                (0..n)
+                    .map(|_| Ok(Rgb::new(r.f32()?, r.f32()?, r.f32()?)))
+                    .collect()
+            };
+            let weighted_sum = rgbs(&mut r, n)?;
+            let weight_sum = (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?;
+            let depth = if aovs.depth {
+                (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?
+            } else {
+                Vec::new()
+            };
+            let normal = if aovs.normal {
+                (0..n)
+                    .map(|_| Ok(Vec3::new(r.f32()?, r.f32()?, r.f32()?)))
+                    .collect::<Result<_, String>>()?
+            } else {
+                Vec::new()
+            };
+            let albedo = if aovs.albedo {
+                rgbs(&mut r, n)?
+            } else {
+                Vec::new()
+            };
+            let rays = if aovs.rays {
+                (0..n).map(|_| r.u32()).collect::<Result<_, _>>()?
+            } else {
+                Vec::new()
+            };
+            let stats = RayStats {
+                camera: r.u64()?,
+                shadow: r.u64()?,
+                reflection: r.u64()?,
+                refraction: r.u64()?,
+            };
+            tiles.push(FilmTile {
+                rect,
+                weighted_sum,
+                weight_sum,
+                depth,
+                normal,
+                albedo,
+                rays,
+                stats,
+            });
+        }
+        if r.pos != body.len() {
+            return Err("the partial render has trailing bytes after its tiles".into());
+        }
+        let parts = if parts == 0 {
+            Vec::new()
+        } else {
+            vec![PartIndex {
+                index: part,
+                count: parts,
+            }]
+        };
+        Ok(Partial {
+            width,
+            height,
+            aovs,
+            fingerprint,
+            parts,
+            tiles,
+        })
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl Reader<'_> {
+    fn take<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let end = self.pos + N;
+        let s = self
+            .bytes
+            .get(self.pos..end)
+            .ok_or("the partial render ends in the middle of a tile")?;
+        self.pos = end;
+        Ok(s.try_into().unwrap_or([0; N]))
+    }
+    fn u32(&mut self) -> Result<u32, String> {
+        self.take::<4>().map(u32::from_le_bytes)
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        self.take::<8>().map(u64::from_le_bytes)
+    }
+    fn f32(&mut self) -> Result<f32, String> {
+        self.take::<4>().map(f32::from_le_bytes)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn tile(rect: TileRect, v: f32) -> FilmTile {
+        let n = rect.area();
+        FilmTile {
+            rect,
+            weighted_sum: vec![Rgb::new(v, -0.0, f32::INFINITY); n],
+            weight_sum: vec![1.0; n],
+            depth: vec![v; n],
+            normal: Vec::new(),
+            albedo: Vec::new(),
+            rays: vec![7; n],
+            stats: RayStats {
+                camera: n as u64,
+                ..Default::default()
+            },
+        }
+    }
+
+    fn cfg() -> RenderConfig {
+        let mut c = RenderConfig {
+            width: 5,
+            height: 3,
+            tile_size: 2,
+            ..Default::default()
+        };
+        c.aovs.depth = true;
+        c.aovs.rays = true;
+        c
+    }
+
+    #[test]
+    fn bytes_round_trip_and_corruption_is_caught() {
+        let c = cfg();
+        let mut p = Partial::new(&c, 42);
+        p.parts.push(PartIndex { index: 1, count: 3 });
+        p.tiles = whitted_core::tiles(&c)
+            .into_iter()
+            .map(|r| tile(r, r.x0 as f32))
+            .collect();
+        let bytes = p.to_bytes();
+        assert_eq!(Partial::from_bytes(&bytes).unwrap(), p);
+        let mut bad = bytes.clone();
+        bad[40] ^= 1;
+        assert!(Partial::from_bytes(&bad).unwrap_err().contains("checksum"));
+        assert!(Partial::from_bytes(&bytes[..bytes.len() - 3]).is_err());
+        assert!(Partial::from_bytes(b"P6 not a tile")
+            .unwrap_err()
+            .contains("not a whitted"));
+    }
+
+    #[test]
+    fn parts_cover_every_tile_once_in_order() {
+        let c = cfg();
+        let all = whitted_core::tiles(&c);
+        for count in 1..=all.len() as u32 + 2 {
+            let joined: Vec<TileRect> = (0..count)
+                .flat_map(|index| part_tiles(&c, PartIndex { index, count }))
+                .collect();
+            assert_eq!(joined, all, "split into {count}");
+        }
+    }
+
+    #[test]
+    fn develop_keeps_sums_bit_exact_and_finds_gaps_and_mismatches() {
+        let c = cfg();
+        let rects = whitted_core::tiles(&c);
+        let mut a = Partial::new(&c, 1);
+        let mut b = Partial::new(&c, 1);
+        for (k, r) in rects.iter().enumerate() {
+            let t = tile(*r, k as f32);
+            if k % 2 == 0 {
+                a.tiles.push(t)
+            } else {
+                b.tiles.push(t)
+            }
+        }
+        let direct = whitted_core::assemble(
+            &c,
+            &a.tiles.iter().chain(&b.tiles).cloned().collect::<Vec<_>>(),
+        );
+        let mut ab = a.clone();
+        ab.merge(b.clone()).unwrap();
+        let mut ba = b.clone();
+        ba.merge(a.clone()).unwrap();
+        let (ia, _) = ab.develop().unwrap();
+        let (ib, sb) = ba.develop().unwrap();
+        assert_eq!(ia, direct.0);
+        assert_eq!(ib, direct.0);
+        assert_eq!(sb, direct.1);
+        // −0.0 survives: the merge buffer's identity does not turn it into +0.0.
+        assert!(ia.color[0].g.is_sign_negative());
+        assert!(a.develop().unwrap_err().contains("in no part"));
+        let mut other = Partial::new(&c, 2);
+        assert!(other.merge(a.clone()).unwrap_err().contains("fingerprints"));
+        let mut twice = a.clone();
+        twice.tiles.extend(a.tiles.clone());
+        twice.merge(b).unwrap();
+        assert!(twice.develop().unwrap_err().contains("in 2 parts"));
+    }
+}
