@@ -1,0 +1,245 @@
+"""The Python API: arrays, settings, errors, pickling, images; and equality with the CLI."""
+
+from __future__ import annotations
+
+import pickle
+import subprocess
+import threading
+import time
+
+import numpy as np
+import pytest
+
+import whitted
+from conftest import console_script
+
+
+@pytest.fixture(scope="module")
+def scene(whitted_scene_path):
+    return whitted.load(whitted_scene_path)
+
+
+def test_render_is_float32_hwc_linear_radiance(scene):
+    img = scene.render(width=40, height=30)
+    assert isinstance(img, np.ndarray)
+    assert img.shape == (30, 40, 3)
+    assert img.dtype == np.float32
+    assert img.flags.c_contiguous
+    assert np.isfinite(img).all()
+    # The blue sky fills the top row; the red/yellow checkerboard the bottom one.
+    assert img[0, :, 2].mean() > img[0, :, 0].mean()
+    assert img[-1, :, 0].mean() > img[-1, :, 2].mean()
+    # Scene defaults apply when nothing is given.
+    assert scene.render(width=8, height=None).shape == (450, 8, 3)
+
+
+def test_render_hands_the_rust_buffer_to_numpy_without_a_copy(scene):
+    img = scene.render(width=16, height=12)
+    # The array does not own a NumPy allocation: its memory is the Rust Vec, kept alive by the
+    # base object (rust-numpy's container), which is not another ndarray we could have copied.
+    assert not img.flags.owndata
+    assert img.base is not None and not isinstance(img.base, np.ndarray)
+    assert type(img.base).__name__ == "PySliceContainer"
+    img[0, 0, 0] = 42.0  # and it is ours to write
+    assert img[0, 0, 0] == 42.0
+
+
+def test_aovs_come_as_a_dict_of_arrays(scene):
+    out = scene.render(width=20, height=10, aovs=["depth", "normal", "albedo", "rays"])
+    assert set(out) == {"color", "depth", "normal", "albedo", "rays"}
+    assert out["color"].shape == (10, 20, 3)
+    assert out["depth"].shape == (10, 20) and out["depth"].dtype == np.float32
+    assert out["normal"].shape == (10, 20, 3)
+    assert out["albedo"].shape == (10, 20, 3)
+    assert out["rays"].dtype == np.uint32 and (out["rays"] >= 1).all()
+    # The top rows look at the sky: no hit, infinite depth. The bottom rows hit the floor.
+    assert np.isinf(out["depth"][0]).all()
+    assert np.isfinite(out["depth"][-1]).all()
+    assert np.allclose(np.linalg.norm(out["normal"][-1], axis=-1), 1.0, atol=1e-4)
+    # The comma-separated form of the CLI works too, and the colour is the same either way.
+    again = scene.render(width=20, height=10, aovs="depth,rays")
+    assert set(again) == {"color", "depth", "rays"}
+    assert again["color"].tobytes() == out["color"].tobytes()
+
+
+def test_settings_change_the_image_and_bad_ones_are_refused(scene):
+    base = scene.render(width=32, height=18)
+    assert scene.render(width=32, height=18, max_depth=0).tobytes() != base.tobytes()
+    assert scene.render(width=32, height=18, fresnel="exact").tobytes() != base.tobytes()
+    # Threads and tiles never change a byte.
+    assert scene.render(width=32, height=18, threads=1, tile_size=5).tobytes() == base.tobytes()
+    with pytest.raises(ValueError, match="fresnel"):
+        scene.render(width=8, height=8, fresnel="fancy")
+    with pytest.raises(ValueError, match="zero side"):
+        scene.render(width=0, height=8)
+    with pytest.raises(ValueError, match="unknown AOV"):
+        scene.render(width=8, height=8, aovs=["velocity"])
+    with pytest.raises(ValueError, match="anti-aliasing"):
+        scene.render(width=8, height=8, spp=16)
+    with pytest.raises(ValueError, match="anti-aliasing"):
+        scene.render(width=8, height=8, filter="mitchell")
+    # The defaults are accepted today.
+    assert scene.render(width=8, height=8, spp=1, sampler="center", filter="box").shape == (8, 8, 3)
+
+
+def test_the_gil_is_released_for_the_whole_render(scene):
+    ticks = 0
+    stop = threading.Event()
+
+    def count():
+        nonlocal ticks
+        while not stop.is_set():
+            ticks += 1
+
+    t = threading.Thread(target=count)
+    t.start()
+    try:
+        time.sleep(0.05)
+        t0 = time.perf_counter()
+        before = ticks
+        scene.render(width=480, height=270, threads=1)
+        during = ticks - before
+        elapsed = time.perf_counter() - t0
+    finally:
+        stop.set()
+        t.join()
+    assert elapsed > 0.05, "the render was too quick to tell"
+    # With the GIL held by the render the counter could move only at the two boundaries.
+    assert during > 10_000, f"the Python thread advanced only {during} times in {elapsed:.2f} s"
+
+
+def test_progress_callback_reports_pixels_and_its_errors_propagate(scene):
+    calls = []
+    scene.render(width=40, height=20, tile_size=8, progress=lambda d, t: calls.append((d, t)))
+    assert len(calls) == 15  # 5 x 3 tiles
+    assert all(t == 800 for _, t in calls)
+    assert sorted(d for d, _ in calls)[-1] == 800
+
+    def boom(done, total):
+        raise RuntimeError("stop it")
+
+    with pytest.raises(RuntimeError, match="stop it"):
+        scene.render(width=16, height=16, progress=boom)
+
+
+def test_tqdm_progress_bar(scene, capsys):
+    pytest.importorskip("tqdm")
+    scene.render(width=16, height=16, progress=True)
+    assert "256" in capsys.readouterr().err
+
+
+def test_scene_errors_carry_file_line_and_column(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text('version = 1\n\n[camera]\ntype = "perspective"\nfov = "wide"\n')
+    with pytest.raises(whitted.SceneError) as info:
+        whitted.load(bad)
+    e = info.value
+    assert isinstance(e, ValueError)
+    assert e.path == str(bad)
+    assert (e.line, e.column) == (5, 7)
+    assert "expected" in e.message
+    assert str(e).startswith(f"{bad}:5:7: ")
+    # A file-level error has no line.
+    with pytest.raises(whitted.SceneError) as missing:
+        whitted.load(tmp_path / "absent.toml")
+    assert missing.value.line is None and missing.value.column is None
+    assert "absent.toml" in str(missing.value)
+    # from_toml names the path it is given; the error survives pickling (Dask ships errors).
+    with pytest.raises(whitted.SceneError) as text:
+        whitted.Scene.from_toml("version = 1\n[camera\n", "inline.toml")
+    assert (text.value.path, text.value.line) == ("inline.toml", 2)
+    back = pickle.loads(pickle.dumps(text.value))
+    assert (back.path, back.line, back.column) == ("inline.toml", 2, text.value.column)
+
+
+def test_from_dict_equals_the_file(whitted_scene_path, scene):
+    tomllib = pytest.importorskip("tomllib")
+    desc = tomllib.loads(whitted_scene_path.read_text())
+    from_dict = whitted.Scene.from_dict(desc)
+    assert from_dict.path == "<dict>"
+    a = from_dict.render(width=24, height=16)
+    assert a.tobytes() == scene.render(width=24, height=16).tobytes()
+    desc["camera"]["fov"] = "wide"
+    with pytest.raises(whitted.SceneError) as info:
+        whitted.Scene.from_dict(desc)
+    assert info.value.line is not None  # a line of the TOML text the dict became
+    with pytest.raises(TypeError, match="camera.fov"):
+        whitted.Scene.from_dict({"version": 1, "camera": {"fov": object()}})
+
+
+def test_pickle_round_trip_renders_identically_with_meshes_elsewhere(mesh_scene_path, tmp_path, monkeypatch):
+    scene = whitted.load(mesh_scene_path)
+    img = scene.render()
+    assert img[16, 24, 0] > img[16, 24, 2]  # the red tetrahedron is in the middle
+    data = pickle.dumps(scene)
+    assert len(data) < 2 * len(scene.source) + 500  # a description, not memory
+    monkeypatch.chdir(tmp_path.parent)  # the mesh path resolves from the scene's path, not cwd
+    back = pickle.loads(data)
+    assert back.path == scene.path and back.source == scene.source
+    assert back.render().tobytes() == img.tobytes()
+    # The native scene pickles by itself too.
+    native = pickle.loads(pickle.dumps(scene._native))
+    assert native.render()[0].tobytes() == img.tobytes()
+
+
+def test_tiles_merged_in_any_order_develop_to_the_render(scene):
+    settings = dict(width=50, height=30, tile_size=8, aovs=["depth"])
+    whole = scene.render(**settings)
+    rects = scene.tiles(**settings)
+    assert len(rects) == 7 * 4
+    rng = np.random.default_rng(7)
+    order = rng.permutation(len(rects))
+    parts = [scene.render_tiles([rects[i] for i in chunk], **settings)
+             for chunk in np.array_split(order, 5)]
+    parts = [pickle.loads(pickle.dumps(p)) for p in parts]
+    out = whitted.develop(parts[::-1], aovs=True)
+    assert out["color"].tobytes() == whole["color"].tobytes()
+    assert out["depth"].tobytes() == whole["depth"].tobytes()
+    sums, weights = whitted.merge(parts).sums()
+    assert sums.shape == (30, 50, 3) and weights.shape == (30, 50)
+    assert (weights == 1).all()  # one centre sample per pixel, today
+    with pytest.raises(ValueError, match="in no part"):
+        whitted.develop(parts[:-1])
+    other = scene.render_tiles(rects[:1], width=50, height=30, tile_size=8, max_depth=1, aovs=["depth"])
+    with pytest.raises(ValueError, match="fingerprints"):
+        parts[0].merge(other)
+    with pytest.raises(ValueError, match="outside"):
+        scene.render_tiles([(0, 0, 60, 8)], **settings)
+
+
+def test_images_save_read_encode_and_show(scene, tmp_path):
+    img = scene.render(width=24, height=16)
+    whitted.save(tmp_path / "a.pfm", img)
+    assert whitted.read(tmp_path / "a.pfm").tobytes() == img.tobytes()
+    whitted.save(tmp_path / "a.exr", img, exr_float=True)
+    assert whitted.read(tmp_path / "a.exr").tobytes() == img.tobytes()
+    whitted.save(tmp_path / "a.png", img)
+    png = (tmp_path / "a.png").read_bytes()
+    srgb = whitted.to_srgb8(img)
+    assert srgb.dtype == np.uint8 and srgb.shape == img.shape
+    # The PNG holds exactly the 8-bit codes to_srgb8 computes.
+    back = whitted.read(tmp_path / "a.png")
+    assert (whitted.to_srgb8(back) == srgb).all()
+    assert whitted.show(img)._repr_png_() == png
+    assert scene._repr_png_().startswith(b"\x89PNG\r\n\x1a\n")
+    assert to_srgb8_of([[[0.0, 1.0, 2.0]]]) == [0, 255, 255]
+    with pytest.raises(ValueError, match=r"\(H, W, 3\)"):
+        whitted.save(tmp_path / "b.png", np.zeros((4, 4)))
+    with pytest.raises(OSError, match="unknown extension"):
+        whitted.save(tmp_path / "b.gif", img)
+
+
+def to_srgb8_of(values):
+    return whitted.to_srgb8(np.array(values, dtype=np.float64)).ravel().tolist()
+
+
+def test_the_cli_writes_exactly_what_the_api_renders(scene, whitted_scene_path, tmp_path):
+    out = tmp_path / "cli.pfm"
+    r = subprocess.run(
+        [console_script(), "render", str(whitted_scene_path), "--size", "64x36", "--max-depth", "3",
+         "--fresnel", "exact", "-o", str(out), "-q"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    api = scene.render(width=64, height=36, max_depth=3, fresnel="exact")
+    assert whitted.read(out).tobytes() == api.tobytes()
