@@ -97,7 +97,7 @@ def test_the_gil_is_released_for_the_whole_render(scene):
         time.sleep(0.05)
         t0 = time.perf_counter()
         before = ticks
-        scene.render(width=480, height=270, threads=1)
+        scene.render(width=640, height=360, threads=1)
         during = ticks - before
         elapsed = time.perf_counter() - t0
     finally:
