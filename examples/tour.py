@@ -72,7 +72,10 @@ plt.colorbar(label="max |schlick - exact|")
 plt.axis("off")
 plt.savefig(OUT / "fresnel_diff.png", dpi=80, bbox_inches="tight")
 
-# %% The same render on a Dask cluster (two local worker processes): identical bytes.
+# %% The same render on a Dask cluster: identical bytes.
+# Two workers in this process (threads: the renderer releases the GIL). Worker *processes*
+# (processes=True, the default) work in a notebook or under `if __name__ == "__main__":`, but a
+# plain script would be re-imported by each of them.
 try:
     from dask.distributed import Client, LocalCluster
 
@@ -80,7 +83,7 @@ try:
 except ImportError:
     print("dask is not installed: pip install '.[dask]'")
 else:
-    with LocalCluster(n_workers=2, threads_per_worker=1, host="127.0.0.1",
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=False,
                       dashboard_address="127.0.0.1:0") as cluster, Client(cluster) as client:
         dist = whitted.distributed.render(scene, client, width=480, height=270, tile_size=32)
     print("distributed == local:", dist.tobytes() == img.tobytes())

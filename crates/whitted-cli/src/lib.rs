@@ -30,7 +30,7 @@ pub(crate) enum Failure {
     Other(String),
 }
 
-/// Renders in place of [`whitted_core::render`]: given the scene file and the validated
+/// Renders in place of [`whitted_core::render()`]: given the scene file and the validated
 /// configuration, returns the image and the rays traced, or a message.
 pub type RenderHook<'a> = &'a dyn Fn(&Path, &RenderConfig) -> Result<(Image, RayStats), String>;
 
