@@ -157,7 +157,10 @@ impl Partial {
         }
         for p in &other.parts {
             if let Some(q) = self.parts.iter().find(|q| q.index == p.index) {
-                return Err(format!("part {}/{} is given twice", q.index + 1, q.count));
+                return Err(format!(
+                    "part {}/{} (as in --tile I/N) is given twice",
+                    q.index, q.count
+                ));
             }
             if self.parts.iter().any(|q| q.count != p.count) {
                 return Err(format!(
@@ -256,7 +259,7 @@ impl Partial {
             let hint = if missing.is_empty() {
                 String::new()
             } else {
-                format!(" (missing parts: {missing})")
+                format!(" (missing parts, as in --tile I/N: {missing})")
             };
             return Err(if coverage[p] == 0 {
                 format!("pixel ({x}, {y}) is in no part; the parts do not cover the image{hint}")
@@ -267,14 +270,14 @@ impl Partial {
         Ok(full)
     }
 
-    /// The parts of the `--tile I/N` split that are absent, as "2/4, 3/4" (1-based for people).
+    /// The parts of the `--tile I/N` split that are absent, as "1/4, 2/4" (I from 0, as typed).
     fn missing_parts(&self) -> String {
         let Some(count) = self.parts.first().map(|p| p.count) else {
             return String::new();
         };
         (0..count)
             .filter(|i| !self.parts.iter().any(|p| p.index == *i))
-            .map(|i| format!("{}/{count}", i + 1))
+            .map(|i| format!("{i}/{count}"))
             .collect::<Vec<_>>()
             .join(", ")
     }

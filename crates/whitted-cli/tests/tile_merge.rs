@@ -149,7 +149,10 @@ fn bad_sets_of_parts_are_refused_with_a_reason() {
     let missing = whitted(d, &["merge", "p0.wtile", "p2.wtile", "-o", "m.png"]);
     assert_eq!(missing.status.code(), Some(2));
     let err = String::from_utf8_lossy(&missing.stderr);
-    assert!(err.contains("missing parts: 2/3"), "{err}");
+    assert!(
+        err.contains("missing parts, as in --tile I/N: 1/3"),
+        "{err}"
+    );
     assert!(!d.join("m.png").exists());
 
     let twice = whitted(
@@ -157,7 +160,8 @@ fn bad_sets_of_parts_are_refused_with_a_reason() {
         &["merge", "p0.wtile", "p1.wtile", "p1.wtile", "-o", "m.png"],
     );
     assert_eq!(twice.status.code(), Some(2));
-    assert!(String::from_utf8_lossy(&twice.stderr).contains("part 2/3 is given twice"));
+    assert!(String::from_utf8_lossy(&twice.stderr)
+        .contains("part 1/3 (as in --tile I/N) is given twice"));
 
     let mixed = whitted(
         d,
