@@ -248,14 +248,10 @@ def render_tile(scene: Scene, rect: Rect, **settings: Any) -> Partial:
 
 def merge(partials: Iterable[Partial]) -> Partial:
     """One partial holding the tiles of all of ``partials`` (parts of the same render)."""
-    it = iter(partials)
-    try:
-        out = next(it)
-    except StopIteration:
-        raise ValueError("merge() needs at least one partial") from None
-    for p in it:
-        out = out.merge(p)
-    return out
+    parts = list(partials)
+    if not parts:
+        raise ValueError("merge() needs at least one partial")
+    return parts[0] if len(parts) == 1 else Partial.merge_all(parts)
 
 
 def develop(partials: Union[Partial, Iterable[Partial]], *, aovs: bool = False) -> Any:

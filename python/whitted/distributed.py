@@ -28,8 +28,9 @@ from . import Partial, Scene, _settings
 
 __all__ = ["render", "render_partial"]
 
-#: How many partials one merge task combines.
-MERGE_FAN_IN = 8
+#: How many partials one merge task combines. Tiles do not overlap, so merging does not shrink
+#: the data; each level of the tree re-sends the whole image, and a wide tree has few levels.
+MERGE_FAN_IN = 32
 
 
 def _render_tile(scene: Scene, settings: dict, rect) -> Partial:
@@ -37,10 +38,7 @@ def _render_tile(scene: Scene, settings: dict, rect) -> Partial:
 
 
 def _merge(*partials: Partial) -> Partial:
-    out = partials[0]
-    for p in partials[1:]:
-        out = out.merge(p)
-    return out
+    return Partial.merge_all(list(partials))
 
 
 def _submit_frame(client, scene_future, scene: Scene, settings: dict, tag: str):

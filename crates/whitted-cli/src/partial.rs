@@ -175,6 +175,16 @@ impl Partial {
         Ok(())
     }
 
+    /// One partial holding the tiles of all `parts`, checked as [`Self::merge`] checks them.
+    pub fn merge_all(parts: impl IntoIterator<Item = Partial>) -> Result<Partial, String> {
+        let mut it = parts.into_iter();
+        let mut out = it.next().ok_or("there are no parts to merge")?;
+        for p in it {
+            out.merge(p)?;
+        }
+        Ok(out)
+    }
+
     /// The settings that develop this partial: its size and output variables.
     pub fn config(&self) -> RenderConfig {
         RenderConfig {
@@ -313,28 +323,20 @@ impl Partial {
         for v in [part, parts, self.tiles.len() as u32] {
             out.extend_from_slice(&v.to_le_bytes());
         }
-        let f32s = |out: &mut Vec<u8>, vs: &mut dyn Iterator<Item = f32>| {
-            for v in vs {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-        };
         for t in &self.tiles {
             for v in [t.rect.x0, t.rect.y0, t.rect.x1, t.rect.y1] {
                 out.extend_from_slice(&v.to_le_bytes());
             }
-            f32s(
-                &mut out,
-                &mut t.weighted_sum.iter().flat_map(|c| c.to_array()),
-            );
-            f32s(&mut out, &mut t.weight_sum.iter().copied());
+            put_f32s(&mut out, t.weighted_sum.iter().flat_map(|c| c.to_array()));
+            put_f32s(&mut out, t.weight_sum.iter().copied());
             if a.depth {
-                f32s(&mut out, &mut t.depth.iter().copied());
+                put_f32s(&mut out, t.depth.iter().copied());
             }
             if a.normal {
-                f32s(&mut out, &mut t.normal.iter().flat_map(|n| n.to_array()));
+                put_f32s(&mut out, t.normal.iter().flat_map(|n| n.to_array()));
             }
             if a.albedo {
-                f32s(&mut out, &mut t.albedo.iter().flat_map(|c| c.to_array()));
+                put_f32s(&mut out, t.albedo.iter().flat_map(|c| c.to_array()));
             }
             if a.rays {
                 for r in &t.rays {
@@ -462,6 +464,13 @@ impl Partial {
             parts,
             tiles,
         })
+    }
+}
+
+/// Appends little-endian `f32`s (generic, so the loop compiles to plain stores).
+fn put_f32s(out: &mut Vec<u8>, values: impl Iterator<Item = f32>) {
+    for v in values {
+        out.extend_from_slice(&v.to_le_bytes());
     }
 }
 

@@ -43,6 +43,16 @@ impl PyPartial {
         Ok(PyPartial { inner })
     }
 
+    /// One partial holding the tiles of all `parts` (of one render), copied once.
+    #[staticmethod]
+    fn merge_all(py: Python<'_>, parts: Vec<PyRef<'_, PyPartial>>) -> PyResult<PyPartial> {
+        let inners: Vec<partial::Partial> = parts.iter().map(|p| p.inner.clone()).collect();
+        let inner = py
+            .detach(|| partial::Partial::merge_all(inners))
+            .map_err(value_error)?;
+        Ok(PyPartial { inner })
+    }
+
     /// Image width and height.
     #[getter]
     fn size(&self) -> (u32, u32) {
