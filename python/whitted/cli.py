@@ -16,7 +16,7 @@ DASK_HELP = """
 Python front end:
       --dask <ADDRESS>  Render on the Dask scheduler at ADDRESS (e.g. tcp://127.0.0.1:8786);
                         the image is identical to a local render
-      --dask-tile-size <N>  Tile side of the Dask tasks [default: 64]
+      --dask-tile-size <N>  Tile side of the Dask tasks [default: 128]
 """
 
 

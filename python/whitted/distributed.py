@@ -8,7 +8,7 @@
 
 How: the scene is scattered to the workers once (it pickles to its description, which each
 worker rebuilds once); one task renders each tile into a :class:`whitted.Partial`; the partials
-are merged in a tree of tasks; the client develops the result, which adds the tiles' sums in
+are merged in a tree of tasks; a last task develops the result, which adds the tiles' sums in
 tile order and divides. Because every pixel is a pure function of (scene, settings, pixel) and
 the sums are added in a fixed order, neither the tiling, the scheduling nor a worker dying and its
 tasks being recomputed changes a byte.
@@ -41,6 +41,11 @@ def _merge(*partials: Partial) -> Partial:
     return Partial.merge_all(list(partials))
 
 
+def _develop(partial: Partial):
+    color, extra, _stats = partial.develop()
+    return color, extra
+
+
 def _submit_frame(client, scene_future, scene: Scene, settings: dict, tag: str):
     """Submits one frame's tile tasks and merge tree; returns (leaf futures, root future)."""
     rects = scene.tiles(**settings)
@@ -60,9 +65,8 @@ def _submit_frame(client, scene_future, scene: Scene, settings: dict, tag: str):
     return leaves, level[0]
 
 
-def _frames_partials(
-    client, frames: Sequence[Mapping[str, Any]], tile_size: int, progress
-) -> List[Partial]:
+def _frames_roots(client, frames: Sequence[Mapping[str, Any]], tile_size: int, progress) -> list:
+    """Submits every frame; returns the futures of their merged partials once all tiles are done."""
     from dask.distributed import as_completed
 
     scenes = {}
@@ -85,14 +89,14 @@ def _frames_partials(
         total = len(all_leaves)
         for done, _ in enumerate(as_completed(all_leaves), 1):
             progress(done, total)
-    return client.gather(roots)
+    return roots
 
 
 def render_partial(
     scene: Scene,
     client,
     *,
-    tile_size: int = 64,
+    tile_size: int = 128,
     progress: Optional[Callable[[int, int], Any]] = None,
     **settings: Any,
 ) -> Partial:
@@ -100,14 +104,15 @@ def render_partial(
 
     ``progress(done_tiles, total_tiles)`` is called on the client as tile tasks finish.
     """
-    return _frames_partials(client, [{"scene": scene, **settings}], tile_size, progress)[0]
+    roots = _frames_roots(client, [{"scene": scene, **settings}], tile_size, progress)
+    return roots[0].result()
 
 
 def render(
     scene: Optional[Scene],
     client=None,
     *,
-    tile_size: int = 64,
+    tile_size: int = 128,
     frames: Optional[Sequence[Mapping[str, Any]]] = None,
     progress: Optional[Callable[[int, int], Any]] = None,
     **settings: Any,
@@ -131,9 +136,11 @@ def render(
     for f in frame_list:
         if not isinstance(f.get("scene"), Scene):
             raise TypeError("each frame needs a whitted.Scene (pass scene= or a frame's 'scene')")
-    partials = _frames_partials(client, frame_list, tile_size, progress)
+    roots = _frames_roots(client, frame_list, tile_size, progress)
+    # Develop where the merged tiles are: the developed image is smaller than the sums, and NumPy
+    # arrays travel without an extra encoding step.
+    developed = client.gather([client.submit(_develop, r, key=f"whitted-develop-{r.key}") for r in roots])
     images = []
-    for f, p in zip(frame_list, partials):
-        color, extra, _stats = p.develop()
+    for f, (color, extra) in zip(frame_list, developed):
         images.append({"color": color, **extra} if f.get("aovs") else color)
     return images[0] if single else images
