@@ -27,6 +27,7 @@ pytestmark = [
     pytest.mark.dask,
     # Tearing clusters down makes distributed emit warnings about closed comms, not about us.
     pytest.mark.filterwarnings("ignore::DeprecationWarning", "ignore::UserWarning",
+                               "ignore::RuntimeWarning",
                                "ignore::pytest.PytestUnraisableExceptionWarning"),
 ]
 
@@ -78,7 +79,7 @@ def test_both_workers_take_part_and_meshes_resolve_there(client, mesh_scene_path
 
 def test_frames_render_together_and_each_equals_its_local_render(client, scene):
     frames = [{"max_depth": d} for d in range(3)]
-    imgs = wd.render(scene, client, tile_size=24, frames=frames, **SETTINGS)
+    imgs = wd.render(scene, client, tile_size=24, frames=frames, progress=True, **SETTINGS)
     assert len(imgs) == 3
     for d, img in enumerate(imgs):
         assert img.tobytes() == scene.render(max_depth=d, **SETTINGS).tobytes()

@@ -24,7 +24,7 @@ from __future__ import annotations
 import uuid
 from typing import Any, Callable, List, Mapping, Optional, Sequence
 
-from . import Partial, Scene, _settings
+from . import Partial, Scene, _progress_callback, _settings
 
 __all__ = ["render", "render_partial"]
 
@@ -66,7 +66,8 @@ def _submit_frame(client, scene_future, scene: Scene, settings: dict, tag: str):
 
 
 def _frames_roots(client, frames: Sequence[Mapping[str, Any]], tile_size: int, progress) -> list:
-    """Submits every frame; returns the futures of their merged partials once all tiles are done."""
+    """Submits every frame and returns the futures of their merged partials (when reporting
+    progress, after every tile task has finished)."""
     from dask.distributed import as_completed
 
     scenes = {}
@@ -114,7 +115,7 @@ def render(
     *,
     tile_size: int = 128,
     frames: Optional[Sequence[Mapping[str, Any]]] = None,
-    progress: Optional[Callable[[int, int], Any]] = None,
+    progress: Any = None,
     **settings: Any,
 ) -> Any:
     """Renders ``scene`` on the Dask ``client`` (the default client when None).
@@ -125,6 +126,8 @@ def render(
     ``frames``, if given, is a sequence of per-frame overrides, e.g.
     ``[{"max_depth": d} for d in range(4)]``; a frame may name its own ``"scene"``. All frames'
     tiles are rendered together and a list of images comes back, one per frame.
+
+    ``progress`` is a callable ``(done_tiles, total_tiles)`` or ``True`` for a tqdm bar.
     """
     if client is None:
         from dask.distributed import get_client
@@ -136,7 +139,12 @@ def render(
     for f in frame_list:
         if not isinstance(f.get("scene"), Scene):
             raise TypeError("each frame needs a whitted.Scene (pass scene= or a frame's 'scene')")
-    roots = _frames_roots(client, frame_list, tile_size, progress)
+    callback, bar = _progress_callback(progress)
+    try:
+        roots = _frames_roots(client, frame_list, tile_size, callback)
+    finally:
+        if bar is not None:
+            bar.close()
     # Develop where the merged tiles are: the developed image is smaller than the sums, and NumPy
     # arrays travel without an extra encoding step.
     developed = client.gather([client.submit(_develop, r, key=f"whitted-develop-{r.key}") for r in roots])
