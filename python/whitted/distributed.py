@@ -8,9 +8,9 @@
 
 How: the scene is scattered to the workers once (it pickles to its description, which each
 worker rebuilds once); one task renders each tile into a :class:`whitted.Partial`; the partials
-are merged in a tree of tasks; a last task develops the result, which adds the tiles' sums in
-tile order and divides. Because every pixel is a pure function of (scene, settings, pixel) and
-the sums are added in a fixed order, neither the tiling, the scheduling nor a worker dying and its
+are merged in a tree of tasks; a last task develops the result with the local render's own
+assemble step, which adds the sums and divides. Because every pixel is a pure function of
+(scene, settings, pixel), neither the tiling, the scheduling nor a worker dying and its
 tasks being recomputed changes a byte.
 
 Threads: each task renders its tile on ``threads`` renderer threads (default 1), so a worker with

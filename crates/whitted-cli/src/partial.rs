@@ -1,12 +1,11 @@
 //! Partial renders: sets of film tiles that are merged by adding their sums, then developed.
 //!
 //! A [`Partial`] is what `whitted render --tile I/N` writes and `whitted merge` reads, and what
-//! the Python package passes between Dask workers. Merging partials collects their tiles; the
-//! image is developed by adding every tile's Σw·L and Σw into one full-size buffer, in a fixed
-//! order (by tile position, whatever order the parts arrived in), and dividing, which is
-//! [`whitted_core::assemble`] applied to that buffer. The buffers start at −0.0, the exact
-//! identity of IEEE addition, so a pixel's sums pass through unchanged and the merged image equals
-//! the single-process render byte for byte.
+//! the Python package passes between Dask workers. Merging partials collects their tiles (checking
+//! they belong to one render); developing checks that every pixel was traced exactly once and hands
+//! the tiles to [`whitted_core::assemble`], the function that finishes a local render, which adds
+//! the tiles' sums and divides. So a merged image cannot differ from the render done in one go,
+//! whatever the split, the order of the parts, or where they were rendered.
 //!
 //! Output variables (depth, normal, albedo, rays) are first-hit values, not sums: each pixel takes
 //! the value of the tile that covers it.
@@ -195,44 +194,12 @@ impl Partial {
         }
     }
 
-    /// Adds the tiles' sums into one full-image tile (in tile-position order, so the result does
-    /// not depend on the order the tiles were merged in) and checks that every pixel is covered
-    /// exactly once.
-    pub fn accumulate(&self) -> Result<FilmTile, String> {
-        let (w, h) = (self.width as usize, self.height as usize);
-        let n = w * h;
-        let aovs = self.aovs;
-        let mut full = FilmTile {
-            rect: TileRect {
-                x0: 0,
-                y0: 0,
-                x1: self.width,
-                y1: self.height,
-            },
-            weighted_sum: vec![Rgb::splat(-0.0); n],
-            weight_sum: vec![-0.0; n],
-            depth: if aovs.depth {
-                vec![f32::INFINITY; n]
-            } else {
-                Vec::new()
-            },
-            normal: if aovs.normal {
-                vec![Vec3::ZERO; n]
-            } else {
-                Vec::new()
-            },
-            albedo: if aovs.albedo {
-                vec![Rgb::BLACK; n]
-            } else {
-                Vec::new()
-            },
-            rays: if aovs.rays { vec![0; n] } else { Vec::new() },
-            stats: RayStats::default(),
-        };
-        let mut coverage = vec![0u32; n];
-        let mut order: Vec<&FilmTile> = self.tiles.iter().collect();
-        order.sort_by_key(|t| (t.rect.y0, t.rect.x0, t.rect.y1, t.rect.x1));
-        for tile in order {
+    /// Checks that the tiles' pixels (their `rect`s) cover the image exactly once, naming the
+    /// first pixel that is not, and any missing `--tile` parts.
+    pub fn check_coverage(&self) -> Result<(), String> {
+        let w = self.width as usize;
+        let mut coverage = vec![0u32; w * self.height as usize];
+        for tile in &self.tiles {
             let r = tile.rect;
             if r.x1 > self.width || r.y1 > self.height || r.x0 > r.x1 || r.y0 > r.y1 {
                 return Err(format!(
@@ -240,26 +207,11 @@ impl Partial {
                     r.x0, r.x1, r.y0, r.y1, self.width, self.height
                 ));
             }
-            full.stats = full.stats.add(&tile.stats);
-            for (j, y) in (r.y0..r.y1).enumerate() {
-                for (i, x) in (r.x0..r.x1).enumerate() {
-                    let src = j * r.width() as usize + i;
-                    let dst = y as usize * w + x as usize;
-                    coverage[dst] += 1;
-                    full.weighted_sum[dst] += tile.weighted_sum[src];
-                    full.weight_sum[dst] += tile.weight_sum[src];
-                    if aovs.depth {
-                        full.depth[dst] = tile.depth[src];
-                    }
-                    if aovs.normal {
-                        full.normal[dst] = tile.normal[src];
-                    }
-                    if aovs.albedo {
-                        full.albedo[dst] = tile.albedo[src];
-                    }
-                    if aovs.rays {
-                        full.rays[dst] = tile.rays[src];
-                    }
+            for y in r.y0..r.y1 {
+                for c in
+                    &mut coverage[y as usize * w + r.x0 as usize..y as usize * w + r.x1 as usize]
+                {
+                    *c += 1;
                 }
             }
         }
@@ -277,6 +229,58 @@ impl Partial {
                 format!("pixel ({x}, {y}) is in {} parts; expected one", coverage[p])
             });
         }
+        Ok(())
+    }
+
+    /// The whole image's sums: one tile covering it, holding every tile's Σw·L and Σw added
+    /// (into −0.0, the exact identity of IEEE addition, so single contributions pass unchanged)
+    /// and every pixel's output variables. For inspection (`Partial.sums()` in Python);
+    /// [`Self::develop`] does not need it.
+    pub fn full_film(&self) -> Result<FilmTile, String> {
+        self.check_coverage()?;
+        let (w, h) = (self.width as usize, self.height as usize);
+        let n = w * h;
+        let aovs = self.aovs;
+        let sized = |on: bool| if on { n } else { 0 };
+        let mut full = FilmTile {
+            rect: TileRect {
+                x0: 0,
+                y0: 0,
+                x1: self.width,
+                y1: self.height,
+            },
+            weighted_sum: vec![Rgb::splat(-0.0); n],
+            weight_sum: vec![-0.0; n],
+            depth: vec![f32::INFINITY; sized(aovs.depth)],
+            normal: vec![Vec3::ZERO; sized(aovs.normal)],
+            albedo: vec![Rgb::BLACK; sized(aovs.albedo)],
+            rays: vec![0; sized(aovs.rays)],
+            stats: RayStats::default(),
+        };
+        for tile in &self.tiles {
+            let r = tile.rect;
+            full.stats = full.stats.add(&tile.stats);
+            for (j, y) in (r.y0..r.y1).enumerate() {
+                for (i, x) in (r.x0..r.x1).enumerate() {
+                    let src = j * r.width() as usize + i;
+                    let dst = y as usize * w + x as usize;
+                    full.weighted_sum[dst] += tile.weighted_sum[src];
+                    full.weight_sum[dst] += tile.weight_sum[src];
+                    if aovs.depth {
+                        full.depth[dst] = tile.depth[src];
+                    }
+                    if aovs.normal {
+                        full.normal[dst] = tile.normal[src];
+                    }
+                    if aovs.albedo {
+                        full.albedo[dst] = tile.albedo[src];
+                    }
+                    if aovs.rays {
+                        full.rays[dst] = tile.rays[src];
+                    }
+                }
+            }
+        }
         Ok(full)
     }
 
@@ -292,11 +296,12 @@ impl Partial {
             .join(", ")
     }
 
-    /// The finished image and the rays traced: [`Self::accumulate`], then
-    /// [`whitted_core::assemble`].
+    /// The finished image and the rays traced: the coverage is checked, then the tiles go
+    /// through [`whitted_core::assemble`], the very function that finishes a local render, so the
+    /// two cannot differ.
     pub fn develop(&self) -> Result<(Image, RayStats), String> {
-        let full = self.accumulate()?;
-        Ok(whitted_core::assemble(&self.config(), &[full]))
+        self.check_coverage()?;
+        Ok(whitted_core::assemble(&self.config(), &self.tiles))
     }
 
     /// The file format described in the module documentation.
@@ -324,29 +329,7 @@ impl Partial {
             out.extend_from_slice(&v.to_le_bytes());
         }
         for t in &self.tiles {
-            for v in [t.rect.x0, t.rect.y0, t.rect.x1, t.rect.y1] {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
-            put_f32s(&mut out, t.weighted_sum.iter().flat_map(|c| c.to_array()));
-            put_f32s(&mut out, t.weight_sum.iter().copied());
-            if a.depth {
-                put_f32s(&mut out, t.depth.iter().copied());
-            }
-            if a.normal {
-                put_f32s(&mut out, t.normal.iter().flat_map(|n| n.to_array()));
-            }
-            if a.albedo {
-                put_f32s(&mut out, t.albedo.iter().flat_map(|c| c.to_array()));
-            }
-            if a.rays {
-                for r in &t.rays {
-                    out.extend_from_slice(&r.to_le_bytes());
-                }
-            }
-            let s = t.stats;
-            for v in [s.camera, s.shadow, s.reflection, s.refraction] {
-                out.extend_from_slice(&v.to_le_bytes());
-            }
+            write_tile(&mut out, t, a);
         }
         let sum = fnv1a(&out, FNV_OFFSET);
         out.extend_from_slice(&sum.to_le_bytes());
@@ -386,64 +369,7 @@ impl Partial {
         let n_tiles = r.u32()? as usize;
         let mut tiles = Vec::with_capacity(n_tiles.min(1 << 20));
         for _ in 0..n_tiles {
-            let rect = TileRect {
-                x0: r.u32()?,
-                y0: r.u32()?,
-                x1: r.u32()?,
-                y1: r.u32()?,
-            };
-            if rect.x0 > rect.x1 || rect.y0 > rect.y1 || rect.x1 > width || rect.y1 > height {
-                return Err(format!(
-                    "tile [{}, {}) x [{}, {}) lies outside the {width}x{height} image",
-                    rect.x0, rect.x1, rect.y0, rect.y1
-                ));
-            }
-            let n = rect.area();
-            let rgbs = |r: &mut Reader, n: usize| -> Result<Vec<Rgb>, String> {
-                (0..n)
-                    .map(|_| Ok(Rgb::new(r.f32()?, r.f32()?, r.f32()?)))
-                    .collect()
-            };
-            let weighted_sum = rgbs(&mut r, n)?;
-            let weight_sum = (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?;
-            let depth = if aovs.depth {
-                (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?
-            } else {
-                Vec::new()
-            };
-            let normal = if aovs.normal {
-                (0..n)
-                    .map(|_| Ok(Vec3::new(r.f32()?, r.f32()?, r.f32()?)))
-                    .collect::<Result<_, String>>()?
-            } else {
-                Vec::new()
-            };
-            let albedo = if aovs.albedo {
-                rgbs(&mut r, n)?
-            } else {
-                Vec::new()
-            };
-            let rays = if aovs.rays {
-                (0..n).map(|_| r.u32()).collect::<Result<_, _>>()?
-            } else {
-                Vec::new()
-            };
-            let stats = RayStats {
-                camera: r.u64()?,
-                shadow: r.u64()?,
-                reflection: r.u64()?,
-                refraction: r.u64()?,
-            };
-            tiles.push(FilmTile {
-                rect,
-                weighted_sum,
-                weight_sum,
-                depth,
-                normal,
-                albedo,
-                rays,
-                stats,
-            });
+            tiles.push(read_tile(&mut r, aovs, width, height)?);
         }
         if r.pos != body.len() {
             return Err("the partial render has trailing bytes after its tiles".into());
@@ -465,6 +391,97 @@ impl Partial {
             tiles,
         })
     }
+}
+
+/// One tile in the file format. This, [`read_tile`] and [`Partial::full_film`] are the only code
+/// here that follows `FilmTile`'s field layout.
+fn write_tile(out: &mut Vec<u8>, t: &FilmTile, a: AovSet) {
+    for v in [t.rect.x0, t.rect.y0, t.rect.x1, t.rect.y1] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    put_f32s(out, t.weighted_sum.iter().flat_map(|c| c.to_array()));
+    put_f32s(out, t.weight_sum.iter().copied());
+    if a.depth {
+        put_f32s(out, t.depth.iter().copied());
+    }
+    if a.normal {
+        put_f32s(out, t.normal.iter().flat_map(|n| n.to_array()));
+    }
+    if a.albedo {
+        put_f32s(out, t.albedo.iter().flat_map(|c| c.to_array()));
+    }
+    if a.rays {
+        for r in &t.rays {
+            out.extend_from_slice(&r.to_le_bytes());
+        }
+    }
+    let s = t.stats;
+    for v in [s.camera, s.shadow, s.reflection, s.refraction] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+/// One tile from the file format: [`write_tile`]'s inverse.
+fn read_tile(
+    r: &mut Reader<'_>,
+    aovs: AovSet,
+    width: u32,
+    height: u32,
+) -> Result<FilmTile, String> {
+    let rect = TileRect {
+        x0: r.u32()?,
+        y0: r.u32()?,
+        x1: r.u32()?,
+        y1: r.u32()?,
+    };
+    if rect.x0 > rect.x1 || rect.y0 > rect.y1 || rect.x1 > width || rect.y1 > height {
+        return Err(format!(
+            "tile [{}, {}) x [{}, {}) lies outside the {width}x{height} image",
+            rect.x0, rect.x1, rect.y0, rect.y1
+        ));
+    }
+    let n = rect.area();
+    let rgbs = |r: &mut Reader, n: usize| -> Result<Vec<Rgb>, String> {
+        (0..n)
+            .map(|_| Ok(Rgb::new(r.f32()?, r.f32()?, r.f32()?)))
+            .collect()
+    };
+    let weighted_sum = rgbs(r, n)?;
+    let weight_sum = (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?;
+    let depth = if aovs.depth {
+        (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?
+    } else {
+        Vec::new()
+    };
+    let normal = if aovs.normal {
+        (0..n)
+            .map(|_| Ok(Vec3::new(r.f32()?, r.f32()?, r.f32()?)))
+            .collect::<Result<_, String>>()?
+    } else {
+        Vec::new()
+    };
+    let albedo = if aovs.albedo { rgbs(r, n)? } else { Vec::new() };
+    let rays = if aovs.rays {
+        (0..n).map(|_| r.u32()).collect::<Result<_, _>>()?
+    } else {
+        Vec::new()
+    };
+    let stats = RayStats {
+        camera: r.u64()?,
+        shadow: r.u64()?,
+        reflection: r.u64()?,
+        refraction: r.u64()?,
+    };
+    Ok(FilmTile {
+        rect,
+        weighted_sum,
+        weight_sum,
+        depth,
+        normal,
+        albedo,
+        rays,
+        stats,
+    })
 }
 
 /// Appends little-endian `f32`s (generic, so the loop compiles to plain stores).

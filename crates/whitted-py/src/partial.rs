@@ -71,7 +71,7 @@ impl PyPartial {
 
     /// The full-image sums (Σw·L as (H, W, 3), Σw as (H, W)) of a complete set of tiles.
     fn sums<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let full = py.detach(|| self.inner.accumulate()).map_err(value_error)?;
+        let full = py.detach(|| self.inner.full_film()).map_err(value_error)?;
         let (h, w) = (self.inner.height as usize, self.inner.width as usize);
         let ws: Vec<f32> = full
             .weighted_sum
