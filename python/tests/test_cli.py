@@ -16,14 +16,17 @@ def run(*args, cwd=None):
 def test_same_subcommands_and_flags_as_the_rust_binary():
     top = run("--help")
     assert top.returncode == 0
-    for sub in ("render", "info", "diff", "merge"):
+    for sub in ("render", "info", "diff", "merge", "compare-aa"):
         assert sub in top.stdout
     r = run("render", "--help")
     assert r.returncode == 0
     for flag in ("--size", "--max-depth", "--fresnel", "--aov", "--threads", "--tile ", "--seed",
-                 "--dask"):
+                 "--spp", "--sampler", "--filter", "--adaptive", "--dask"):
         assert flag in r.stdout, flag
     assert run("--version").stdout.startswith("whitted ")
+    # The 6.837 course's command line, with its single-dash flags, is there too.
+    course = run("6837", "-size", "8", "8")
+    assert course.returncode == 2 and "-input" in course.stderr, course.stderr
 
 
 def test_bad_input_exits_2_with_file_line_column(tmp_path):

@@ -8,7 +8,12 @@
 //! Exit codes: 0 success; 2 a bad scene or bad arguments (nothing written); 1 any other failure,
 //! such as an output file that cannot be written.
 
+// The MIT 6.837 course's command line and image files.
+mod course;
+mod tga;
+
 mod args;
+mod compare_aa;
 mod diff;
 pub mod image_io;
 mod info;
@@ -16,6 +21,7 @@ mod merge;
 mod output;
 pub mod partial;
 mod render;
+mod sheet;
 
 use clap::Parser;
 use std::ffi::OsString;
@@ -49,6 +55,20 @@ where
     I: IntoIterator<Item = T>,
     T: Into<OsString> + Clone,
 {
+    let argv: Vec<OsString> = argv.into_iter().map(Into::into).collect();
+    // The course's single-dash flags (`-input F`) are beyond clap, so `6837` has its own parser.
+    if argv.get(1).is_some_and(|a| a == "6837") {
+        let rest: Result<Vec<String>, _> = argv[2..]
+            .iter()
+            .cloned()
+            .map(OsString::into_string)
+            .collect();
+        let result = match rest {
+            Ok(rest) => course::run(&rest),
+            Err(a) => Err(Failure::Input(format!("argument {a:?} is not valid UTF-8"))),
+        };
+        return exit_code(result);
+    }
     let cli = match args::Cli::try_parse_from(argv) {
         Ok(cli) => cli,
         Err(e) => {
@@ -62,7 +82,13 @@ where
         args::Command::Info(a) => info::run(&a),
         args::Command::Diff(a) => diff::run(&a),
         args::Command::Merge(a) => merge::run(&a),
+        args::Command::CompareAa(a) => compare_aa::run(&a),
     };
+    exit_code(result)
+}
+
+/// Prints the failure, if any, and returns the exit code it deserves.
+fn exit_code(result: Result<(), Failure>) -> u8 {
     match result {
         Ok(()) => 0,
         Err(Failure::Input(msg)) => {

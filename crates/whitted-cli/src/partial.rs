@@ -7,24 +7,30 @@
 //! the tiles' sums and divides. So a merged image cannot differ from the render done in one go,
 //! whatever the split, the order of the parts, or where they were rendered.
 //!
-//! Output variables (depth, normal, albedo, rays) are first-hit values, not sums: each pixel takes
-//! the value of the tile that covers it.
+//! A tile's sums cover its pixels (`rect`) grown by the filter's reach (`padded`): with a filter
+//! wider than a pixel, neighbouring tiles add into each other's border pixels, and the fixed-point
+//! sums make that addition exact in any order. Output variables (depth, normal, albedo, rays,
+//! samples) are per-pixel values, not sums: each pixel takes the value of the tile whose `rect`
+//! covers it.
 //!
 //! # File format (`.wtile`), all numbers little-endian
 //!
 //! ```text
-//! magic        8 bytes  "WHTILE01"
+//! magic        8 bytes  "WHTILE02"
 //! width        u32      image width in pixels
 //! height       u32      image height in pixels
-//! aovs         u32      bit 0 depth, 1 normal, 2 albedo, 3 rays
+//! aovs         u32      bit 0 depth, 1 normal, 2 albedo, 3 rays, 4 samples
 //! fingerprint  u64      FNV-1a of the scene text and the pixel-affecting settings
 //! part, parts  u32 u32  which part of how many (`--tile I/N`); 0 0 when not from --tile
 //! n_tiles      u32
 //! n_tiles times:
-//!   x0 y0 x1 y1                u32 ×4    the tile's pixels [x0, x1) × [y0, y1)
-//!   weighted_sum               f32 ×3n   Σ w·L, row-major, n = (x1 − x0)(y1 − y0)
-//!   weight_sum                 f32 ×n    Σ w
-//!   depth, normal, albedo, rays          f32 ×n, f32 ×3n, f32 ×3n, u32 ×n, each only if in aovs
+//!   x0 y0 x1 y1                u32 ×4    rect: the tile's pixels [x0, x1) × [y0, y1)
+//!   x0 y0 x1 y1                u32 ×4    padded: the pixels its sums cover (contains rect)
+//!   weighted_sum               i64 ×3p   Σ w·L in fixed point (2³² = 1), row-major over padded,
+//!                                        p = its area
+//!   weight_sum                 i64 ×p    Σ w in fixed point
+//!   depth, normal, albedo, rays, samples f32 ×n, f32 ×3n, f32 ×3n, u32 ×n, f32 ×n, each only if
+//!                                        in aovs, row-major over rect, n = its area
 //!   camera shadow reflection refraction  u64 ×4   rays traced in the tile
 //! checksum     u64      FNV-1a of every byte before it
 //! ```
@@ -33,7 +39,9 @@ use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
 use whitted_core::{AovSet, FilmTile, Image, RayStats, RenderConfig, Rgb, Scene, TileRect, Vec3};
 
-const MAGIC: &[u8; 8] = b"WHTILE01";
+/// Version 02: fixed-point sums over a padded rectangle and the samples AOV (01 had f32 sums over
+/// the tile's own pixels, which a filter wider than a pixel cannot use).
+const MAGIC: &[u8; 8] = b"WHTILE02";
 
 /// Which part of a split render a partial is (`--tile I/N`: `index` = I, `count` = N).
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
@@ -232,54 +240,14 @@ impl Partial {
         Ok(())
     }
 
-    /// The whole image's sums: one tile covering it, holding every tile's Σw·L and Σw added
-    /// (into −0.0, the exact identity of IEEE addition, so single contributions pass unchanged)
-    /// and every pixel's output variables. For inspection (`Partial.sums()` in Python);
-    /// [`Self::develop`] does not need it.
+    /// The whole image's sums: one tile covering it, into which every tile is merged as
+    /// [`whitted_core::assemble`] merges them (fixed-point sums added, output variables copied).
+    /// For inspection (`Partial.sums()` in Python); [`Self::develop`] does not need it.
     pub fn full_film(&self) -> Result<FilmTile, String> {
         self.check_coverage()?;
-        let (w, h) = (self.width as usize, self.height as usize);
-        let n = w * h;
-        let aovs = self.aovs;
-        let sized = |on: bool| if on { n } else { 0 };
-        let mut full = FilmTile {
-            rect: TileRect {
-                x0: 0,
-                y0: 0,
-                x1: self.width,
-                y1: self.height,
-            },
-            weighted_sum: vec![Rgb::splat(-0.0); n],
-            weight_sum: vec![-0.0; n],
-            depth: vec![f32::INFINITY; sized(aovs.depth)],
-            normal: vec![Vec3::ZERO; sized(aovs.normal)],
-            albedo: vec![Rgb::BLACK; sized(aovs.albedo)],
-            rays: vec![0; sized(aovs.rays)],
-            stats: RayStats::default(),
-        };
+        let mut full = FilmTile::whole_image(self.width, self.height, self.aovs);
         for tile in &self.tiles {
-            let r = tile.rect;
-            full.stats = full.stats.add(&tile.stats);
-            for (j, y) in (r.y0..r.y1).enumerate() {
-                for (i, x) in (r.x0..r.x1).enumerate() {
-                    let src = j * r.width() as usize + i;
-                    let dst = y as usize * w + x as usize;
-                    full.weighted_sum[dst] += tile.weighted_sum[src];
-                    full.weight_sum[dst] += tile.weight_sum[src];
-                    if aovs.depth {
-                        full.depth[dst] = tile.depth[src];
-                    }
-                    if aovs.normal {
-                        full.normal[dst] = tile.normal[src];
-                    }
-                    if aovs.albedo {
-                        full.albedo[dst] = tile.albedo[src];
-                    }
-                    if aovs.rays {
-                        full.rays[dst] = tile.rays[src];
-                    }
-                }
-            }
+            full.merge(tile);
         }
         Ok(full)
     }
@@ -310,13 +278,16 @@ impl Partial {
             64 + self
                 .tiles
                 .iter()
-                .map(|t| 16 + 32 + t.rect.area() * 16)
+                .map(|t| 32 + 32 + t.padded.area() * 32 + t.rect.area() * 36)
                 .sum::<usize>(),
         );
         out.extend_from_slice(MAGIC);
         let a = self.aovs;
-        let flags =
-            a.depth as u32 | (a.normal as u32) << 1 | (a.albedo as u32) << 2 | (a.rays as u32) << 3;
+        let flags = a.depth as u32
+            | (a.normal as u32) << 1
+            | (a.albedo as u32) << 2
+            | (a.rays as u32) << 3
+            | (a.samples as u32) << 4;
         let (part, parts) = match self.parts.as_slice() {
             [p] => (p.index, p.count),
             _ => (0, 0),
@@ -338,7 +309,15 @@ impl Partial {
 
     /// Parses [`Self::to_bytes`]'s format, with a sentence about what is wrong if it is not one.
     pub fn from_bytes(bytes: &[u8]) -> Result<Partial, String> {
-        if bytes.len() < MAGIC.len() || &bytes[..MAGIC.len()] != MAGIC {
+        if bytes.len() >= MAGIC.len() && bytes[..MAGIC.len()].starts_with(b"WHTILE") {
+            if &bytes[..MAGIC.len()] != MAGIC {
+                return Err(format!(
+                    "partial render format {} is not this whitted's ({}): render the parts again with this version",
+                    String::from_utf8_lossy(&bytes[6..8]),
+                    String::from_utf8_lossy(&MAGIC[6..8])
+                ));
+            }
+        } else {
             return Err("not a whitted partial render (expected a file written by `whitted render --tile I/N`)".into());
         }
         if bytes.len() < MAGIC.len() + 8 {
@@ -363,6 +342,7 @@ impl Partial {
             normal: flags & 2 != 0,
             albedo: flags & 4 != 0,
             rays: flags & 8 != 0,
+            samples: flags & 16 != 0,
         };
         let fingerprint = r.u64()?;
         let (part, parts) = (r.u32()?, r.u32()?);
@@ -393,14 +373,17 @@ impl Partial {
     }
 }
 
-/// One tile in the file format. This, [`read_tile`] and [`Partial::full_film`] are the only code
-/// here that follows `FilmTile`'s field layout.
+/// One tile in the file format. This and [`read_tile`] are the only code here that follows
+/// `FilmTile`'s field layout.
 fn write_tile(out: &mut Vec<u8>, t: &FilmTile, a: AovSet) {
-    for v in [t.rect.x0, t.rect.y0, t.rect.x1, t.rect.y1] {
+    for r in [t.rect, t.padded] {
+        for v in [r.x0, r.y0, r.x1, r.y1] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    for v in t.weighted_sum.iter().flatten().chain(&t.weight_sum) {
         out.extend_from_slice(&v.to_le_bytes());
     }
-    put_f32s(out, t.weighted_sum.iter().flat_map(|c| c.to_array()));
-    put_f32s(out, t.weight_sum.iter().copied());
     if a.depth {
         put_f32s(out, t.depth.iter().copied());
     }
@@ -415,6 +398,9 @@ fn write_tile(out: &mut Vec<u8>, t: &FilmTile, a: AovSet) {
             out.extend_from_slice(&r.to_le_bytes());
         }
     }
+    if a.samples {
+        put_f32s(out, t.samples.iter().copied());
+    }
     let s = t.stats;
     for v in [s.camera, s.shadow, s.reflection, s.refraction] {
         out.extend_from_slice(&v.to_le_bytes());
@@ -428,31 +414,43 @@ fn read_tile(
     width: u32,
     height: u32,
 ) -> Result<FilmTile, String> {
-    let rect = TileRect {
-        x0: r.u32()?,
-        y0: r.u32()?,
-        x1: r.u32()?,
-        y1: r.u32()?,
+    let rect_of = |r: &mut Reader<'_>| -> Result<TileRect, String> {
+        Ok(TileRect {
+            x0: r.u32()?,
+            y0: r.u32()?,
+            x1: r.u32()?,
+            y1: r.u32()?,
+        })
     };
-    if rect.x0 > rect.x1 || rect.y0 > rect.y1 || rect.x1 > width || rect.y1 > height {
+    let rect = rect_of(r)?;
+    let padded = rect_of(r)?;
+    for q in [rect, padded] {
+        if q.x0 > q.x1 || q.y0 > q.y1 || q.x1 > width || q.y1 > height {
+            return Err(format!(
+                "tile [{}, {}) x [{}, {}) lies outside the {width}x{height} image",
+                q.x0, q.x1, q.y0, q.y1
+            ));
+        }
+    }
+    if padded.x0 > rect.x0 || padded.y0 > rect.y0 || padded.x1 < rect.x1 || padded.y1 < rect.y1 {
         return Err(format!(
-            "tile [{}, {}) x [{}, {}) lies outside the {width}x{height} image",
-            rect.x0, rect.x1, rect.y0, rect.y1
+            "tile [{}, {}) x [{}, {}) has sums over [{}, {}) x [{}, {}), which do not contain it",
+            rect.x0, rect.x1, rect.y0, rect.y1, padded.x0, padded.x1, padded.y0, padded.y1
         ));
     }
-    let n = rect.area();
-    let rgbs = |r: &mut Reader, n: usize| -> Result<Vec<Rgb>, String> {
-        (0..n)
-            .map(|_| Ok(Rgb::new(r.f32()?, r.f32()?, r.f32()?)))
-            .collect()
+    let (p, n) = (padded.area(), rect.area());
+    let weighted_sum = (0..p)
+        .map(|_| Ok([r.i64()?, r.i64()?, r.i64()?]))
+        .collect::<Result<_, String>>()?;
+    let weight_sum = (0..p).map(|_| r.i64()).collect::<Result<_, _>>()?;
+    let f32s = |r: &mut Reader<'_>, on: bool| -> Result<Vec<f32>, String> {
+        if on {
+            (0..n).map(|_| r.f32()).collect()
+        } else {
+            Ok(Vec::new())
+        }
     };
-    let weighted_sum = rgbs(r, n)?;
-    let weight_sum = (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?;
-    let depth = if aovs.depth {
-        (0..n).map(|_| r.f32()).collect::<Result<_, _>>()?
-    } else {
-        Vec::new()
-    };
+    let depth = f32s(r, aovs.depth)?;
     let normal = if aovs.normal {
         (0..n)
             .map(|_| Ok(Vec3::new(r.f32()?, r.f32()?, r.f32()?)))
@@ -460,12 +458,19 @@ fn read_tile(
     } else {
         Vec::new()
     };
-    let albedo = if aovs.albedo { rgbs(r, n)? } else { Vec::new() };
+    let albedo = if aovs.albedo {
+        (0..n)
+            .map(|_| Ok(Rgb::new(r.f32()?, r.f32()?, r.f32()?)))
+            .collect::<Result<_, String>>()?
+    } else {
+        Vec::new()
+    };
     let rays = if aovs.rays {
         (0..n).map(|_| r.u32()).collect::<Result<_, _>>()?
     } else {
         Vec::new()
     };
+    let samples = f32s(r, aovs.samples)?;
     let stats = RayStats {
         camera: r.u64()?,
         shadow: r.u64()?,
@@ -474,12 +479,14 @@ fn read_tile(
     };
     Ok(FilmTile {
         rect,
+        padded,
         weighted_sum,
         weight_sum,
         depth,
         normal,
         albedo,
         rays,
+        samples,
         stats,
     })
 }
@@ -512,6 +519,9 @@ impl Reader<'_> {
     fn u64(&mut self) -> Result<u64, String> {
         self.take::<8>().map(u64::from_le_bytes)
     }
+    fn i64(&mut self) -> Result<i64, String> {
+        self.take::<8>().map(i64::from_le_bytes)
+    }
     fn f32(&mut self) -> Result<f32, String> {
         self.take::<4>().map(f32::from_le_bytes)
     }
@@ -521,16 +531,22 @@ impl Reader<'_> {
 mod tests {
     use super::*;
 
-    fn tile(rect: TileRect, v: f32) -> FilmTile {
-        let n = rect.area();
+    /// A tile of `c` whose sums reach one pixel beyond `rect` (as a tent filter's would), with
+    /// weight 1 and radiance `v` everywhere (negative and huge values included).
+    fn tile(c: &RenderConfig, rect: TileRect, v: f32) -> FilmTile {
+        let padded = rect.grown(1, c.width, c.height);
+        let (n, p) = (rect.area(), padded.area());
+        let one = whitted_core::film::FIXED_POINT_ONE as i64;
         FilmTile {
             rect,
-            weighted_sum: vec![Rgb::new(v, -0.0, f32::INFINITY); n],
-            weight_sum: vec![1.0; n],
+            padded,
+            weighted_sum: vec![[(v as f64 * one as f64) as i64, -one, i64::MAX / 4]; p],
+            weight_sum: vec![one; p],
             depth: vec![v; n],
             normal: Vec::new(),
             albedo: Vec::new(),
             rays: vec![7; n],
+            samples: vec![v + 0.5; n],
             stats: RayStats {
                 camera: n as u64,
                 ..Default::default()
@@ -547,6 +563,7 @@ mod tests {
         };
         c.aovs.depth = true;
         c.aovs.rays = true;
+        c.aovs.samples = true;
         c
     }
 
@@ -557,7 +574,7 @@ mod tests {
         p.parts.push(PartIndex { index: 1, count: 3 });
         p.tiles = whitted_core::tiles(&c)
             .into_iter()
-            .map(|r| tile(r, r.x0 as f32))
+            .map(|r| tile(&c, r, r.x0 as f32))
             .collect();
         let bytes = p.to_bytes();
         assert_eq!(Partial::from_bytes(&bytes).unwrap(), p);
@@ -568,6 +585,10 @@ mod tests {
         assert!(Partial::from_bytes(b"P6 not a tile")
             .unwrap_err()
             .contains("not a whitted"));
+        // A file of the previous format (f32 sums, no padding) is named as such.
+        let mut old = bytes.clone();
+        old[..8].copy_from_slice(b"WHTILE01");
+        assert!(Partial::from_bytes(&old).unwrap_err().contains("format 01"));
     }
 
     #[test]
@@ -589,7 +610,7 @@ mod tests {
         let mut a = Partial::new(&c, 1);
         let mut b = Partial::new(&c, 1);
         for (k, r) in rects.iter().enumerate() {
-            let t = tile(*r, k as f32);
+            let t = tile(&c, *r, k as f32);
             if k % 2 == 0 {
                 a.tiles.push(t)
             } else {
@@ -609,8 +630,13 @@ mod tests {
         assert_eq!(ia, direct.0);
         assert_eq!(ib, direct.0);
         assert_eq!(sb, direct.1);
-        // −0.0 survives: the merge buffer's identity does not turn it into +0.0.
-        assert!(ia.color[0].g.is_sign_negative());
+        // The padded sums overlap: pixel (1, 0) is in tile 0 and in the padding of tile 1.
+        let full = ab.full_film().unwrap();
+        let one = whitted_core::film::FIXED_POINT_ONE as i64;
+        assert_eq!(full.weight_sum[1], 2 * one);
+        assert_eq!(full.weighted_sum[1][1], -2 * one);
+        assert_eq!(full.samples[1], 0.5);
+        assert!((ia.color[1].r - 0.5).abs() < 1e-6, "{:?}", ia.color[1]);
         assert!(a.develop().unwrap_err().contains("in no part"));
         let mut other = Partial::new(&c, 2);
         assert!(other.merge(a.clone()).unwrap_err().contains("fingerprints"));

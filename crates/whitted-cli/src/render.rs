@@ -14,12 +14,17 @@ use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
 use std::time::Instant;
-use whitted_core::{render, Fresnel, RenderConfig, RenderOutput, Scene, ShadowMode};
+use whitted_core::{
+    render, Fresnel, PixelSampler, RenderConfig, RenderOutput, SamplerKind, Scene, ShadowMode,
+};
 
 pub(crate) fn run(args: &RenderArgs, hook: Option<RenderHook<'_>>) -> Result<(), Failure> {
     let loaded =
         whitted_scene::load_file(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
     let cfg = config(loaded.config.clone(), args)?;
+    for w in &loaded.warnings {
+        eprintln!("warning: {w}");
+    }
     if let Some((index, count)) = args.tile {
         return render_part(args, &loaded.scene, &cfg, PartIndex { index, count });
     }
@@ -28,6 +33,7 @@ pub(crate) fn run(args: &RenderArgs, hook: Option<RenderHook<'_>>) -> Result<(),
         None => PathBuf::from(args.scene.file_stem().unwrap_or_default()).with_extension("png"),
     };
     check_output(&out)?;
+    check_pictures(args, &cfg)?;
     let opts = output_options(args.png16, args.exr_float);
 
     let result = match hook {
@@ -49,6 +55,7 @@ pub(crate) fn run(args: &RenderArgs, hook: Option<RenderHook<'_>>) -> Result<(),
     };
 
     write_outputs(&out, &result.image, &opts)?;
+    write_pictures(args, &loaded.scene, &cfg)?;
     if !args.quiet {
         let s = result.stats;
         let secs = result.elapsed.as_secs_f64();
@@ -79,6 +86,13 @@ fn render_part(
     let out = args.output.clone().ok_or_else(|| {
         Failure::Input("--tile needs -o OUT.wtile, the partial render to write".into())
     })?;
+    if args.render_samples.is_some() || args.render_filter.is_some() {
+        // Both pictures show the whole image; a part has no business drawing them.
+        return Err(Failure::Input(
+            "--render-samples and --render-filter draw the whole image: render them without --tile"
+                .into(),
+        ));
+    }
     if out.extension().and_then(|e| e.to_str()) != Some("wtile") {
         return Err(Failure::Input(format!(
             "--tile writes a partial render, so OUT must end in .wtile; found {}",
@@ -161,12 +175,31 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
     if let Some(t) = args.tile_size {
         cfg.tile_size = t;
     }
+    if args.spp.is_some() || args.sampler.is_some() {
+        let n_samples = args.spp.unwrap_or(cfg.sampler.n_samples);
+        // More samples without a pattern named means jittered, as in the scene file.
+        let kind = match args.sampler {
+            Some(s) => s.kind(),
+            None if n_samples > 1 && cfg.sampler.kind == SamplerKind::Center => {
+                SamplerKind::Jittered
+            }
+            None => cfg.sampler.kind,
+        };
+        cfg.sampler = PixelSampler { kind, n_samples };
+    }
+    if let Some(a) = args.adaptive {
+        cfg.adaptive = Some(a);
+    }
+    if let Some(f) = args.filter {
+        cfg.filter = f;
+    }
     for aov in &args.aov {
         match aov {
             AovArg::Depth => cfg.aovs.depth = true,
             AovArg::Normal => cfg.aovs.normal = true,
             AovArg::Albedo => cfg.aovs.albedo = true,
             AovArg::Rays => cfg.aovs.rays = true,
+            AovArg::Samples => cfg.aovs.samples = true,
         }
     }
     cfg.validate().map_err(Failure::Input)?;
@@ -262,6 +295,19 @@ pub(crate) fn write_outputs(
         )
         .map_err(fail)?;
     }
+    if let Some(samples) = &image.samples {
+        output::write_aov_gray(
+            &aov_path(out, "samples"),
+            AovKind::Rays,
+            &GrayImage {
+                width,
+                height,
+                data: samples,
+            },
+            opts,
+        )
+        .map_err(fail)?;
+    }
     if let Some(rays) = &image.rays {
         let data: Vec<f32> = rays.iter().map(|&r| r as f32).collect();
         output::write_aov_gray(
@@ -275,6 +321,65 @@ pub(crate) fn write_outputs(
             opts,
         )
         .map_err(fail)?;
+    }
+    Ok(())
+}
+
+/// Largest side of a --render-samples or --render-filter picture.
+const MAX_PICTURE_SIDE: u64 = 16384;
+
+/// Fails fast, before rendering, on pictures too large to draw, and on pictures without a PNG name.
+fn check_pictures(args: &RenderArgs, cfg: &RenderConfig) -> Result<(), Failure> {
+    let zoom = args.picture_zoom.max(1) as u64;
+    for (flag, path) in [
+        ("--render-samples", &args.render_samples),
+        ("--render-filter", &args.render_filter),
+    ] {
+        let Some(path) = path else { continue };
+        let (w, h) = (cfg.width as u64 * zoom, cfg.height as u64 * zoom);
+        if w > MAX_PICTURE_SIDE || h > MAX_PICTURE_SIDE {
+            return Err(Failure::Input(format!(
+                "{flag} would draw {w}x{h} pixels (at most {MAX_PICTURE_SIDE} per side); lower --size or --picture-zoom"
+            )));
+        }
+        check_output(path)?;
+    }
+    Ok(())
+}
+
+/// The sample-pattern and filter-kernel pictures, if asked for.
+fn write_pictures(
+    args: &RenderArgs,
+    scene: &whitted_core::Scene,
+    cfg: &RenderConfig,
+) -> Result<(), Failure> {
+    let zoom = args.picture_zoom.max(1);
+    let write = |path: &Path, pic: &whitted_core::Picture| -> Result<(), Failure> {
+        let flat: Vec<f32> = pic.pixels.iter().flat_map(|c| c.to_array()).collect();
+        let img = RgbImage {
+            width: pic.width,
+            height: pic.height,
+            data: &flat,
+        };
+        output::write_color(path, &img, &OutputOptions::default())
+            .map_err(|e| Failure::Other(e.to_string()))
+    };
+    if let Some(path) = &args.render_samples {
+        let (samples, _) = whitted_core::trace_samples(scene, cfg);
+        let all = whitted_core::TileRect {
+            x0: 0,
+            y0: 0,
+            x1: cfg.width,
+            y1: cfg.height,
+        };
+        write(
+            path,
+            &whitted_core::film::sample_pattern(&samples, all, zoom),
+        )?;
+    }
+    if let Some(path) = &args.render_filter {
+        let pic = whitted_core::film::filter_kernel(&cfg.filter, cfg.width, cfg.height, zoom);
+        write(path, &pic)?;
     }
     Ok(())
 }

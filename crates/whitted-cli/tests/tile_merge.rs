@@ -30,9 +30,6 @@ fn scene_path() -> String {
 
 #[test]
 fn parts_merged_equal_the_whole_render_byte_for_byte() {
-    let dir = tempfile::tempdir().unwrap();
-    let d = dir.path();
-    let scene = scene_path();
     let common = [
         "--size",
         "61x37",
@@ -42,10 +39,44 @@ fn parts_merged_equal_the_whole_render_byte_for_byte() {
         "depth,rays",
         "-q",
     ];
+    split_and_merge(&common, &["depth", "rays"], &[1, 3, 7]);
+}
+
+/// With a filter wider than a pixel, a tile's samples reach into its neighbours' pixels: the
+/// parts' padded sums overlap, and merging must still add them to the whole render's bytes.
+#[test]
+fn parts_with_a_wide_filter_and_supersampling_merge_byte_for_byte() {
+    let common = [
+        "--size",
+        "45x29",
+        "--tile-size",
+        "8",
+        "--spp",
+        "4",
+        "--filter",
+        "mitchell",
+        "--aov",
+        "samples",
+        "-q",
+    ];
+    split_and_merge(&common, &["samples"], &[3]);
+}
+
+/// Renders the scene whole and in `ns` splits with the flags `common`, merges each split in
+/// reverse order, and compares the colour and the AOVs `aovs` byte for byte.
+fn split_and_merge(common: &[&str], aovs: &[&str], ns: &[u32]) {
+    let dir = tempfile::tempdir().unwrap();
+    let d = dir.path();
+    let scene = scene_path();
+    let (w, h): (usize, usize) = {
+        let i = common.iter().position(|a| *a == "--size").unwrap();
+        let (w, h) = common[i + 1].split_once('x').unwrap();
+        (w.parse().unwrap(), h.parse().unwrap())
+    };
     let mut whole = vec!["render", scene.as_str(), "-o", "whole.pfm"];
     whole.extend(common);
     ok(whitted(d, &whole));
-    for n in [1u32, 3, 7] {
+    for &n in ns {
         let mut parts = Vec::new();
         for i in 0..n {
             let part = format!("part{i}of{n}.wtile");
@@ -63,16 +94,16 @@ fn parts_merged_equal_the_whole_render_byte_for_byte() {
         m.extend(parts.iter().rev().map(String::as_str));
         m.extend(["-o", &out, "-q"]);
         ok(whitted(d, &m));
-        for (a, b) in [
-            ("whole.pfm", out.clone()),
-            ("whole.depth.pfm", format!("merged{n}.depth.pfm")),
-            ("whole.rays.pfm", format!("merged{n}.rays.pfm")),
-        ] {
+        let mut pairs = vec![("whole.pfm".to_string(), out.clone())];
+        for aov in aovs {
+            pairs.push((format!("whole.{aov}.pfm"), format!("merged{n}.{aov}.pfm")));
+        }
+        for (a, b) in pairs {
             let (wa, wb) = (
-                std::fs::read(d.join(a)).unwrap(),
+                std::fs::read(d.join(&a)).unwrap(),
                 std::fs::read(d.join(&b)).unwrap(),
             );
-            assert!(wa.len() > 61 * 37 * 4, "{a} is too small");
+            assert!(wa.len() > w * h * 4, "{a} is too small");
             assert!(wa == wb, "{b} differs from {a} for N = {n}");
         }
     }

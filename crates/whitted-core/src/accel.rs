@@ -1,12 +1,14 @@
 //! Acceleration structures: what finds the closest hit among many primitives.
 //!
-//! [`Accel`] is the interface the rest of the renderer sees. Its only implementation so far is
-//! [`Accel::Linear`], which tests every primitive; a BVH drops in as another variant without any
-//! caller changing, because callers hand it a closure that intersects one primitive by index.
+//! [`Accel`] is the interface the rest of the renderer sees: [`Accel::Linear`] tests every
+//! primitive, [`Accel::Bvh`] searches a [`Bvh`]. Callers hand either a closure that intersects one
+//! primitive by index, so neither knows what a primitive is. [`Accel::build`] picks the variant.
 
 pub mod aabb;
+pub mod bvh;
 
 pub use aabb::Aabb;
+pub use bvh::{Bvh, BvhStats};
 
 use crate::math::Float;
 use crate::ray::Ray;
@@ -17,9 +19,55 @@ pub enum Accel {
     /// Test every primitive in order. Exact, and fine for scenes of a few dozen primitives.
     #[default]
     Linear,
+    /// Search a bounding volume hierarchy.
+    Bvh(Bvh),
 }
 
+/// Groups with at most this many primitives are searched linearly: a tree over a handful of
+/// primitives costs more box tests than it saves.
+pub const LINEAR_MAX_PRIMS: usize = 4;
+
 impl Accel {
+    /// The structure for primitives with the given boxes: a BVH for more than
+    /// [`LINEAR_MAX_PRIMS`], else a linear search.
+    pub fn build(bounds: &[Aabb]) -> Accel {
+        if bounds.len() <= LINEAR_MAX_PRIMS {
+            Accel::Linear
+        } else {
+            Accel::Bvh(Bvh::build(bounds))
+        }
+    }
+
+    /// The closest triangle hit `(t, prim_idx, (b1, b2))` through the tree's triangle cache, or
+    /// `None` when there is no cache and [`Accel::intersect`] must be used.
+    #[inline]
+    pub fn intersect_cached_triangles(
+        &self,
+        ray: &Ray,
+    ) -> Option<Option<(Float, u32, [Float; 2])>> {
+        match self {
+            Accel::Linear => None,
+            Accel::Bvh(bvh) => bvh.intersect_cached_triangles(ray),
+        }
+    }
+
+    /// Whether a cached triangle blocks `ray`, or `None` when there is no cache.
+    #[inline]
+    pub fn occluded_cached_triangles(&self, ray: &Ray) -> Option<bool> {
+        match self {
+            Accel::Linear => None,
+            Accel::Bvh(bvh) => bvh.occluded_cached_triangles(ray),
+        }
+    }
+
+    /// The tree's numbers, if it is a tree.
+    pub fn bvh_stats(&self) -> Option<BvhStats> {
+        match self {
+            Accel::Linear => None,
+            Accel::Bvh(bvh) => Some(bvh.stats()),
+        }
+    }
+
     /// Finds the closest hit. `hit_prim(prim_idx, ray, t_max)` intersects one primitive and
     /// returns its hit parameter and payload if it lies in `(0, t_max)`.
     #[inline]
@@ -27,20 +75,11 @@ impl Accel {
         &self,
         n_prims: usize,
         ray: &Ray,
-        mut hit_prim: impl FnMut(u32, &Ray, Float) -> Option<(Float, H)>,
+        hit_prim: impl FnMut(u32, &Ray, Float) -> Option<(Float, H)>,
     ) -> Option<(Float, H)> {
         match self {
-            Accel::Linear => {
-                let mut closest = None;
-                let mut t_max = ray.t_max;
-                for prim_idx in 0..n_prims as u32 {
-                    if let Some((t, h)) = hit_prim(prim_idx, ray, t_max) {
-                        t_max = t;
-                        closest = Some((t, h));
-                    }
-                }
-                closest
-            }
+            Accel::Linear => linear_intersect(n_prims, ray, hit_prim),
+            Accel::Bvh(bvh) => bvh.intersect(ray, hit_prim),
         }
     }
 
@@ -50,10 +89,43 @@ impl Accel {
         &self,
         n_prims: usize,
         ray: &Ray,
-        mut blocks: impl FnMut(u32, &Ray) -> bool,
+        blocks: impl FnMut(u32, &Ray) -> bool,
     ) -> bool {
         match self {
-            Accel::Linear => (0..n_prims as u32).any(|prim_idx| blocks(prim_idx, ray)),
+            Accel::Linear => linear_occluded(n_prims, ray, blocks),
+            Accel::Bvh(bvh) => bvh.occluded(ray, blocks),
         }
     }
+}
+
+/// [`Accel::intersect`] for [`Accel::Linear`]: every primitive in order.
+///
+/// Public so that hot callers can dispatch on the variant themselves and hand each branch its own
+/// closure: a closure with a single call site is inlined, one shared by the loop and the tree
+/// traversal was not, which cost a fifth of the instructions of small scenes.
+#[inline(always)]
+pub fn linear_intersect<H>(
+    n_prims: usize,
+    ray: &Ray,
+    mut hit_prim: impl FnMut(u32, &Ray, Float) -> Option<(Float, H)>,
+) -> Option<(Float, H)> {
+    let mut closest = None;
+    let mut t_max = ray.t_max;
+    for prim_idx in 0..n_prims as u32 {
+        if let Some((t, h)) = hit_prim(prim_idx, ray, t_max) {
+            t_max = t;
+            closest = Some((t, h));
+        }
+    }
+    closest
+}
+
+/// [`Accel::occluded`] for [`Accel::Linear`]; see [`linear_intersect`].
+#[inline(always)]
+pub fn linear_occluded(
+    n_prims: usize,
+    ray: &Ray,
+    mut blocks: impl FnMut(u32, &Ray) -> bool,
+) -> bool {
+    (0..n_prims as u32).any(|prim_idx| blocks(prim_idx, ray))
 }

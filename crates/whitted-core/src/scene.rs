@@ -10,7 +10,7 @@
 //! *Invariant:* a `Scene` that [`Scene::new`] accepted never panics while rendering: every index
 //! is in range, every mesh validated, every number finite.
 
-use crate::accel::{Aabb, Accel};
+use crate::accel::{linear_intersect, linear_occluded, Aabb, Accel};
 use crate::camera::Camera;
 use crate::color::Rgb;
 use crate::interaction::{Hit, SurfaceInteraction};
@@ -78,75 +78,194 @@ impl Geometry {
         GroupId(self.groups.len() as u32 - 1)
     }
 
-    fn intersect_group(&self, group: &Group, ray: &Ray) -> Option<(Float, (u32, [Float; 2]))> {
-        group
-            .accel
-            .intersect(group.prims.len(), ray, |prim_idx, ray, t_max| {
-                let prim = &group.prims[prim_idx as usize];
-                prim.shape
-                    .intersect(self, ray, t_max)
-                    .map(|(t, uv)| (t, (prim_idx, uv)))
+    /// Builds the acceleration structure of every group and of the root, replacing what they
+    /// had. Instance bounds are recomputed from their groups first, so the top-level tree can
+    /// trust them. Groups are built in parallel, and large trees build in parallel inside.
+    pub fn build_accel(&mut self) {
+        use rayon::prelude::*;
+        let accels: Vec<Accel> = self
+            .groups
+            .par_iter()
+            .map(|g| self.build_group_accel(g))
+            .collect();
+        for (g, accel) in self.groups.iter_mut().zip(accels) {
+            g.accel = accel;
+        }
+        let group_bounds: Vec<Aabb> = self
+            .groups
+            .iter()
+            .map(|g| match &g.accel {
+                Accel::Bvh(bvh) => bvh.bounds(),
+                Accel::Linear => self
+                    .prim_bounds(g)
+                    .iter()
+                    .fold(Aabb::EMPTY, |a, b| a.union(b)),
             })
+            .collect();
+        for p in &mut self.root.prims {
+            if let Shape::Instance(inst) = &mut p.shape {
+                let local = group_bounds[inst.group.0 as usize];
+                inst.bounds = instance_world_bounds(&local, &inst.world_from_object);
+            }
+        }
+        self.root.accel = self.build_group_accel(&self.root);
+    }
+
+    /// The structure for one group; a BVH over triangles only also caches their vertices.
+    fn build_group_accel(&self, group: &Group) -> Accel {
+        let mut accel = Accel::build(&self.prim_bounds(group));
+        if let Accel::Bvh(bvh) = &mut accel {
+            bvh.cache_triangles(|prim_idx| match &group.prims[prim_idx as usize].shape {
+                Shape::Triangle(t) => Some(t.vertices(self)),
+                _ => None,
+            });
+        }
+        accel
+    }
+
+    /// Bounds of the primitives of `group`, in its own space.
+    fn prim_bounds(&self, group: &Group) -> Vec<Aabb> {
+        group.prims.iter().map(|p| p.shape.bounds(self)).collect()
+    }
+
+    /// Numbers of all trees: the root's and each group's (once, however often it is instanced).
+    pub fn bvh_stats(&self) -> crate::accel::BvhStats {
+        let mut s = crate::accel::BvhStats::default();
+        for g in std::iter::once(&self.root).chain(&self.groups) {
+            if let Some(gs) = g.accel.bvh_stats() {
+                s.accumulate(&gs);
+            }
+        }
+        s
+    }
+
+    fn intersect_group(&self, group: &Group, ray: &Ray) -> Option<(Float, (u32, [Float; 2]))> {
+        if let Some(found) = group.accel.intersect_cached_triangles(ray) {
+            return found.map(|(t, prim_idx, uv)| (t, (prim_idx, uv)));
+        }
+        let n = group.prims.len();
+        // Each branch gets its own closure so that each is inlined (see `linear_intersect`).
+        match &group.accel {
+            Accel::Linear => linear_intersect(n, ray, |i, ray, t_max| {
+                self.group_prim_hit(group, i, ray, t_max)
+            }),
+            accel => accel.intersect(n, ray, |i, ray, t_max| {
+                self.group_prim_hit(group, i, ray, t_max)
+            }),
+        }
+    }
+
+    #[inline(always)]
+    fn group_prim_hit(
+        &self,
+        group: &Group,
+        prim_idx: u32,
+        ray: &Ray,
+        t_max: Float,
+    ) -> Option<(Float, (u32, [Float; 2]))> {
+        let prim = &group.prims[prim_idx as usize];
+        prim.shape
+            .intersect(self, ray, t_max)
+            .map(|(t, uv)| (t, (prim_idx, uv)))
     }
 
     /// The closest hit along `ray` in `(0, ray.t_max)`.
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let root = &self.root;
-        let (t, hit) = root
-            .accel
-            .intersect(root.prims.len(), ray, |prim_idx, ray, t_max| {
-                match &root.prims[prim_idx as usize].shape {
-                    Shape::Instance(inst) => {
-                        let mut local = inst.ray_to_object(ray);
-                        local.t_max = t_max;
-                        let group = &self.groups[inst.group.0 as usize];
-                        self.intersect_group(group, &local).map(|(t, (inner, uv))| {
-                            (
-                                t,
-                                Hit {
-                                    t,
-                                    prim_idx: inner,
-                                    instance_idx: prim_idx,
-                                    uv,
-                                },
-                            )
-                        })
-                    }
-                    shape => shape.intersect(self, ray, t_max).map(|(t, uv)| {
-                        (
-                            t,
-                            Hit {
-                                t,
-                                prim_idx,
-                                instance_idx: Hit::NO_INSTANCE,
-                                uv,
-                            },
-                        )
-                    }),
-                }
-            })?;
+        if let Some(found) = root.accel.intersect_cached_triangles(ray) {
+            return found.map(|(t, prim_idx, uv)| Hit {
+                t,
+                prim_idx,
+                instance_idx: Hit::NO_INSTANCE,
+                uv,
+            });
+        }
+        let n = root.prims.len();
+        // Each branch gets its own closure so that each is inlined (see `linear_intersect`).
+        let (t, hit) = match &root.accel {
+            Accel::Linear => {
+                linear_intersect(n, ray, |i, ray, t_max| self.root_prim_hit(i, ray, t_max))
+            }
+            accel => accel.intersect(n, ray, |i, ray, t_max| self.root_prim_hit(i, ray, t_max)),
+        }?;
         debug_assert_eq!(t, hit.t);
         Some(hit)
+    }
+
+    /// Intersects top-level primitive `prim_idx` (descending into it if it is an instance).
+    #[inline(always)]
+    fn root_prim_hit(&self, prim_idx: u32, ray: &Ray, t_max: Float) -> Option<(Float, Hit)> {
+        let root = &self.root;
+        match &root.prims[prim_idx as usize].shape {
+            Shape::Instance(inst) => {
+                if !inst.may_hit(ray, t_max) {
+                    return None;
+                }
+                let mut local = inst.ray_to_object(ray);
+                local.t_max = t_max;
+                let group = &self.groups[inst.group.0 as usize];
+                self.intersect_group(group, &local).map(|(t, (inner, uv))| {
+                    (
+                        t,
+                        Hit {
+                            t,
+                            prim_idx: inner,
+                            instance_idx: prim_idx,
+                            uv,
+                        },
+                    )
+                })
+            }
+            shape => shape.intersect(self, ray, t_max).map(|(t, uv)| {
+                (
+                    t,
+                    Hit {
+                        t,
+                        prim_idx,
+                        instance_idx: Hit::NO_INSTANCE,
+                        uv,
+                    },
+                )
+            }),
+        }
     }
 
     /// Whether anything blocks `ray` in `(0, ray.t_max)`.
     pub fn occluded(&self, ray: &Ray) -> bool {
         let root = &self.root;
-        root.accel.occluded(root.prims.len(), ray, |prim_idx, ray| {
-            match &root.prims[prim_idx as usize].shape {
-                Shape::Instance(inst) => {
-                    let local = inst.ray_to_object(ray);
-                    let group = &self.groups[inst.group.0 as usize];
-                    group.accel.occluded(group.prims.len(), &local, |i, local| {
-                        group.prims[i as usize]
-                            .shape
-                            .intersect(self, local, local.t_max)
-                            .is_some()
-                    })
+        if let Some(blocked) = root.accel.occluded_cached_triangles(ray) {
+            return blocked;
+        }
+        let n = root.prims.len();
+        match &root.accel {
+            Accel::Linear => linear_occluded(n, ray, |i, ray| self.root_prim_blocks(i, ray)),
+            accel => accel.occluded(n, ray, |i, ray| self.root_prim_blocks(i, ray)),
+        }
+    }
+
+    /// Whether top-level primitive `prim_idx` blocks `ray`.
+    #[inline(always)]
+    fn root_prim_blocks(&self, prim_idx: u32, ray: &Ray) -> bool {
+        let root = &self.root;
+        match &root.prims[prim_idx as usize].shape {
+            Shape::Instance(inst) => {
+                if !inst.may_hit(ray, ray.t_max) {
+                    return false;
                 }
-                shape => shape.intersect(self, ray, ray.t_max).is_some(),
+                let local = inst.ray_to_object(ray);
+                let group = &self.groups[inst.group.0 as usize];
+                if let Some(blocked) = group.accel.occluded_cached_triangles(&local) {
+                    return blocked;
+                }
+                group.accel.occluded(group.prims.len(), &local, |i, local| {
+                    group.prims[i as usize]
+                        .shape
+                        .intersect(self, local, local.t_max)
+                        .is_some()
+                })
             }
-        })
+            shape => shape.intersect(self, ray, ray.t_max).is_some(),
+        }
     }
 
     /// The primitive a hit refers to (inside its instance's group if any), and the instance.
@@ -220,6 +339,23 @@ impl Geometry {
             .map(|p| p.shape.bounds(self))
             .filter(|b| b.is_finite())
             .fold(Aabb::EMPTY, |a, b| a.union(&b))
+    }
+}
+
+/// World bounds of a box placed by `world_from_object`: the box of its transformed corners, grown
+/// by a relative margin that covers the rounding of transforming rays the other way, so that the
+/// top-level tree never culls a hit the instance's own tree would find. Empty stays empty.
+pub fn instance_world_bounds(local: &Aabb, world_from_object: &crate::math::Transform) -> Aabb {
+    if local.is_empty() || !local.is_finite() {
+        return *local;
+    }
+    let b = local.corners().iter().fold(Aabb::EMPTY, |b, &c| {
+        b.with_point(world_from_object.point(c))
+    });
+    let margin = crate::math::gamma(16) * b.min.abs().max(b.max.abs()).max_element();
+    Aabb {
+        min: b.min - Vec3::splat(margin),
+        max: b.max + Vec3::splat(margin),
     }
 }
 
@@ -350,11 +486,21 @@ impl Scene {
             }
         }
         for (i, m) in materials.iter().enumerate() {
+            if let Some(mix) = &m.mix {
+                // Only earlier materials, so that resolving a mix always terminates.
+                if mix.a.0 as usize >= i || mix.b.0 as usize >= i {
+                    return Err(SceneError::Invalid(format!(
+                        "material {i} blends materials {} and {}; a mix may only use materials defined before it",
+                        mix.a.0, mix.b.0
+                    )));
+                }
+            }
             let colours = [
                 m.specular,
                 m.reflective,
                 m.transparent,
                 m.absorption,
+                m.emission,
                 m.ambient.unwrap_or_default(),
             ];
             let usable = colours.iter().all(Rgb::is_finite)
@@ -372,6 +518,8 @@ impl Scene {
                 "ambient or background colour is not finite".into(),
             ));
         }
+        let mut geometry = geometry;
+        geometry.build_accel();
         Ok(Scene {
             geometry,
             materials,
@@ -393,7 +541,17 @@ impl Scene {
     #[inline]
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         self.geometry
-            .interaction_with(ray, hit, |m| self.material(m).diffuse.needs_uv())
+            .interaction_with(ray, hit, |m| self.material_needs_uv(m))
+    }
+
+    /// Whether shading material `id` (or, for a mix, either of its materials) reads texture
+    /// coordinates.
+    pub fn material_needs_uv(&self, id: MaterialId) -> bool {
+        let m = self.material(id);
+        m.diffuse.needs_uv()
+            || m.mix
+                .as_ref()
+                .is_some_and(|mix| self.material_needs_uv(mix.a) || self.material_needs_uv(mix.b))
     }
 
     /// Counts for `whitted info`.

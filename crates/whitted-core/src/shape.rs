@@ -35,7 +35,9 @@ pub enum Shape {
     /// One triangle of a mesh.
     Triangle(Triangle),
     /// A group of primitives under a transform.
-    Instance(Instance),
+    /// Boxed: an instance holds two matrices, and inline they would make every `Shape` (and so
+    /// every triangle primitive) 192 bytes instead of 56.
+    Instance(Box<Instance>),
 }
 
 impl Shape {
@@ -94,7 +96,7 @@ fn unreachable_instance_geometry(ray: &Ray, t: Float) -> LocalGeometry {
     let n = -ray.dir.normalize_or_zero();
     LocalGeometry {
         p: ray.at(t),
-        p_error: glam::Vec3::ZERO,
+        p_error: crate::math::Vec3::ZERO,
         ng: n,
         ns: n,
         uv: [0.0; 2],

@@ -54,9 +54,11 @@ pub(crate) fn apply(
                 cfg.shadows = match s.as_str() {
                     "opaque" => ShadowMode::Opaque,
                     "tinted" => ShadowMode::Tinted,
+                    // No shadow rays (the 6.837 course without -shadows).
+                    "none" => ShadowMode::None,
                     _ => {
                         return Err(value_error(format!(
-                            "shadows must be \"opaque\" or \"tinted\", not {s:?}"
+                            "shadows must be \"opaque\", \"tinted\" or \"none\", not {s:?}"
                         )))
                     }
                 };
@@ -126,6 +128,7 @@ pub(crate) fn to_dict<'py>(py: Python<'py>, cfg: &RenderConfig) -> PyResult<Boun
         match cfg.shadows {
             ShadowMode::Opaque => "opaque",
             ShadowMode::Tinted => "tinted",
+            ShadowMode::None => "none",
         },
     )?;
     let a = cfg.aovs;

@@ -69,18 +69,28 @@ impl PyPartial {
             .collect()
     }
 
-    /// The full-image sums (Σw·L as (H, W, 3), Σw as (H, W)) of a complete set of tiles.
+    /// The full-image sums (Σw·L as (H, W, 3), Σw as (H, W)) of a complete set of tiles, as
+    /// float64: the film's 64-bit fixed-point sums divided by `FIXED_POINT_ONE` (2³²), which is
+    /// exact for every sum below 2²¹.
     fn sums<'py>(&self, py: Python<'py>) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyAny>)> {
-        let full = py.detach(|| self.inner.full_film()).map_err(value_error)?;
+        let (ws, w_sum) = py
+            .detach(|| {
+                self.inner.full_film().map(|full| {
+                    let one = whitted_core::film::FIXED_POINT_ONE;
+                    let ws: Vec<f64> = full
+                        .weighted_sum
+                        .iter()
+                        .flatten()
+                        .map(|&v| v as f64 / one)
+                        .collect();
+                    let w_sum: Vec<f64> = full.weight_sum.iter().map(|&v| v as f64 / one).collect();
+                    (ws, w_sum)
+                })
+            })
+            .map_err(value_error)?;
         let (h, w) = (self.inner.height as usize, self.inner.width as usize);
-        let ws: Vec<f32> = full
-            .weighted_sum
-            .iter()
-            .flat_map(|c| c.to_array())
-            .collect();
         let a = Array3::from_shape_vec((h, w, 3), ws).map_err(|e| value_error(e.to_string()))?;
-        let b = Array2::from_shape_vec((h, w), full.weight_sum)
-            .map_err(|e| value_error(e.to_string()))?;
+        let b = Array2::from_shape_vec((h, w), w_sum).map_err(|e| value_error(e.to_string()))?;
         Ok((a.into_pyarray(py).into_any(), b.into_pyarray(py).into_any()))
     }
 

@@ -24,6 +24,9 @@ pub struct LoadedScene {
     pub config: RenderConfig,
     /// Names of the materials, by [`MaterialId`].
     pub material_names: Vec<String>,
+    /// What the scene asked for that whitted could not do exactly (an image texture, say); the
+    /// scene renders, with the stated substitute.
+    pub warnings: Vec<String>,
 }
 
 /// Name of the material objects get when they name none.
@@ -41,6 +44,9 @@ pub(crate) struct Builder<'a> {
     group_cache: HashMap<(u32, u32), GroupId>,
     loose_triangles: Option<MeshId>,
     default_specular: SpecularModel,
+    /// Per-triangle materials of meshes whose file brought its own (OBJ with MTL).
+    face_materials: HashMap<MeshId, Vec<MaterialId>>,
+    warnings: Vec<String>,
 }
 
 fn v(v: &V3) -> Vec3 {
@@ -109,6 +115,7 @@ impl<'a> Builder<'a> {
             }
             cfg.seed = *s.get_ref() as u64;
         }
+        self.build_sampling(r, &mut cfg)?;
         if let Some(f) = r.fresnel {
             cfg.fresnel = fresnel(f);
         }
@@ -119,6 +126,98 @@ impl<'a> Builder<'a> {
             };
         }
         Ok(cfg)
+    }
+
+    /// `spp`, `sampler`, `adaptive`, `filter` and `filter_radius` (see docs/anti-aliasing.md).
+    fn build_sampling(&self, r: &RenderDesc, cfg: &mut RenderConfig) -> Result<(), LoadError> {
+        let kind = match &r.sampler {
+            None => None,
+            Some(s) => Some(SamplerKind::from_name(s.get_ref()).ok_or_else(|| {
+                self.err(
+                    s.span(),
+                    format!(
+                        "unknown sampler `{}`; expected center, grid, random, jittered, halton or sobol",
+                        s.get_ref()
+                    ),
+                )
+            })?),
+        };
+        let spp = match &r.spp {
+            None => None,
+            Some(n) if (1..=sampling::MAX_SAMPLES_PER_PIXEL as i64).contains(n.get_ref()) => {
+                Some(*n.get_ref() as u32)
+            }
+            Some(n) => {
+                return Err(self.err(
+                    n.span(),
+                    format!(
+                        "expected spp between 1 and {}, found {}",
+                        sampling::MAX_SAMPLES_PER_PIXEL,
+                        n.get_ref()
+                    ),
+                ))
+            }
+        };
+        // More than one sample without a sampler named means jittered; one sample means centre.
+        let kind = kind.unwrap_or(match spp {
+            Some(n) if n > 1 => SamplerKind::Jittered,
+            _ => SamplerKind::Center,
+        });
+        let sampler = PixelSampler {
+            kind,
+            n_samples: spp.unwrap_or(1),
+        };
+        if let Err(msg) = sampler.validate() {
+            let span = r
+                .spp
+                .as_ref()
+                .map(|s| s.span())
+                .or(r.sampler.as_ref().map(|s| s.span()))
+                .unwrap_or(0..0);
+            return Err(self.err(span, msg));
+        }
+        cfg.sampler = sampler;
+        if let Some(a) = &r.adaptive {
+            let d = a.get_ref();
+            let mut adaptive = Adaptive::default();
+            if let Some(t) = d.threshold {
+                adaptive.threshold = t as f32;
+            }
+            if let Some(m) = d.max_depth {
+                adaptive.max_depth = m.clamp(0, u32::MAX as i64) as u32;
+                if m < 0 {
+                    return Err(self.err(a.span(), format!("expected max_depth ≥ 0, found {m}")));
+                }
+            }
+            adaptive.validate().map_err(|msg| self.err(a.span(), msg))?;
+            cfg.adaptive = Some(adaptive);
+        }
+        let kind = match &r.filter {
+            None => FilterKind::Box,
+            Some(f) => FilterKind::from_name(f.get_ref()).ok_or_else(|| {
+                self.err(
+                    f.span(),
+                    format!(
+                        "unknown filter `{}`; expected box, tent, gaussian, mitchell or lanczos",
+                        f.get_ref()
+                    ),
+                )
+            })?,
+        };
+        let radius = r
+            .filter_radius
+            .as_ref()
+            .map_or(kind.default_radius(), |v| *v.get_ref() as f32);
+        cfg.filter = Filter::new(kind, radius).map_err(|msg| {
+            let span = r
+                .filter_radius
+                .as_ref()
+                .map(|s| s.span())
+                .or(r.filter.as_ref().map(|s| s.span()))
+                .unwrap_or(0..0);
+            self.err(span, msg)
+        })?;
+        Ok(())
     }
 
     fn build_camera(&self, c: &Spanned<CameraDesc>) -> Result<Camera, LoadError> {
@@ -450,12 +549,22 @@ impl<'a> Builder<'a> {
             }
             "mesh" => {
                 self.check_fields(obj, &["file", "positions", "indices", "normals", "uvs", "smooth"])?;
-                let material = self.material_of(o)?;
                 let smooth = o.smooth.as_ref().map(|s| *s.get_ref());
                 let mesh_id = self.mesh_of(obj, smooth)?;
+                // A mesh file with its own materials (OBJ + MTL) uses them unless the object names one.
+                let per_face = if o.material.is_none() { self.face_materials.get(&mesh_id).cloned() } else { None };
+                let material = match per_face {
+                    Some(_) => MaterialId(u32::MAX),
+                    None => self.material_of(o)?,
+                };
                 let group = *self.group_cache.entry((mesh_id.0, material.0)).or_insert_with(|| {
                     let n = self.geometry.meshes[mesh_id.0 as usize].indices.len() as u32;
-                    let prims = (0..n).map(|index| Primitive { shape: Shape::Triangle(Triangle { mesh: mesh_id, index }), material }).collect();
+                    let prims = (0..n)
+                        .map(|index| Primitive {
+                            shape: Shape::Triangle(Triangle { mesh: mesh_id, index }),
+                            material: per_face.as_ref().map_or(material, |f| f[index as usize]),
+                        })
+                        .collect();
                     self.geometry.groups.push(Group { prims, accel: Accel::default() });
                     GroupId(self.geometry.groups.len() as u32 - 1)
                 });
@@ -505,11 +614,11 @@ impl<'a> Builder<'a> {
             .iter()
             .fold(Aabb::EMPTY, |b, &c| b.with_point(xf.point(c)));
         let prim = Primitive {
-            shape: Shape::Instance(Instance {
+            shape: Shape::Instance(Box::new(Instance {
                 group,
                 world_from_object: *xf,
                 bounds,
-            }),
+            })),
             material: MaterialId(0),
         };
         self.geometry.root.prims.push(prim);
@@ -545,19 +654,27 @@ impl<'a> Builder<'a> {
             if let Some(&id) = self.mesh_cache.get(&key) {
                 return Ok(id);
             }
-            let ext = path
-                .extension()
+            let name = path
+                .file_name()
                 .and_then(|e| e.to_str())
-                .map(str::to_ascii_lowercase);
-            if ext.as_deref() != Some("obj") {
+                .map(str::to_ascii_lowercase)
+                .unwrap_or_default();
+            let loader: fn(&std::path::Path) -> Result<Mesh, LoadError> = if name.ends_with(".obj")
+            {
+                crate::obj::load_obj
+            } else if name.ends_with(".ply") || name.ends_with(".ply.gz") {
+                crate::ply::load_ply
+            } else if name.ends_with(".off") || name.ends_with(".off.gz") {
+                crate::ply::load_off
+            } else {
                 return Err(self.err(
                     file.span(),
                     format!(
-                        "unsupported mesh format `{}`: expected a Wavefront `.obj` file",
+                        "unsupported mesh format `{}`: expected `.obj`, `.ply`, `.ply.gz` or `.off`",
                         file.get_ref()
                     ),
                 ));
-            }
+            };
             if !path.is_file() {
                 return Err(self.err(
                     file.span(),
@@ -568,13 +685,51 @@ impl<'a> Builder<'a> {
                     ),
                 ));
             }
-            let mesh = crate::obj::load_obj(&path).map_err(|e| {
+            let cannot_load = |e: LoadError| {
                 self.err(
                     file.span(),
-                    format!("cannot load mesh `{}`: {}", file.get_ref(), e.message),
+                    format!("cannot load mesh `{}`: {e}", file.get_ref()),
                 )
-            })?;
+            };
+            let (mesh, mtl) = if name.ends_with(".obj") {
+                let o = crate::obj::load_obj_mtl(&path).map_err(cannot_load)?;
+                (o.mesh, Some((o.face_materials, o.materials, o.warnings)))
+            } else {
+                (loader(&path).map_err(cannot_load)?, None)
+            };
             let id = self.geometry.add_mesh(finish(mesh));
+            if let Some((faces, materials, warnings)) = mtl {
+                self.warnings.extend(warnings);
+                if !materials.is_empty() {
+                    let first = self.material_list.len() as u32;
+                    for m in &materials {
+                        let (material, warnings) = m.to_material();
+                        self.warnings.extend(
+                            warnings
+                                .into_iter()
+                                .map(|w| format!("{}: {w}", path.display())),
+                        );
+                        self.material_list.push(material);
+                        let short = path.file_name().map_or_else(
+                            || file.get_ref().clone(),
+                            |n| n.to_string_lossy().into_owned(),
+                        );
+                        self.material_names.push(format!("{short}:{}", m.name));
+                    }
+                    let fallback = self.material_of(o)?;
+                    let ids = faces
+                        .iter()
+                        .map(|&f| {
+                            if f == crate::obj::ObjMesh::NO_MATERIAL {
+                                fallback
+                            } else {
+                                MaterialId(first + f)
+                            }
+                        })
+                        .collect();
+                    self.face_materials.insert(id, ids);
+                }
+            }
             self.mesh_cache.insert(key, id);
             return Ok(id);
         }
@@ -677,6 +832,8 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
         material_names: Vec::new(),
         geometry: Geometry::default(),
         mesh_cache: HashMap::new(),
+        face_materials: HashMap::new(),
+        warnings: Vec::new(),
         group_cache: HashMap::new(),
         loose_triangles: None,
         default_specular: desc.render.specular.map_or(SpecularModel::Phong, specular),
@@ -712,6 +869,7 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
     let background = desc.render.background.as_ref().map_or(Rgb::BLACK, rgb);
     let ambient = desc.render.ambient.as_ref().map_or(Rgb::BLACK, rgb);
     let material_names = b.material_names;
+    let warnings = b.warnings;
     let scene = Scene::new(
         b.geometry,
         b.material_list,
@@ -725,6 +883,7 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
         scene,
         config,
         material_names,
+        warnings,
     })
 }
 

@@ -11,22 +11,15 @@ pub struct Plane {
     pub normal: Vec3,
     /// Signed distance of the plane from the origin along `normal`.
     pub offset: Float,
-    /// First texture axis, perpendicular to `normal`.
-    pub u_axis: Vec3,
-    /// Second texture axis.
-    pub v_axis: Vec3,
 }
 
 impl Plane {
     /// The plane through `point` with the given (not necessarily unit, non-zero) normal.
     pub fn new(point: Vec3, normal: Vec3) -> Plane {
         let normal = normal.normalize();
-        let (u_axis, v_axis) = coordinate_system(normal);
         Plane {
             normal,
             offset: normal.dot(point),
-            u_axis,
-            v_axis,
         }
     }
 
@@ -42,14 +35,17 @@ impl Plane {
     }
 
     /// The hit point projected back onto the plane, with a conservative error bound, and planar
-    /// texture coordinates along `u_axis` and `v_axis`.
+    /// texture coordinates along two axes in the plane (`coordinate_system` of the normal).
     pub fn geometry(&self, ray: &Ray, t: Float) -> LocalGeometry {
         let p = ray.at(t);
         let p = p - (self.normal.dot(p) - self.offset) * self.normal;
         let scale = p.abs().max_element() + self.offset.abs();
         let p_error = Vec3::splat(gamma(7) * scale);
+        // The texture axes are recomputed rather than stored: they cost a few multiplies here,
+        // and storing them would double the size of every shape.
+        let (u_axis, v_axis) = coordinate_system(self.normal);
         let o = self.offset * self.normal;
-        let uv = [(p - o).dot(self.u_axis), (p - o).dot(self.v_axis)];
+        let uv = [(p - o).dot(u_axis), (p - o).dot(v_axis)];
         LocalGeometry {
             p,
             p_error,

@@ -52,11 +52,11 @@ impl SceneBuilder {
             .iter()
             .fold(Aabb::EMPTY, |b, &c| b.with_point(xf.point(c)));
         self.geometry.root.prims.push(Primitive {
-            shape: Shape::Instance(Instance {
+            shape: Shape::Instance(Box::new(Instance {
                 group,
                 world_from_object: xf,
                 bounds,
-            }),
+            })),
             material: MaterialId(0),
         });
         self
