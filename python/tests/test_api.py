@@ -74,12 +74,59 @@ def test_settings_change_the_image_and_bad_ones_are_refused(scene):
         scene.render(width=0, height=8)
     with pytest.raises(ValueError, match="unknown AOV"):
         scene.render(width=8, height=8, aovs=["velocity"])
-    with pytest.raises(ValueError, match="anti-aliasing"):
-        scene.render(width=8, height=8, spp=16)
-    with pytest.raises(ValueError, match="anti-aliasing"):
-        scene.render(width=8, height=8, filter="mitchell")
-    # The defaults are accepted today.
-    assert scene.render(width=8, height=8, spp=1, sampler="center", filter="box").shape == (8, 8, 3)
+    with pytest.raises(ValueError, match="unknown sampler"):
+        scene.render(width=8, height=8, sampler="blue-noise")
+    with pytest.raises(ValueError, match="square number"):
+        scene.render(width=8, height=8, spp=5, sampler="jittered")
+    with pytest.raises(ValueError, match="exactly 1 sample"):
+        scene.render(width=8, height=8, spp=4, sampler="center")
+    with pytest.raises(ValueError, match="unknown filter"):
+        scene.render(width=8, height=8, filter="sinc")
+    with pytest.raises(ValueError, match="radius"):
+        scene.render(width=8, height=8, filter="tent:wide")
+    with pytest.raises(ValueError, match="threshold"):
+        scene.render(width=8, height=8, adaptive=True)
+    # The defaults are the scene's (one centre sample, box filter): the same bytes.
+    assert scene.render(width=32, height=18, spp=1, sampler="center",
+                        filter="box").tobytes() == base.tobytes()
+
+
+def test_spp_sampler_and_filter_take_effect_as_the_cli_flags_do(scene, whitted_scene_path, tmp_path):
+    size = dict(width=64, height=36)
+    base = scene.render(**size)
+    aa = scene.render(**size, spp=16, sampler="jittered")
+    # Deterministic: the sample positions are a function of (seed, pixel, sample index).
+    assert scene.render(**size, spp=16, sampler="jittered", threads=1, tile_size=7).tobytes() == aa.tobytes()
+    # As on the command line, more samples without a sampler named means jittered.
+    assert scene.render(**size, spp=16).tobytes() == aa.tobytes()
+    # Supersampling changes the pixels on edges (the spheres' outlines, the checkerboard's
+    # squares) and leaves flat regions close to what they were.
+    diff = np.abs(aa - base).max(axis=-1)
+    assert (diff > 0.05).sum() >= 20
+    assert np.median(diff) < 0.02
+    assert scene.render(**size, spp=16, sampler="sobol").tobytes() != aa.tobytes()
+    # A wide filter blurs further; its default radius may be spelled out.
+    mitchell = scene.render(**size, spp=16, filter="mitchell")
+    assert mitchell.tobytes() != aa.tobytes()
+    assert scene.render(**size, spp=16, filter="mitchell:2").tobytes() == mitchell.tobytes()
+    assert scene.config(spp=16, filter="tent:1.5")["filter"] == "tent:1.5"
+    assert scene.config(spp=16)["sampler"] == "jittered"
+    # The samples AOV counts the camera rays per pixel; adaptive sampling spends more on edges.
+    n = scene.render(**size, spp=16, aovs=["samples"])["samples"]
+    assert n.dtype == np.float32 and (n == 16).all()
+    adaptive = scene.render(**size, adaptive=0.1, aovs=["samples"])
+    assert adaptive["samples"].max() > adaptive["samples"].min()
+    assert scene.render(**size, adaptive="0.1:2").tobytes() == adaptive["color"].tobytes()
+    assert scene.render(**size, adaptive=False).tobytes() == base.tobytes()
+    # The command line with the same flags writes the same bytes.
+    out = tmp_path / "aa.pfm"
+    r = subprocess.run(
+        [console_script(), "render", str(whitted_scene_path), "--size", "64x36", "--spp", "16",
+         "--sampler", "jittered", "--filter", "mitchell", "-o", str(out), "-q"],
+        capture_output=True, text=True, timeout=120,
+    )
+    assert r.returncode == 0, r.stderr
+    assert whitted.read(out).tobytes() == mitchell.tobytes()
 
 
 def test_the_gil_is_released_for_the_whole_render(scene):
@@ -182,8 +229,9 @@ def test_pickle_round_trip_renders_identically_with_meshes_elsewhere(mesh_scene_
     assert native.render()[0].tobytes() == img.tobytes()
 
 
-def test_tiles_merged_in_any_order_develop_to_the_render(scene):
-    settings = dict(width=50, height=30, tile_size=8, aovs=["depth"])
+@pytest.mark.parametrize("aa", [{}, {"spp": 4, "filter": "mitchell"}], ids=["centre-box", "4spp-mitchell"])
+def test_tiles_merged_in_any_order_develop_to_the_render(scene, aa):
+    settings = dict(width=50, height=30, tile_size=8, aovs=["depth", "samples"], **aa)
     whole = scene.render(**settings)
     rects = scene.tiles(**settings)
     assert len(rects) == 7 * 4
@@ -195,12 +243,22 @@ def test_tiles_merged_in_any_order_develop_to_the_render(scene):
     out = whitted.develop(parts[::-1], aovs=True)
     assert out["color"].tobytes() == whole["color"].tobytes()
     assert out["depth"].tobytes() == whole["depth"].tobytes()
+    assert out["samples"].tobytes() == whole["samples"].tobytes()
     sums, weights = whitted.merge(parts).sums()
     assert sums.shape == (30, 50, 3) and weights.shape == (30, 50)
-    assert (weights == 1).all()  # one centre sample per pixel, today
+    assert sums.dtype == np.float64 and weights.dtype == np.float64
+    if not aa:
+        # One centre sample per pixel through a box of radius 1/2: each pixel has weight 1.
+        assert (weights == 1).all()
+    else:
+        # Mitchell's support is 4 pixels wide: each pixel takes weights from its neighbours'
+        # samples too, so Σw is not 1, but it stays positive and the image is Σw·L / Σw.
+        assert not np.allclose(weights, 1)
+        assert (weights > 0).all()
+    assert np.allclose(sums / weights[..., None], whole["color"], rtol=1e-5, atol=1e-6)
     with pytest.raises(ValueError, match="in no part"):
         whitted.develop(parts[:-1])
-    other = scene.render_tiles(rects[:1], width=50, height=30, tile_size=8, max_depth=1, aovs=["depth"])
+    other = scene.render_tiles(rects[:1], **{**settings, "max_depth": 1})
     with pytest.raises(ValueError, match="fingerprints"):
         parts[0].merge(other)
     with pytest.raises(ValueError, match="outside"):

@@ -63,6 +63,18 @@ def test_local_cluster_render_equals_local_byte_for_byte(client, scene):
     assert again.tobytes() == local["color"].tobytes()
 
 
+def test_a_wide_filter_and_supersampling_stay_byte_identical(client, scene):
+    # Mitchell's samples reach 2 pixels into the neighbouring tiles: the tiles' padded sums
+    # overlap and are added across workers, exactly (fixed point), in whatever order.
+    aa = dict(spp=4, filter="mitchell", aovs=["samples"], **SETTINGS)
+    local = scene.render(**aa)
+    for tile_size in (16, 13):
+        dist = wd.render(scene, client, tile_size=tile_size, **aa)
+        for k in ("color", "samples"):
+            assert dist[k].tobytes() == local[k].tobytes(), (k, tile_size)
+    assert local["color"].tobytes() != scene.render(**SETTINGS).tobytes()
+
+
 def test_both_workers_take_part_and_meshes_resolve_there(client, mesh_scene_path):
     scene = whitted.load(mesh_scene_path)
     seen = []
@@ -139,10 +151,12 @@ def test_separate_scheduler_and_worker_processes_and_the_cli_dask_flag(scene, wh
             client.wait_for_workers(2, timeout=60)
             img = wd.render(scene, client, tile_size=16, **SETTINGS)
             assert img.tobytes() == scene.render(**SETTINGS).tobytes()
-        # The console script's --dask path writes the same file as a local render.
+        # The console script's --dask path writes the same file as a local render, with the
+        # sampling flags handed to the workers (a filter radius other than the default too).
         out_local, out_dask = tmp_path / "local.pfm", tmp_path / "dask.pfm"
         base = [console_script(), "render", str(whitted_scene_path), "--size", "80x45",
-                "--aov", "depth", "-q"]
+                "--spp", "4", "--sampler", "halton", "--filter", "mitchell:1.5", "--aov", "depth",
+                "-q"]
         r = subprocess.run(base + ["-o", str(out_local)], capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stderr
         r = subprocess.run(base + ["-o", str(out_dask), "--dask", address, "--dask-tile-size", "20"],

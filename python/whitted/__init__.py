@@ -7,9 +7,8 @@
 
 Rendering releases the GIL for its whole duration. Images are NumPy arrays whose memory was
 allocated by the renderer and handed over without a copy. ``whitted.distributed`` renders the same
-image on a Dask cluster, byte for byte. Not here yet: ``trace_pixel`` (the ray tree of a pixel)
-arrives with the ray-tree issue, and ``spp``/``sampler``/``filter`` accept only their defaults
-until anti-aliasing lands.
+image on a Dask cluster, byte for byte, whatever the sampler and filter. Not here yet:
+``trace_pixel`` (the ray tree of a pixel) arrives with the ray-tree issue.
 """
 
 from __future__ import annotations
@@ -57,6 +56,7 @@ SETTINGS = (
     "spp",
     "sampler",
     "filter",
+    "adaptive",
 )
 
 
@@ -156,19 +156,22 @@ class Scene:
         spp: Optional[int] = None,
         sampler: Optional[str] = None,
         filter: Optional[str] = None,
+        adaptive: Union[None, bool, float, str] = None,
         progress: Progress = None,
     ) -> Any:
         """Renders the image with the GIL released.
 
         Returns an (H, W, 3) float32 array of linear radiance; with ``aovs`` (some of "depth",
-        "normal", "albedo", "rays") a dict holding "color" and each AOV instead. ``None`` keeps
-        the scene's setting. ``progress`` is a callable ``(done_pixels, total_pixels)`` or
+        "normal", "albedo", "rays", "samples") a dict holding "color" and each AOV instead.
+        ``spp``, ``sampler``, ``filter`` (``"KIND[:RADIUS]"``) and ``adaptive``
+        (``"THRESHOLD[:MAXDEPTH]"``, a threshold, or False) mean what ``whitted render``'s flags
+        of the same names mean. ``None`` keeps the scene's setting. ``progress`` is a callable ``(done_pixels, total_pixels)`` or
         ``True`` for a tqdm bar (a widget in notebooks).
         """
         s = _settings(dict(width=width, height=height, max_depth=max_depth, min_weight=min_weight,
                            seed=seed, threads=threads, tile_size=tile_size, aovs=aovs,
                            fresnel=fresnel, shadows=shadows, spp=spp, sampler=sampler,
-                           filter=filter))
+                           filter=filter, adaptive=adaptive))
         callback, bar = _progress_callback(progress)
         try:
             color, extra, _stats = self._native.render(s, callback)

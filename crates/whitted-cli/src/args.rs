@@ -260,7 +260,8 @@ pub(crate) struct CompareAaArgs {
     pub(crate) quiet: bool,
 }
 
-fn parse_adaptive(s: &str) -> Result<whitted_core::Adaptive, String> {
+/// `--adaptive THRESHOLD[:MAXDEPTH]` (also the Python package's `adaptive="T[:D]"`).
+pub fn parse_adaptive(s: &str) -> Result<whitted_core::Adaptive, String> {
     let (t, d) = match s.split_once(':') {
         Some((t, d)) => (t, Some(d)),
         None => (s, None),
@@ -282,7 +283,8 @@ fn parse_adaptive(s: &str) -> Result<whitted_core::Adaptive, String> {
     Ok(a)
 }
 
-fn parse_filter(s: &str) -> Result<whitted_core::Filter, String> {
+/// `--filter KIND[:RADIUS]` (also the Python package's `filter="KIND[:RADIUS]"`).
+pub fn parse_filter(s: &str) -> Result<whitted_core::Filter, String> {
     let (k, r) = match s.split_once(':') {
         Some((k, r)) => (k, Some(r)),
         None => (s, None),

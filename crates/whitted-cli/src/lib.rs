@@ -23,6 +23,12 @@ pub mod partial;
 mod render;
 mod sheet;
 
+/// The render flags other front ends share, parsed and applied exactly as `whitted render` does.
+pub mod flags {
+    pub use crate::args::{parse_adaptive, parse_filter};
+    pub use crate::render::apply_sampler;
+}
+
 use clap::Parser;
 use std::ffi::OsString;
 use std::path::Path;

@@ -175,18 +175,7 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
     if let Some(t) = args.tile_size {
         cfg.tile_size = t;
     }
-    if args.spp.is_some() || args.sampler.is_some() {
-        let n_samples = args.spp.unwrap_or(cfg.sampler.n_samples);
-        // More samples without a pattern named means jittered, as in the scene file.
-        let kind = match args.sampler {
-            Some(s) => s.kind(),
-            None if n_samples > 1 && cfg.sampler.kind == SamplerKind::Center => {
-                SamplerKind::Jittered
-            }
-            None => cfg.sampler.kind,
-        };
-        cfg.sampler = PixelSampler { kind, n_samples };
-    }
+    apply_sampler(&mut cfg, args.spp, args.sampler.map(|s| s.kind()));
     if let Some(a) = args.adaptive {
         cfg.adaptive = Some(a);
     }
@@ -204,6 +193,22 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
     }
     cfg.validate().map_err(Failure::Input)?;
     Ok(cfg)
+}
+
+/// `--spp` and `--sampler` (either, both or neither) over `cfg.sampler`: more samples without a
+/// pattern named means jittered, as in the scene file. The Python package's `spp=` and
+/// `sampler=` go through this too.
+pub fn apply_sampler(cfg: &mut RenderConfig, spp: Option<u32>, sampler: Option<SamplerKind>) {
+    if spp.is_none() && sampler.is_none() {
+        return;
+    }
+    let n_samples = spp.unwrap_or(cfg.sampler.n_samples);
+    let kind = match sampler {
+        Some(k) => k,
+        None if n_samples > 1 && cfg.sampler.kind == SamplerKind::Center => SamplerKind::Jittered,
+        None => cfg.sampler.kind,
+    };
+    cfg.sampler = PixelSampler { kind, n_samples };
 }
 
 /// Fails fast, before rendering, on an output whose format or directory is unusable.

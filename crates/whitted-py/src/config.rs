@@ -1,17 +1,21 @@
 //! Render settings from Python: a dict of keyword arguments applied over a scene's own settings.
 //!
 //! The keys are `RenderConfig`'s field names (`width`, `height`, `max_depth`, `min_weight`,
-//! `seed`, `threads`, `tile_size`, `aovs`, `fresnel`, `shadows`), plus `spp`, `sampler` and
-//! `filter`, which only take their default values until anti-aliasing lands (issue 4). `None`
-//! means "keep the scene's value". This module is the one to change when `RenderConfig` grows.
+//! `seed`, `threads`, `tile_size`, `aovs`, `fresnel`, `shadows`, `filter`, `adaptive`), plus `spp`
+//! and `sampler` for `sampler`'s count and pattern. They mean what `whitted render`'s flags of the
+//! same names mean, parsed by the same functions (`whitted_cli::flags`): `filter="mitchell:1.5"`
+//! is `--filter mitchell:1.5`, `adaptive="0.1:2"` is `--adaptive 0.1:2`, and `spp=16` without a
+//! sampler means jittered. `None` means "keep the scene's value". This module is the one to change
+//! when `RenderConfig` grows.
 
 use crate::error::value_error;
 use pyo3::prelude::*;
 use pyo3::types::PyDict;
-use whitted_core::{Fresnel, RenderConfig, ShadowMode};
+use whitted_cli::flags;
+use whitted_core::{Fresnel, RenderConfig, SamplerKind, ShadowMode};
 
 /// Names of the output variables, in the order they are reported.
-pub(crate) const AOV_NAMES: [&str; 4] = ["depth", "normal", "albedo", "rays"];
+pub(crate) const AOV_NAMES: [&str; 5] = ["depth", "normal", "albedo", "rays", "samples"];
 
 /// `base` with the settings of `kwargs` applied, validated.
 pub(crate) fn apply(
@@ -23,6 +27,8 @@ pub(crate) fn apply(
         cfg.validate().map_err(value_error)?;
         return Ok(cfg);
     };
+    // spp and sampler are applied together after the loop, as the command line's flags are.
+    let (mut spp, mut sampler) = (None, None);
     for (key, value) in kwargs.iter() {
         let key: String = key.extract()?;
         if value.is_none() {
@@ -71,6 +77,7 @@ pub(crate) fn apply(
                         "normal" => cfg.aovs.normal = true,
                         "albedo" => cfg.aovs.albedo = true,
                         "rays" => cfg.aovs.rays = true,
+                        "samples" => cfg.aovs.samples = true,
                         _ => {
                             return Err(value_error(format!(
                                 "unknown AOV {name:?}; expected some of {AOV_NAMES:?}"
@@ -79,27 +86,40 @@ pub(crate) fn apply(
                     }
                 }
             }
-            // TODO(#4): pass these through to RenderConfig when anti-aliasing lands.
-            "spp" => {
-                let spp: u32 = value.extract()?;
-                if spp != 1 {
-                    return Err(value_error(format!(
-                        "spp={spp}: this build samples each pixel once at its centre; more samples per pixel arrive with anti-aliasing (issue 4)"
-                    )));
-                }
-            }
-            "sampler" | "filter" => {
+            "spp" => spp = Some(value.extract::<u32>()?),
+            "sampler" => {
                 let s: String = value.extract()?;
-                let default = if key == "sampler" { "center" } else { "box" };
-                if s != default {
-                    return Err(value_error(format!(
-                        "{key}={s:?}: only {default:?} exists in this build; samplers and filters arrive with anti-aliasing (issue 4)"
-                    )));
-                }
+                sampler = Some(SamplerKind::from_name(&s).ok_or_else(|| {
+                    value_error(format!(
+                        "unknown sampler {s:?}; expected center, grid, random, jittered, halton or sobol"
+                    ))
+                })?);
+            }
+            "filter" => {
+                let s: String = value.extract()?;
+                cfg.filter = flags::parse_filter(&s).map_err(value_error)?;
+            }
+            "adaptive" => {
+                // A threshold alone, or "THRESHOLD[:MAXDEPTH]"; False turns it off.
+                let spec = if let Ok(on) = value.extract::<bool>() {
+                    if on {
+                        return Err(value_error(
+                            "adaptive=True: give the contrast threshold, e.g. adaptive=0.1 or \"0.1:2\"",
+                        ));
+                    }
+                    cfg.adaptive = None;
+                    continue;
+                } else if let Ok(t) = value.extract::<f64>() {
+                    t.to_string()
+                } else {
+                    value.extract::<String>()?
+                };
+                cfg.adaptive = Some(flags::parse_adaptive(&spec).map_err(value_error)?);
             }
             _ => return Err(value_error(format!("unknown render setting {key:?}"))),
         }
     }
+    flags::apply_sampler(&mut cfg, spp, sampler);
     cfg.validate().map_err(value_error)?;
     Ok(cfg)
 }
@@ -131,10 +151,27 @@ pub(crate) fn to_dict<'py>(py: Python<'py>, cfg: &RenderConfig) -> PyResult<Boun
             ShadowMode::None => "none",
         },
     )?;
+    d.set_item("spp", cfg.sampler.n_samples)?;
+    d.set_item("sampler", cfg.sampler.kind.name())?;
+    // The form `filter=` and `--filter` accept; the radius only when it is not the default.
+    let (kind, radius) = (cfg.filter.kind(), cfg.filter.radius());
+    d.set_item(
+        "filter",
+        if radius == kind.default_radius() {
+            kind.name().to_string()
+        } else {
+            format!("{}:{radius}", kind.name())
+        },
+    )?;
+    d.set_item(
+        "adaptive",
+        cfg.adaptive
+            .map(|a| format!("{}:{}", a.threshold, a.max_depth)),
+    )?;
     let a = cfg.aovs;
     let on: Vec<&str> = AOV_NAMES
         .iter()
-        .zip([a.depth, a.normal, a.albedo, a.rays])
+        .zip([a.depth, a.normal, a.albedo, a.rays, a.samples])
         .filter_map(|(n, on)| on.then_some(*n))
         .collect();
     d.set_item("aovs", on)?;

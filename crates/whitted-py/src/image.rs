@@ -53,6 +53,14 @@ pub(crate) fn to_py<'py>(
                 .into_pyarray(py),
         )?;
     }
+    if let Some(n) = image.samples {
+        aovs.set_item(
+            "samples",
+            Array2::from_shape_vec((h, w), n)
+                .map_err(shape_err)?
+                .into_pyarray(py),
+        )?;
+    }
     let s = PyDict::new(py);
     s.set_item("camera", stats.camera)?;
     s.set_item("shadow", stats.shadow)?;
