@@ -24,7 +24,7 @@ pub fn trace_rect(
             let mut aov = AovAccumulator::default();
             for sample_idx in 0..sampler.n_samples {
                 let [u, v] = sampler.sample(cfg.seed, x, y, sample_idx);
-                let (fx, fy) = (x as f32 + u, y as f32 + v);
+                let (fx, fy) = (film_coord(x, u), film_coord(y, v));
                 let ray = camera.generate_ray(fx * inv_w, fy * inv_h, aspect);
                 let (l, primary) = ctx.trace_camera_ray(&ray);
                 sink(Sample {
@@ -40,4 +40,42 @@ pub fn trace_rect(
         }
     }
     records
+}
+
+/// Film coordinate `p + u` of an offset `u` in [0, 1) within pixel `p`, kept inside the pixel.
+///
+/// In f32, `p + u` rounds to `p + 1` when `u` is within half an ulp of `p` below 1 (u ≥ 1 − 2⁻¹⁷
+/// at p = 128, more often the larger `p`). Such a sample would fall into the next pixel, which
+/// lies in a tile's padded sums only if it is in the same tile or the filter reaches that far:
+/// with the box filter (reach 0) the sample was kept or dropped depending on where the tile
+/// borders fell, so the image depended on the tile size (3 pixels of 640×360 at 16 spp).
+/// Clamping to the largest f32 below `p + 1` keeps every sample in its own pixel.
+#[inline]
+fn film_coord(p: u32, u: f32) -> f32 {
+    let c = p as f32 + u;
+    let end = (p + 1) as f32;
+    if c < end {
+        c
+    } else {
+        f32::from_bits(end.to_bits() - 1)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::film_coord;
+
+    #[test]
+    fn samples_stay_inside_their_pixel_in_f32() {
+        let below_one = f32::from_bits(1.0f32.to_bits() - 1);
+        for p in [0u32, 1, 127, 128, 639, 1919, 4095, 32767] {
+            for u in [0.0, 0.5, 0.999_99, below_one] {
+                let c = film_coord(p, u);
+                assert!(c >= p as f32 && c < (p + 1) as f32, "p = {p}, u = {u}: {c}");
+                assert_eq!(c.floor() as u32, p);
+            }
+        }
+        // Untouched where f32 is exact enough.
+        assert_eq!(film_coord(3, 0.25), 3.25);
+    }
 }
