@@ -1,6 +1,6 @@
 """Distributed-versus-local overhead and the 2-worker speed-up of `whitted.distributed`.
 
-    python benches/dask_overhead.py [--size 1920x1080] [--spp 1] [--repeat 3] [--tile-size 128] [--out FILE.md]
+    python benches/dask_overhead.py [--size 1920x1080] [--spp 16] [--filter box] [--repeat 3] [--tile-size 128] [--out FILE.md]
 
 Measures, for the same scene and settings (the images are checked to be byte-identical):
   local-1    Scene.render(threads=1)
@@ -46,13 +46,15 @@ def main() -> int:
     ap.add_argument("--size", default="1920x1080")
     ap.add_argument("--repeat", type=int, default=3)
     ap.add_argument("--tile-size", type=int, default=128)
-    ap.add_argument("--spp", type=int, default=1,
-                    help="samples per pixel (values above 1 need the anti-aliasing work)")
+    ap.add_argument("--spp", type=int, default=16,
+                    help="samples per pixel (jittered when above 1, as on the command line)")
+    ap.add_argument("--filter", default=None,
+                    help="reconstruction filter KIND[:RADIUS] (default: the scene's, a box)")
     ap.add_argument("--out", help="also write the results as Markdown to this file")
     a = ap.parse_args()
     w, h = map(int, a.size.lower().split("x"))
     scene = whitted.load(a.scene)
-    settings = dict(width=w, height=h, spp=a.spp)
+    settings = dict(width=w, height=h, spp=a.spp, filter=a.filter)
 
     rows = []
     base_min, base_med, ref = timed(lambda: scene.render(threads=1, **settings), a.repeat)
@@ -86,7 +88,7 @@ def main() -> int:
         f"load average before {os.getloadavg()[0]:.2f}",
         f"- python {platform.python_version()}, whitted {whitted.__version__} at {commit}",
         f"- command: `{' '.join([os.path.basename(sys.executable)] + sys.argv)}`",
-        f"- scene {Path(a.scene).name}, {w}x{h}, {a.spp} sample(s) per pixel, "
+        f"- scene {Path(a.scene).name}, {w}x{h}, {a.spp} sample(s) per pixel, filter {a.filter or 'box'}, "
         f"{n_tiles} tiles of {a.tile_size} px, best and median of {a.repeat}",
         "- every distributed image was checked byte-identical to the local one",
         "",
