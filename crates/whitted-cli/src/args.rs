@@ -30,6 +30,13 @@ pub(crate) enum Command {
     /// Compare two images (PNG, EXR or PFM): error figures and an optional heat map.
     #[command(after_help = "Example:\n  whitted diff ours.png reference.png --heatmap diff.png")]
     Diff(DiffArgs),
+    /// Assemble the partial renders of `whitted render --tile I/N` into the whole image.
+    #[command(
+        after_help = "Example (a render split in 4, e.g. over a Slurm array job):\n  \
+        for i in 0 1 2 3; do whitted render scene.toml --tile $i/4 -o part$i.wtile; done\n  \
+        whitted merge part0.wtile part1.wtile part2.wtile part3.wtile -o scene.exr"
+    )]
+    Merge(MergeArgs),
     /// Draw an anti-aliasing comparison sheet: one set of samples through every filter, the
     /// samplers at equal ray budgets, adaptive supersampling, zoomed crops and sample patterns.
     #[command(
@@ -98,6 +105,10 @@ pub(crate) struct RenderArgs {
     /// Tile side in pixels (the image does not depend on it).
     #[arg(long, value_name = "N")]
     pub(crate) tile_size: Option<u32>,
+    /// Render only part I (from 0) of N of the tiles and write it to OUT, a partial render
+    /// (.wtile) that `whitted merge` assembles with the other parts.
+    #[arg(long, value_name = "I/N", value_parser = parse_part)]
+    pub(crate) tile: Option<(u32, u32)>,
     /// Samples per pixel (a square number for grid and jittered). Without --sampler, more than one
     /// means jittered.
     #[arg(long, value_name = "N")]
@@ -133,6 +144,27 @@ pub(crate) struct RenderArgs {
     #[arg(long)]
     pub(crate) exr_float: bool,
     /// No progress bar and no summary line.
+    #[arg(short, long)]
+    pub(crate) quiet: bool,
+}
+
+/// `whitted merge`.
+#[derive(Debug, Args)]
+pub(crate) struct MergeArgs {
+    /// The partial renders (.wtile) written by `whitted render --tile I/N`.
+    #[arg(required = true, value_name = "PARTS")]
+    pub(crate) parts: Vec<PathBuf>,
+    /// Output image: .png, .exr or .pfm (AOVs are written beside it as for `render`), or .wtile
+    /// to merge some parts into a larger partial render.
+    #[arg(short, long, value_name = "OUT")]
+    pub(crate) output: PathBuf,
+    /// Write 16-bit PNGs instead of 8-bit.
+    #[arg(long)]
+    pub(crate) png16: bool,
+    /// Write 32-bit float EXRs instead of half floats.
+    #[arg(long)]
+    pub(crate) exr_float: bool,
+    /// No summary line.
     #[arg(short, long)]
     pub(crate) quiet: bool,
 }
@@ -264,7 +296,8 @@ pub(crate) struct CompareAaArgs {
     pub(crate) quiet: bool,
 }
 
-fn parse_adaptive(s: &str) -> Result<whitted_core::Adaptive, String> {
+/// `--adaptive THRESHOLD[:MAXDEPTH]` (also the Python package's `adaptive="T[:D]"`).
+pub fn parse_adaptive(s: &str) -> Result<whitted_core::Adaptive, String> {
     let (t, d) = match s.split_once(':') {
         Some((t, d)) => (t, Some(d)),
         None => (s, None),
@@ -286,7 +319,8 @@ fn parse_adaptive(s: &str) -> Result<whitted_core::Adaptive, String> {
     Ok(a)
 }
 
-fn parse_filter(s: &str) -> Result<whitted_core::Filter, String> {
+/// `--filter KIND[:RADIUS]` (also the Python package's `filter="KIND[:RADIUS]"`).
+pub fn parse_filter(s: &str) -> Result<whitted_core::Filter, String> {
     let (k, r) = match s.split_once(':') {
         Some((k, r)) => (k, Some(r)),
         None => (s, None),
@@ -333,4 +367,15 @@ pub(crate) fn parse_size(s: &str) -> Result<(u32, u32), String> {
         Ok(n)
     };
     Ok((parse(w, "width")?, parse(h, "height")?))
+}
+
+fn parse_part(s: &str) -> Result<(u32, u32), String> {
+    let bad = || format!("expected I/N with 0 <= I < N, such as 0/4, found `{s}`");
+    let (i, n) = s.split_once('/').ok_or_else(bad)?;
+    let i: u32 = i.trim().parse().map_err(|_| bad())?;
+    let n: u32 = n.trim().parse().map_err(|_| bad())?;
+    if n == 0 || i >= n {
+        return Err(bad());
+    }
+    Ok((i, n))
 }

@@ -8,20 +8,26 @@ use crate::args::{AovArg, FresnelArg, IntegratorArg, RenderArgs, ShadowsArg};
 use crate::output::{
     self, AovKind, ExrPrecision, GrayImage, ImageFormat, OutputOptions, PngDepth, RgbImage,
 };
-use crate::Failure;
+use crate::partial::{self, PartIndex, Partial};
+use crate::{Failure, RenderHook};
 use indicatif::{ProgressBar, ProgressDrawTarget, ProgressStyle};
 use std::io::IsTerminal;
 use std::path::{Path, PathBuf};
+use std::time::Instant;
 use whitted_core::{
-    render, AoConfig, Fresnel, IntegratorKind, PixelSampler, RenderConfig, SamplerKind, ShadowMode,
+    render, AoConfig, Fresnel, IntegratorKind, PixelSampler, RenderConfig, RenderOutput,
+    SamplerKind, Scene, ShadowMode,
 };
 
-pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
+pub(crate) fn run(args: &RenderArgs, hook: Option<RenderHook<'_>>) -> Result<(), Failure> {
     let loaded =
         whitted_scene::load_file(&args.scene).map_err(|e| Failure::Input(e.to_string()))?;
     let cfg = config(loaded.config.clone(), args)?;
     for w in &loaded.warnings {
         eprintln!("warning: {w}");
+    }
+    if let Some((index, count)) = args.tile {
+        return render_part(args, &loaded.scene, &cfg, PartIndex { index, count });
     }
     let out = match &args.output {
         Some(p) => p.clone(),
@@ -29,22 +35,25 @@ pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
     };
     check_output(&out)?;
     check_pictures(args, &cfg)?;
-    let opts = OutputOptions {
-        png_depth: if args.png16 {
-            PngDepth::Sixteen
-        } else {
-            PngDepth::Eight
-        },
-        exr_precision: if args.exr_float {
-            ExrPrecision::Float
-        } else {
-            ExrPrecision::Half
-        },
-    };
+    let opts = output_options(args.png16, args.exr_float);
 
-    let bar = progress_bar(args.quiet, cfg.width as u64 * cfg.height as u64);
-    let result = render(&loaded.scene, &cfg, &|done, _| bar.set_position(done));
-    bar.finish_and_clear();
+    let result = match hook {
+        None => {
+            let bar = progress_bar(args.quiet, cfg.width as u64 * cfg.height as u64);
+            let result = render(&loaded.scene, &cfg, &|done, _| bar.set_position(done));
+            bar.finish_and_clear();
+            result
+        }
+        Some(hook) => {
+            let start = Instant::now();
+            let (image, stats) = hook(&args.scene, &cfg).map_err(Failure::Other)?;
+            RenderOutput {
+                image,
+                stats,
+                elapsed: start.elapsed(),
+            }
+        }
+    };
 
     write_outputs(&out, &result.image, &opts)?;
     write_pictures(args, &loaded.scene, &cfg)?;
@@ -66,6 +75,71 @@ pub(crate) fn run(args: &RenderArgs) -> Result<(), Failure> {
         );
     }
     Ok(())
+}
+
+/// `--tile I/N`: renders that part's tiles and writes them as a partial render.
+fn render_part(
+    args: &RenderArgs,
+    scene: &Scene,
+    cfg: &RenderConfig,
+    part: PartIndex,
+) -> Result<(), Failure> {
+    let out = args.output.clone().ok_or_else(|| {
+        Failure::Input("--tile needs -o OUT.wtile, the partial render to write".into())
+    })?;
+    if args.render_samples.is_some() || args.render_filter.is_some() {
+        // Both pictures show the whole image; a part has no business drawing them.
+        return Err(Failure::Input(
+            "--render-samples and --render-filter draw the whole image: render them without --tile"
+                .into(),
+        ));
+    }
+    if out.extension().and_then(|e| e.to_str()) != Some("wtile") {
+        return Err(Failure::Input(format!(
+            "--tile writes a partial render, so OUT must end in .wtile; found {}",
+            out.display()
+        )));
+    }
+    // The scene text goes into the fingerprint, so that `merge` refuses parts of different scenes.
+    let source = std::fs::read_to_string(&args.scene)
+        .map_err(|e| Failure::Input(format!("{}: {e}", args.scene.display())))?;
+    let rects = partial::part_tiles(cfg, part);
+    let area: u64 = rects.iter().map(|r| r.area() as u64).sum();
+    let bar = progress_bar(args.quiet, area);
+    let start = Instant::now();
+    let tiles = partial::render_tiles(scene, cfg, &rects, &|done, _| bar.set_position(done));
+    bar.finish_and_clear();
+    let mut p = Partial::new(cfg, partial::fingerprint(&source, cfg));
+    p.parts.push(part);
+    p.tiles = tiles;
+    output::write_file_atomic(&out, &p.to_bytes()).map_err(|e| Failure::Other(e.to_string()))?;
+    if !args.quiet {
+        eprintln!(
+            "rendered part {}/{} ({} tiles, {area} pixels) in {:.3} s -> {}",
+            part.index,
+            part.count,
+            rects.len(),
+            start.elapsed().as_secs_f64(),
+            out.display()
+        );
+    }
+    Ok(())
+}
+
+/// The encoding flags as options.
+pub(crate) fn output_options(png16: bool, exr_float: bool) -> OutputOptions {
+    OutputOptions {
+        png_depth: if png16 {
+            PngDepth::Sixteen
+        } else {
+            PngDepth::Eight
+        },
+        exr_precision: if exr_float {
+            ExrPrecision::Float
+        } else {
+            ExrPrecision::Half
+        },
+    }
 }
 
 /// The scene's settings with the command line's overrides, validated.
@@ -125,18 +199,7 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
     if let Some(t) = args.tile_size {
         cfg.tile_size = t;
     }
-    if args.spp.is_some() || args.sampler.is_some() {
-        let n_samples = args.spp.unwrap_or(cfg.sampler.n_samples);
-        // More samples without a pattern named means jittered, as in the scene file.
-        let kind = match args.sampler {
-            Some(s) => s.kind(),
-            None if n_samples > 1 && cfg.sampler.kind == SamplerKind::Center => {
-                SamplerKind::Jittered
-            }
-            None => cfg.sampler.kind,
-        };
-        cfg.sampler = PixelSampler { kind, n_samples };
-    }
+    apply_sampler(&mut cfg, args.spp, args.sampler.map(|s| s.kind()));
     if let Some(a) = args.adaptive {
         cfg.adaptive = Some(a);
     }
@@ -156,8 +219,24 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
     Ok(cfg)
 }
 
+/// `--spp` and `--sampler` (either, both or neither) over `cfg.sampler`: more samples without a
+/// pattern named means jittered, as in the scene file. The Python package's `spp=` and
+/// `sampler=` go through this too.
+pub fn apply_sampler(cfg: &mut RenderConfig, spp: Option<u32>, sampler: Option<SamplerKind>) {
+    if spp.is_none() && sampler.is_none() {
+        return;
+    }
+    let n_samples = spp.unwrap_or(cfg.sampler.n_samples);
+    let kind = match sampler {
+        Some(k) => k,
+        None if n_samples > 1 && cfg.sampler.kind == SamplerKind::Center => SamplerKind::Jittered,
+        None => cfg.sampler.kind,
+    };
+    cfg.sampler = PixelSampler { kind, n_samples };
+}
+
 /// Fails fast, before rendering, on an output whose format or directory is unusable.
-fn check_output(out: &Path) -> Result<(), Failure> {
+pub(crate) fn check_output(out: &Path) -> Result<(), Failure> {
     ImageFormat::from_path(out).map_err(|e| Failure::Input(e.to_string()))?;
     let dir = match out.parent() {
         Some(d) if !d.as_os_str().is_empty() => d.to_path_buf(),
@@ -186,7 +265,7 @@ fn aov_path(out: &Path, aov: &str) -> PathBuf {
     out.with_file_name(format!("{stem}.{aov}.{ext}"))
 }
 
-fn write_outputs(
+pub(crate) fn write_outputs(
     out: &Path,
     image: &whitted_core::Image,
     opts: &OutputOptions,

@@ -1,0 +1,648 @@
+//! Partial renders: sets of film tiles that are merged by adding their sums, then developed.
+//!
+//! A [`Partial`] is what `whitted render --tile I/N` writes and `whitted merge` reads, and what
+//! the Python package passes between Dask workers. Merging partials collects their tiles (checking
+//! they belong to one render); developing checks that every pixel was traced exactly once and hands
+//! the tiles to [`whitted_core::assemble`], the function that finishes a local render, which adds
+//! the tiles' sums and divides. So a merged image cannot differ from the render done in one go,
+//! whatever the split, the order of the parts, or where they were rendered.
+//!
+//! A tile's sums cover its pixels (`rect`) grown by the filter's reach (`padded`): with a filter
+//! wider than a pixel, neighbouring tiles add into each other's border pixels, and the fixed-point
+//! sums make that addition exact in any order. Output variables (depth, normal, albedo, rays,
+//! samples) are per-pixel values, not sums: each pixel takes the value of the tile whose `rect`
+//! covers it.
+//!
+//! # File format (`.wtile`), all numbers little-endian
+//!
+//! ```text
+//! magic        8 bytes  "WHTILE02"
+//! width        u32      image width in pixels
+//! height       u32      image height in pixels
+//! aovs         u32      bit 0 depth, 1 normal, 2 albedo, 3 rays, 4 samples
+//! fingerprint  u64      FNV-1a of the scene text and the pixel-affecting settings
+//! part, parts  u32 u32  which part of how many (`--tile I/N`); 0 0 when not from --tile
+//! n_tiles      u32
+//! n_tiles times:
+//!   x0 y0 x1 y1                u32 ×4    rect: the tile's pixels [x0, x1) × [y0, y1)
+//!   x0 y0 x1 y1                u32 ×4    padded: the pixels its sums cover (contains rect)
+//!   weighted_sum               i64 ×3p   Σ w·L in fixed point (2³² = 1), row-major over padded,
+//!                                        p = its area
+//!   weight_sum                 i64 ×p    Σ w in fixed point
+//!   depth, normal, albedo, rays, samples f32 ×n, f32 ×3n, f32 ×3n, u32 ×n, f32 ×n, each only if
+//!                                        in aovs, row-major over rect, n = its area
+//!   camera shadow reflection refraction  u64 ×4   rays traced in the tile
+//! checksum     u64      FNV-1a of every byte before it
+//! ```
+
+use rayon::prelude::*;
+use std::sync::atomic::{AtomicU64, Ordering};
+use whitted_core::{AovSet, FilmTile, Image, RayStats, RenderConfig, Rgb, Scene, TileRect, Vec3};
+
+/// Version 02: fixed-point sums over a padded rectangle and the samples AOV (01 had f32 sums over
+/// the tile's own pixels, which a filter wider than a pixel cannot use).
+const MAGIC: &[u8; 8] = b"WHTILE02";
+
+/// Which part of a split render a partial is (`--tile I/N`: `index` = I, `count` = N).
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct PartIndex {
+    /// This part, from 0.
+    pub index: u32,
+    /// How many parts the render was split into.
+    pub count: u32,
+}
+
+/// Some tiles of one render, with what is needed to check and develop them.
+#[derive(Clone, Debug, PartialEq)]
+pub struct Partial {
+    /// Image width in pixels.
+    pub width: u32,
+    /// Image height in pixels.
+    pub height: u32,
+    /// Output variables the tiles carry.
+    pub aovs: AovSet,
+    /// Identifies the scene and settings, so parts of different renders are not merged.
+    pub fingerprint: u64,
+    /// The parts of a `--tile I/N` split this holds, in order.
+    pub parts: Vec<PartIndex>,
+    /// The tiles.
+    pub tiles: Vec<FilmTile>,
+}
+
+/// FNV-1a, 64 bits: small, stable across platforms and versions, and enough to tell renders apart.
+fn fnv1a(bytes: &[u8], mut h: u64) -> u64 {
+    for &b in bytes {
+        h ^= b as u64;
+        h = h.wrapping_mul(0x0000_0100_0000_01b3);
+    }
+    h
+}
+const FNV_OFFSET: u64 = 0xcbf2_9ce4_8422_2325;
+
+/// The fingerprint of a render: the scene's text and every setting that changes a pixel (not the
+/// thread count or the tile size, which never do).
+pub fn fingerprint(scene_source: &str, cfg: &RenderConfig) -> u64 {
+    let mut c = cfg.clone();
+    c.threads = None;
+    c.tile_size = 0;
+    let h = fnv1a(scene_source.as_bytes(), FNV_OFFSET);
+    fnv1a(format!("{c:?}").as_bytes(), h)
+}
+
+/// Part `part.index` of `part.count` of the tiles of `cfg`: a contiguous run of the row-major tile
+/// list, the runs of all parts covering every tile once.
+pub fn part_tiles(cfg: &RenderConfig, part: PartIndex) -> Vec<TileRect> {
+    let all = whitted_core::tiles(cfg);
+    let (n, count, i) = (all.len(), part.count.max(1) as usize, part.index as usize);
+    let (start, end) = (i * n / count, ((i + 1) * n / count).min(n));
+    all[start.min(end)..end].to_vec()
+}
+
+/// Renders the tiles `rects` of `cfg` on `cfg.threads` threads (all cores by default), calling
+/// `progress(pixels_done, pixels_total)` as tiles finish. The tiles come back in `rects`' order.
+pub fn render_tiles(
+    scene: &Scene,
+    cfg: &RenderConfig,
+    rects: &[TileRect],
+    progress: &(dyn Fn(u64, u64) + Sync),
+) -> Vec<FilmTile> {
+    let total: u64 = rects.iter().map(|r| r.area() as u64).sum();
+    let done = AtomicU64::new(0);
+    let work = || -> Vec<FilmTile> {
+        rects
+            .par_iter()
+            .map(|&rect| {
+                let tile = whitted_core::render_tile(scene, cfg, rect);
+                let a = rect.area() as u64;
+                progress(done.fetch_add(a, Ordering::Relaxed) + a, total);
+                tile
+            })
+            .collect()
+    };
+    match rayon::ThreadPoolBuilder::new()
+        .num_threads(cfg.threads.unwrap_or(0))
+        .build()
+    {
+        Ok(pool) => pool.install(work),
+        // Without a pool of our own (the system refused threads), render on the caller's thread.
+        Err(_) => rects
+            .iter()
+            .map(|&rect| whitted_core::render_tile(scene, cfg, rect))
+            .collect(),
+    }
+}
+
+impl Partial {
+    /// An empty partial of a render with settings `cfg` and fingerprint `fingerprint`.
+    pub fn new(cfg: &RenderConfig, fingerprint: u64) -> Partial {
+        Partial {
+            width: cfg.width,
+            height: cfg.height,
+            aovs: cfg.aovs,
+            fingerprint,
+            parts: Vec::new(),
+            tiles: Vec::new(),
+        }
+    }
+
+    /// Adds `other`'s tiles to these, refusing parts of a different render or a part seen twice.
+    pub fn merge(&mut self, other: Partial) -> Result<(), String> {
+        if (self.width, self.height) != (other.width, other.height) {
+            return Err(format!(
+                "a {}x{} part cannot be merged with a {}x{} one",
+                other.width, other.height, self.width, self.height
+            ));
+        }
+        if self.aovs != other.aovs {
+            return Err("the parts carry different output variables (--aov)".into());
+        }
+        if self.fingerprint != other.fingerprint {
+            return Err(
+                "the parts come from different scenes or settings (their fingerprints differ)"
+                    .into(),
+            );
+        }
+        for p in &other.parts {
+            if let Some(q) = self.parts.iter().find(|q| q.index == p.index) {
+                return Err(format!(
+                    "part {}/{} (as in --tile I/N) is given twice",
+                    q.index, q.count
+                ));
+            }
+            if self.parts.iter().any(|q| q.count != p.count) {
+                return Err(format!(
+                    "parts of splits into different numbers of parts ({} and {}) cannot be merged",
+                    self.parts[0].count, p.count
+                ));
+            }
+        }
+        self.parts.extend(other.parts);
+        self.parts.sort_by_key(|p| p.index);
+        self.tiles.extend(other.tiles);
+        Ok(())
+    }
+
+    /// One partial holding the tiles of all `parts`, checked as [`Self::merge`] checks them.
+    pub fn merge_all(parts: impl IntoIterator<Item = Partial>) -> Result<Partial, String> {
+        let mut it = parts.into_iter();
+        let mut out = it.next().ok_or("there are no parts to merge")?;
+        for p in it {
+            out.merge(p)?;
+        }
+        Ok(out)
+    }
+
+    /// The settings that develop this partial: its size and output variables.
+    pub fn config(&self) -> RenderConfig {
+        RenderConfig {
+            width: self.width,
+            height: self.height,
+            aovs: self.aovs,
+            ..RenderConfig::default()
+        }
+    }
+
+    /// Checks that the tiles' pixels (their `rect`s) cover the image exactly once, naming the
+    /// first pixel that is not, and any missing `--tile` parts.
+    pub fn check_coverage(&self) -> Result<(), String> {
+        let w = self.width as usize;
+        let mut coverage = vec![0u32; w * self.height as usize];
+        for tile in &self.tiles {
+            let r = tile.rect;
+            if r.x1 > self.width || r.y1 > self.height || r.x0 > r.x1 || r.y0 > r.y1 {
+                return Err(format!(
+                    "tile [{}, {}) x [{}, {}) lies outside the {}x{} image",
+                    r.x0, r.x1, r.y0, r.y1, self.width, self.height
+                ));
+            }
+            for y in r.y0..r.y1 {
+                for c in
+                    &mut coverage[y as usize * w + r.x0 as usize..y as usize * w + r.x1 as usize]
+                {
+                    *c += 1;
+                }
+            }
+        }
+        if let Some(p) = coverage.iter().position(|&c| c != 1) {
+            let (x, y) = (p % w, p / w);
+            let missing = self.missing_parts();
+            let hint = if missing.is_empty() {
+                String::new()
+            } else {
+                format!(" (missing parts, as in --tile I/N: {missing})")
+            };
+            return Err(if coverage[p] == 0 {
+                format!("pixel ({x}, {y}) is in no part; the parts do not cover the image{hint}")
+            } else {
+                format!("pixel ({x}, {y}) is in {} parts; expected one", coverage[p])
+            });
+        }
+        Ok(())
+    }
+
+    /// The whole image's sums: one tile covering it, into which every tile is merged as
+    /// [`whitted_core::assemble`] merges them (fixed-point sums added, output variables copied).
+    /// For inspection (`Partial.sums()` in Python); [`Self::develop`] does not need it.
+    pub fn full_film(&self) -> Result<FilmTile, String> {
+        self.check_coverage()?;
+        let mut full = FilmTile::whole_image(self.width, self.height, self.aovs);
+        for tile in &self.tiles {
+            full.merge(tile);
+        }
+        Ok(full)
+    }
+
+    /// The parts of the `--tile I/N` split that are absent, as "1/4, 2/4" (I from 0, as typed).
+    fn missing_parts(&self) -> String {
+        let Some(count) = self.parts.first().map(|p| p.count) else {
+            return String::new();
+        };
+        (0..count)
+            .filter(|i| !self.parts.iter().any(|p| p.index == *i))
+            .map(|i| format!("{i}/{count}"))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+
+    /// The finished image and the rays traced: the coverage is checked, then the tiles go
+    /// through [`whitted_core::assemble`], the very function that finishes a local render, so the
+    /// two cannot differ.
+    pub fn develop(&self) -> Result<(Image, RayStats), String> {
+        self.check_coverage()?;
+        Ok(whitted_core::assemble(&self.config(), &self.tiles))
+    }
+
+    /// The file format described in the module documentation.
+    pub fn to_bytes(&self) -> Vec<u8> {
+        let mut out = Vec::with_capacity(
+            64 + self
+                .tiles
+                .iter()
+                .map(|t| 32 + 32 + t.padded.area() * 32 + t.rect.area() * 36)
+                .sum::<usize>(),
+        );
+        out.extend_from_slice(MAGIC);
+        let a = self.aovs;
+        let flags = a.depth as u32
+            | (a.normal as u32) << 1
+            | (a.albedo as u32) << 2
+            | (a.rays as u32) << 3
+            | (a.samples as u32) << 4;
+        let (part, parts) = match self.parts.as_slice() {
+            [p] => (p.index, p.count),
+            _ => (0, 0),
+        };
+        for v in [self.width, self.height, flags] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        out.extend_from_slice(&self.fingerprint.to_le_bytes());
+        for v in [part, parts, self.tiles.len() as u32] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+        for t in &self.tiles {
+            write_tile(&mut out, t, a);
+        }
+        let sum = fnv1a(&out, FNV_OFFSET);
+        out.extend_from_slice(&sum.to_le_bytes());
+        out
+    }
+
+    /// Parses [`Self::to_bytes`]'s format, with a sentence about what is wrong if it is not one.
+    pub fn from_bytes(bytes: &[u8]) -> Result<Partial, String> {
+        if bytes.len() >= MAGIC.len() && bytes[..MAGIC.len()].starts_with(b"WHTILE") {
+            if &bytes[..MAGIC.len()] != MAGIC {
+                return Err(format!(
+                    "partial render format {} is not this whitted's ({}): render the parts again with this version",
+                    String::from_utf8_lossy(&bytes[6..8]),
+                    String::from_utf8_lossy(&MAGIC[6..8])
+                ));
+            }
+        } else {
+            return Err("not a whitted partial render (expected a file written by `whitted render --tile I/N`)".into());
+        }
+        if bytes.len() < MAGIC.len() + 8 {
+            return Err("the partial render is truncated".into());
+        }
+        let (body, tail) = bytes.split_at(bytes.len() - 8);
+        let stored = u64::from_le_bytes(tail.try_into().unwrap_or_default());
+        if fnv1a(body, FNV_OFFSET) != stored {
+            return Err(
+                "the partial render is truncated or corrupt (its checksum does not match)".into(),
+            );
+        }
+        let mut r = Reader {
+            bytes: body,
+            pos: MAGIC.len(),
+        };
+        let width = r.u32()?;
+        let height = r.u32()?;
+        let flags = r.u32()?;
+        let aovs = AovSet {
+            depth: flags & 1 != 0,
+            normal: flags & 2 != 0,
+            albedo: flags & 4 != 0,
+            rays: flags & 8 != 0,
+            samples: flags & 16 != 0,
+        };
+        let fingerprint = r.u64()?;
+        let (part, parts) = (r.u32()?, r.u32()?);
+        let n_tiles = r.u32()? as usize;
+        let mut tiles = Vec::with_capacity(n_tiles.min(1 << 20));
+        for _ in 0..n_tiles {
+            tiles.push(read_tile(&mut r, aovs, width, height)?);
+        }
+        if r.pos != body.len() {
+            return Err("the partial render has trailing bytes after its tiles".into());
+        }
+        let parts = if parts == 0 {
+            Vec::new()
+        } else {
+            vec![PartIndex {
+                index: part,
+                count: parts,
+            }]
+        };
+        Ok(Partial {
+            width,
+            height,
+            aovs,
+            fingerprint,
+            parts,
+            tiles,
+        })
+    }
+}
+
+/// One tile in the file format. This and [`read_tile`] are the only code here that follows
+/// `FilmTile`'s field layout.
+fn write_tile(out: &mut Vec<u8>, t: &FilmTile, a: AovSet) {
+    for r in [t.rect, t.padded] {
+        for v in [r.x0, r.y0, r.x1, r.y1] {
+            out.extend_from_slice(&v.to_le_bytes());
+        }
+    }
+    for v in t.weighted_sum.iter().flatten().chain(&t.weight_sum) {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+    if a.depth {
+        put_f32s(out, t.depth.iter().copied());
+    }
+    if a.normal {
+        put_f32s(out, t.normal.iter().flat_map(|n| n.to_array()));
+    }
+    if a.albedo {
+        put_f32s(out, t.albedo.iter().flat_map(|c| c.to_array()));
+    }
+    if a.rays {
+        for r in &t.rays {
+            out.extend_from_slice(&r.to_le_bytes());
+        }
+    }
+    if a.samples {
+        put_f32s(out, t.samples.iter().copied());
+    }
+    let s = t.stats;
+    for v in [s.camera, s.shadow, s.reflection, s.refraction] {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+/// One tile from the file format: [`write_tile`]'s inverse.
+fn read_tile(
+    r: &mut Reader<'_>,
+    aovs: AovSet,
+    width: u32,
+    height: u32,
+) -> Result<FilmTile, String> {
+    let rect_of = |r: &mut Reader<'_>| -> Result<TileRect, String> {
+        Ok(TileRect {
+            x0: r.u32()?,
+            y0: r.u32()?,
+            x1: r.u32()?,
+            y1: r.u32()?,
+        })
+    };
+    let rect = rect_of(r)?;
+    let padded = rect_of(r)?;
+    for q in [rect, padded] {
+        if q.x0 > q.x1 || q.y0 > q.y1 || q.x1 > width || q.y1 > height {
+            return Err(format!(
+                "tile [{}, {}) x [{}, {}) lies outside the {width}x{height} image",
+                q.x0, q.x1, q.y0, q.y1
+            ));
+        }
+    }
+    if padded.x0 > rect.x0 || padded.y0 > rect.y0 || padded.x1 < rect.x1 || padded.y1 < rect.y1 {
+        return Err(format!(
+            "tile [{}, {}) x [{}, {}) has sums over [{}, {}) x [{}, {}), which do not contain it",
+            rect.x0, rect.x1, rect.y0, rect.y1, padded.x0, padded.x1, padded.y0, padded.y1
+        ));
+    }
+    let (p, n) = (padded.area(), rect.area());
+    let weighted_sum = (0..p)
+        .map(|_| Ok([r.i64()?, r.i64()?, r.i64()?]))
+        .collect::<Result<_, String>>()?;
+    let weight_sum = (0..p).map(|_| r.i64()).collect::<Result<_, _>>()?;
+    let f32s = |r: &mut Reader<'_>, on: bool| -> Result<Vec<f32>, String> {
+        if on {
+            (0..n).map(|_| r.f32()).collect()
+        } else {
+            Ok(Vec::new())
+        }
+    };
+    let depth = f32s(r, aovs.depth)?;
+    let normal = if aovs.normal {
+        (0..n)
+            .map(|_| Ok(Vec3::new(r.f32()?, r.f32()?, r.f32()?)))
+            .collect::<Result<_, String>>()?
+    } else {
+        Vec::new()
+    };
+    let albedo = if aovs.albedo {
+        (0..n)
+            .map(|_| Ok(Rgb::new(r.f32()?, r.f32()?, r.f32()?)))
+            .collect::<Result<_, String>>()?
+    } else {
+        Vec::new()
+    };
+    let rays = if aovs.rays {
+        (0..n).map(|_| r.u32()).collect::<Result<_, _>>()?
+    } else {
+        Vec::new()
+    };
+    let samples = f32s(r, aovs.samples)?;
+    let stats = RayStats {
+        camera: r.u64()?,
+        shadow: r.u64()?,
+        reflection: r.u64()?,
+        refraction: r.u64()?,
+    };
+    Ok(FilmTile {
+        rect,
+        padded,
+        weighted_sum,
+        weight_sum,
+        depth,
+        normal,
+        albedo,
+        rays,
+        samples,
+        stats,
+    })
+}
+
+/// Appends little-endian `f32`s (generic, so the loop compiles to plain stores).
+fn put_f32s(out: &mut Vec<u8>, values: impl Iterator<Item = f32>) {
+    for v in values {
+        out.extend_from_slice(&v.to_le_bytes());
+    }
+}
+
+struct Reader<'a> {
+    bytes: &'a [u8],
+    pos: usize,
+}
+
+impl Reader<'_> {
+    fn take<const N: usize>(&mut self) -> Result<[u8; N], String> {
+        let end = self.pos + N;
+        let s = self
+            .bytes
+            .get(self.pos..end)
+            .ok_or("the partial render ends in the middle of a tile")?;
+        self.pos = end;
+        Ok(s.try_into().unwrap_or([0; N]))
+    }
+    fn u32(&mut self) -> Result<u32, String> {
+        self.take::<4>().map(u32::from_le_bytes)
+    }
+    fn u64(&mut self) -> Result<u64, String> {
+        self.take::<8>().map(u64::from_le_bytes)
+    }
+    fn i64(&mut self) -> Result<i64, String> {
+        self.take::<8>().map(i64::from_le_bytes)
+    }
+    fn f32(&mut self) -> Result<f32, String> {
+        self.take::<4>().map(f32::from_le_bytes)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A tile of `c` whose sums reach one pixel beyond `rect` (as a tent filter's would), with
+    /// weight 1 and radiance `v` everywhere (negative and huge values included).
+    fn tile(c: &RenderConfig, rect: TileRect, v: f32) -> FilmTile {
+        let padded = rect.grown(1, c.width, c.height);
+        let (n, p) = (rect.area(), padded.area());
+        let one = whitted_core::film::FIXED_POINT_ONE as i64;
+        FilmTile {
+            rect,
+            padded,
+            weighted_sum: vec![[(v as f64 * one as f64) as i64, -one, i64::MAX / 4]; p],
+            weight_sum: vec![one; p],
+            depth: vec![v; n],
+            normal: Vec::new(),
+            albedo: Vec::new(),
+            rays: vec![7; n],
+            samples: vec![v + 0.5; n],
+            stats: RayStats {
+                camera: n as u64,
+                ..Default::default()
+            },
+        }
+    }
+
+    fn cfg() -> RenderConfig {
+        let mut c = RenderConfig {
+            width: 5,
+            height: 3,
+            tile_size: 2,
+            ..Default::default()
+        };
+        c.aovs.depth = true;
+        c.aovs.rays = true;
+        c.aovs.samples = true;
+        c
+    }
+
+    #[test]
+    fn bytes_round_trip_and_corruption_is_caught() {
+        let c = cfg();
+        let mut p = Partial::new(&c, 42);
+        p.parts.push(PartIndex { index: 1, count: 3 });
+        p.tiles = whitted_core::tiles(&c)
+            .into_iter()
+            .map(|r| tile(&c, r, r.x0 as f32))
+            .collect();
+        let bytes = p.to_bytes();
+        assert_eq!(Partial::from_bytes(&bytes).unwrap(), p);
+        let mut bad = bytes.clone();
+        bad[40] ^= 1;
+        assert!(Partial::from_bytes(&bad).unwrap_err().contains("checksum"));
+        assert!(Partial::from_bytes(&bytes[..bytes.len() - 3]).is_err());
+        assert!(Partial::from_bytes(b"P6 not a tile")
+            .unwrap_err()
+            .contains("not a whitted"));
+        // A file of the previous format (f32 sums, no padding) is named as such.
+        let mut old = bytes.clone();
+        old[..8].copy_from_slice(b"WHTILE01");
+        assert!(Partial::from_bytes(&old).unwrap_err().contains("format 01"));
+    }
+
+    #[test]
+    fn parts_cover_every_tile_once_in_order() {
+        let c = cfg();
+        let all = whitted_core::tiles(&c);
+        for count in 1..=all.len() as u32 + 2 {
+            let joined: Vec<TileRect> = (0..count)
+                .flat_map(|index| part_tiles(&c, PartIndex { index, count }))
+                .collect();
+            assert_eq!(joined, all, "split into {count}");
+        }
+    }
+
+    #[test]
+    fn develop_keeps_sums_bit_exact_and_finds_gaps_and_mismatches() {
+        let c = cfg();
+        let rects = whitted_core::tiles(&c);
+        let mut a = Partial::new(&c, 1);
+        let mut b = Partial::new(&c, 1);
+        for (k, r) in rects.iter().enumerate() {
+            let t = tile(&c, *r, k as f32);
+            if k % 2 == 0 {
+                a.tiles.push(t)
+            } else {
+                b.tiles.push(t)
+            }
+        }
+        let direct = whitted_core::assemble(
+            &c,
+            &a.tiles.iter().chain(&b.tiles).cloned().collect::<Vec<_>>(),
+        );
+        let mut ab = a.clone();
+        ab.merge(b.clone()).unwrap();
+        let mut ba = b.clone();
+        ba.merge(a.clone()).unwrap();
+        let (ia, _) = ab.develop().unwrap();
+        let (ib, sb) = ba.develop().unwrap();
+        assert_eq!(ia, direct.0);
+        assert_eq!(ib, direct.0);
+        assert_eq!(sb, direct.1);
+        // The padded sums overlap: pixel (1, 0) is in tile 0 and in the padding of tile 1.
+        let full = ab.full_film().unwrap();
+        let one = whitted_core::film::FIXED_POINT_ONE as i64;
+        assert_eq!(full.weight_sum[1], 2 * one);
+        assert_eq!(full.weighted_sum[1][1], -2 * one);
+        assert_eq!(full.samples[1], 0.5);
+        assert!((ia.color[1].r - 0.5).abs() < 1e-6, "{:?}", ia.color[1]);
+        assert!(a.develop().unwrap_err().contains("in no part"));
+        let mut other = Partial::new(&c, 2);
+        assert!(other.merge(a.clone()).unwrap_err().contains("fingerprints"));
+        let mut twice = a.clone();
+        twice.tiles.extend(a.tiles.clone());
+        twice.merge(b).unwrap();
+        assert!(twice.develop().unwrap_err().contains("in 2 parts"));
+    }
+}
