@@ -1,7 +1,9 @@
 #!/usr/bin/env bash
 # Runs every test of whitted, from a fresh machine: this is the README's test command and what
 # .ci/run calls. It installs what the tests need, then runs formatting and lint checks, the Rust
-# tests (unit, property, analytic, golden-image and CLI tests) and the documentation build.
+# tests (unit, property, analytic, golden-image, CLI and 6.837-suite tests), the Python package's
+# tests (NumPy API, pickling, Dask clusters on 127.0.0.1), the browser test of `whitted view`, and
+# the documentation build.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 
@@ -19,6 +21,10 @@ cargo clippy --workspace --all-targets --locked -- -D warnings
 
 step "Rust tests"
 cargo test --workspace --locked
+
+step "Python package: build the extension, then pytest (Dask clusters start on 127.0.0.1)"
+python3 -m pip install --quiet '.[test,dask]'
+python3 -m pytest -q
 
 step "browser test of whitted view (headless Chromium via Playwright)"
 # Debian's Chromium and Playwright for Python; never `playwright install` (it downloads browsers).
