@@ -74,6 +74,26 @@ impl Geometry {
         MeshId(self.meshes.len() as u32 - 1)
     }
 
+    /// Places group `group` in the world by `world_from_object`: adds an instance primitive to
+    /// the root, with world bounds from the group's primitives (refined again by
+    /// [`Geometry::build_accel`] once the group has its tree).
+    pub fn add_instance(&mut self, group: GroupId, world_from_object: crate::math::Transform) {
+        let local = self.groups[group.0 as usize]
+            .prims
+            .iter()
+            .map(|p| p.shape.bounds(self))
+            .fold(Aabb::EMPTY, |a, b| a.union(&b));
+        let bounds = instance_world_bounds(&local, &world_from_object);
+        self.root.prims.push(Primitive {
+            shape: Shape::Instance(Box::new(Instance {
+                group,
+                world_from_object,
+                bounds,
+            })),
+            material: MaterialId(0),
+        });
+    }
+
     /// Adds a group, returning its id.
     pub fn add_group(&mut self, group: Group) -> GroupId {
         self.groups.push(group);

@@ -729,25 +729,7 @@ impl<'a> Builder<'a> {
     }
 
     fn instance(&mut self, group: GroupId, xf: &Transform) {
-        let g = &self.geometry.groups[group.0 as usize];
-        let local = g
-            .prims
-            .iter()
-            .map(|p| p.shape.bounds(&self.geometry))
-            .fold(Aabb::EMPTY, |a, b| a.union(&b));
-        let bounds = local
-            .corners()
-            .iter()
-            .fold(Aabb::EMPTY, |b, &c| b.with_point(xf.point(c)));
-        let prim = Primitive {
-            shape: Shape::Instance(Box::new(Instance {
-                group,
-                world_from_object: *xf,
-                bounds,
-            })),
-            material: MaterialId(0),
-        };
-        self.geometry.root.prims.push(prim);
+        self.geometry.add_instance(group, *xf);
     }
 
     fn mesh_of(

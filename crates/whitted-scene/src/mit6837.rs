@@ -903,24 +903,7 @@ impl Builder<'_, '_> {
     }
 
     fn instance(&mut self, group: GroupId, xf: Transform) {
-        let g = &self.geometry.groups[group.0 as usize];
-        let local = g
-            .prims
-            .iter()
-            .map(|p| p.shape.bounds(&self.geometry))
-            .fold(Aabb::EMPTY, |a, b| a.union(&b));
-        let bounds = local
-            .corners()
-            .iter()
-            .fold(Aabb::EMPTY, |b, &c| b.with_point(xf.point(c)));
-        self.geometry.root.prims.push(Primitive {
-            shape: Shape::Instance(Box::new(Instance {
-                group,
-                world_from_object: xf,
-                bounds,
-            })),
-            material: MaterialId(0),
-        });
+        self.geometry.add_instance(group, xf);
     }
 
     /// Turns each non-empty transform scope into an instance of its group; empty groups stay

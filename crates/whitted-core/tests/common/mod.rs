@@ -42,23 +42,11 @@ impl SceneBuilder {
         material: MaterialId,
         xf: Transform,
     ) -> &mut Self {
-        let local = shape.bounds(&self.geometry);
         let group = self.geometry.add_group(Group {
             prims: vec![Primitive { shape, material }],
             accel: Accel::default(),
         });
-        let bounds = local
-            .corners()
-            .iter()
-            .fold(Aabb::EMPTY, |b, &c| b.with_point(xf.point(c)));
-        self.geometry.root.prims.push(Primitive {
-            shape: Shape::Instance(Box::new(Instance {
-                group,
-                world_from_object: xf,
-                bounds,
-            })),
-            material: MaterialId(0),
-        });
+        self.geometry.add_instance(group, xf);
         self
     }
 
