@@ -9,7 +9,7 @@
 //!
 //! # Conventions
 //! - Texture coordinates (u, v) = (0, 0) are the *bottom-left* corner of the picture and (1, 1)
-//!   the top-right (v grows upwards, as in OBJ and OpenGL); row 0 of [`MipMap::texels`] is the
+//!   the top-right (v grows upwards, as in OBJ and OpenGL); row 0 of the texels given to [`MipMap::new`] is the
 //!   top row. Texel (i, j) has its centre at u = (i + ½)/w, v = 1 − (j + ½)/h.
 //! - The uv transform maps a surface's (u, v) to the picture's: scale, then rotate
 //!   counter-clockwise about the origin, then offset: `uv' = R(θ)·(s ⊙ uv) + o`.
