@@ -301,3 +301,26 @@ def test_the_cli_writes_exactly_what_the_api_renders(scene, whitted_scene_path, 
     assert r.returncode == 0, r.stderr
     api = scene.render(width=64, height=36, max_depth=3, fresnel="exact")
     assert whitted.read(out).tobytes() == api.tobytes()
+
+
+def test_trace_pixel_returns_the_ray_tree_whose_contributions_make_the_pixel(scene):
+    # A pixel of the classic scene seen through the glass sphere: the tree has the camera ray,
+    # transmitted rays with the indices of glass on the way in, and shadow rays.
+    w, h, x, y = 160, 90, 56, 50
+    tree = whitted.trace_pixel(scene, x, y, width=w, height=h)
+    assert tree["schema"] == "whitted-ray-tree"
+    assert tree["pixel"] == [x, y]
+    (sample,) = tree["samples"]
+    kinds = [n["kind"] for n in sample["nodes"]]
+    assert kinds[0] == "camera" and "transmitted" in kinds
+    entering = [n["interface"] for n in sample["nodes"] if n["interface"] and n["hit"] and n["hit"]["front_face"]]
+    assert any(abs(i["eta_i"] - 1.0) < 1e-6 and abs(i["eta_t"] - 1.5) < 1e-6 for i in entering)
+    # Each node's contribution adds up to the sample's radiance, which is the rendered pixel
+    # (one sample through a box of radius 1/2).
+    total = np.sum([n["contribution"] for n in sample["nodes"]], axis=0)
+    np.testing.assert_allclose(total, sample["radiance"], rtol=1e-4, atol=1e-6)
+    pixel = scene.render(width=w, height=h)[y, x]
+    np.testing.assert_allclose(sample["radiance"], pixel, rtol=1e-5, atol=1e-6)
+    assert scene.trace_pixel(x, y, width=w, height=h) == tree
+    with pytest.raises(ValueError, match="outside"):
+        whitted.trace_pixel(scene, w, 0, width=w, height=h)

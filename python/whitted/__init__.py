@@ -22,6 +22,7 @@ from . import _whitted
 from ._whitted import Partial, SceneError, __version__
 
 __all__ = [
+    "trace_pixel",
     "Scene",
     "SceneError",
     "Partial",
@@ -190,6 +191,10 @@ class Scene:
         """Renders some tiles (all when ``rects`` is None) into a :class:`Partial`."""
         return self._native.render_tiles(_settings(settings), None if rects is None else list(rects))
 
+    def trace_pixel(self, x: int, y: int, **settings: Any) -> dict:
+        """The ray tree of pixel (x, y): see :func:`trace_pixel`."""
+        return trace_pixel(self, x, y, **settings)
+
     def preview(self, width: int = 320) -> "ImageView":
         """A small render, shown as a picture in notebooks."""
         s = self.settings
@@ -284,3 +289,18 @@ def read(path: Union[str, os.PathLike]) -> np.ndarray:
 def show(img: Any) -> ImageView:
     """Wraps an image so that Jupyter displays it."""
     return ImageView(img)
+
+
+def trace_pixel(scene: "Scene", x: int, y: int, **settings: Any) -> dict:
+    """The ray tree of pixel (x, y) as plain Python objects (dicts, lists, floats, strings).
+
+    The structure is the JSON schema ``whitted-ray-tree`` of ``whitted tree --json``
+    (docs/ray-tree.md): ``samples`` holds one tree per camera sample, each with its ``nodes`` (every
+    camera, reflected and transmitted ray with its hit, Fresnel interface, weights, stop reason,
+    shadow rays and contribution) and its ``radiance``, which the contributions sum to. ``settings``
+    are the render settings of :meth:`Scene.render` (``width``, ``height``, ``max_depth``...).
+    """
+    import json
+
+    text = scene._native.trace_pixel_json(int(x), int(y), _settings(settings))
+    return json.loads(text)

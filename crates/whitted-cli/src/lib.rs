@@ -26,6 +26,29 @@ mod sweep;
 mod tree;
 mod view;
 
+/// The ray tree of pixel (`x`, `y`) of `scene` under `cfg`, as the JSON of `whitted tree --json`
+/// (schema `whitted-ray-tree`, docs/ray-tree.md): one tree per camera sample. `material_names` name
+/// the materials; `scene_name` is recorded as the scene. The Python package's `trace_pixel`
+/// parses this into plain Python objects.
+pub fn tree_json(
+    scene: &whitted_core::Scene,
+    cfg: &RenderConfig,
+    material_names: &[String],
+    scene_name: &str,
+    x: u32,
+    y: u32,
+) -> Result<String, String> {
+    let loaded = tree::Loaded {
+        scene: scene.clone(),
+        cfg: cfg.clone(),
+        material_names: material_names.to_vec(),
+    };
+    let trees = tree::trees_of(&loaded, (x, y)).map_err(|f| match f {
+        Failure::Input(m) | Failure::Other(m) => m,
+    })?;
+    Ok(tree::json(cfg, material_names, &trees, scene_name))
+}
+
 /// The render flags other front ends share, parsed and applied exactly as `whitted render` does.
 pub mod flags {
     pub use crate::args::{parse_adaptive, parse_filter};

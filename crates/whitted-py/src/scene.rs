@@ -193,6 +193,31 @@ impl PyScene {
         image::to_py(py, out.image, out.stats)
     }
 
+    /// The ray tree of pixel (`x`, `y`) under `settings`, as the JSON text of `whitted tree
+    /// --json` (recorded with the GIL released).
+    #[pyo3(signature = (x, y, settings=None))]
+    fn trace_pixel_json(
+        &self,
+        py: Python<'_>,
+        x: u32,
+        y: u32,
+        settings: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<String> {
+        let cfg = config::apply(&self.loaded.config, settings)?;
+        let name = self.path.display().to_string();
+        py.detach(|| {
+            whitted_cli::tree_json(
+                &self.loaded.scene,
+                &cfg,
+                &self.loaded.material_names,
+                &name,
+                x,
+                y,
+            )
+        })
+        .map_err(value_error)
+    }
+
     /// The tiles of the image under `settings` (their `tile_size`), as `(x0, y0, x1, y1)`.
     #[pyo3(signature = (settings=None))]
     fn tiles(&self, settings: Option<&Bound<'_, PyDict>>) -> PyResult<Vec<(u32, u32, u32, u32)>> {
