@@ -4,9 +4,8 @@
 # Run it as a script (`python examples/tour.py`, figures go to `examples/out/`) or cell by cell
 # in Jupyter / VS Code (the `# %%` markers). Needs `pip install '.[notebook,dask]'`.
 #
-# Not here yet: the ray tree of a pixel (`whitted.trace_pixel`) arrives with the ray-tree issue,
-# and the anti-aliasing comparison (spp / sampler / filter) with the anti-aliasing issue; this
-# tour compares recursion depth and Fresnel modes instead, with the same code shape.
+# It renders, shows output variables, prints the ray tree of a pixel, compares recursion depth,
+# Fresnel modes and anti-aliasing settings side by side, and renders on a Dask cluster.
 
 # %%
 from pathlib import Path
@@ -61,6 +60,39 @@ def compare(title, variants, path):
 
 compare("max_depth", [(f"depth {d}", {"max_depth": d}) for d in range(4)], OUT / "depths.png")
 compare("Fresnel", [(f, {"fresnel": f}) for f in ("none", "schlick", "exact")], OUT / "fresnel.png")
+
+# %% Anti-aliasing: samplers and reconstruction filters at 16 samples per pixel, and Whitted's
+# adaptive supersampling, with a zoom on the checkerboard's far edge.
+def compare_aa(variants, path, crop=(slice(60, 120), slice(180, 300))):
+    fig, axes = plt.subplots(2, len(variants), figsize=(3.2 * len(variants), 4.0))
+    for col, (label, kwargs) in enumerate(variants):
+        view = whitted.to_srgb8(scene.render(width=320, height=180, **kwargs))
+        axes[0, col].imshow(view)
+        axes[0, col].set_title(label)
+        axes[1, col].imshow(view[crop], interpolation="nearest")
+        for ax in axes[:, col]:
+            ax.axis("off")
+    fig.savefig(path, dpi=80, bbox_inches="tight")
+
+
+compare_aa(
+    [
+        ("1 spp, centre", {"spp": 1}),
+        ("16 spp grid", {"spp": 16, "sampler": "grid"}),
+        ("16 spp jittered", {"spp": 16, "sampler": "jittered"}),
+        ("16 spp sobol, mitchell", {"spp": 16, "sampler": "sobol", "filter": "mitchell"}),
+        ("adaptive 0.1:2", {"adaptive": "0.1:2"}),
+    ],
+    OUT / "anti_aliasing.png",
+)
+
+# %% The ray tree of one pixel (through the glass sphere): every ray, what it hit, and its
+# contribution; the contributions add up to the pixel.
+tree = whitted.trace_pixel(scene, 112, 100, width=320, height=180)
+for node in tree["samples"][0]["nodes"]:
+    hit = "miss" if node["hit"] is None else f"hit at t={node['t']:.3f}"
+    print("  " * node["depth"] + f"{node['kind']:<12} {hit:<16} contribution {np.round(node['contribution'], 4)}")
+print("pixel radiance", tree["samples"][0]["radiance"])
 
 # %% How different are they? The largest per-channel difference, as a heat map.
 a = scene.render(width=320, height=180, fresnel="schlick")
