@@ -11,7 +11,7 @@
 //!   pattern (the squares it settled on) and the reference.
 
 use crate::args::CompareAaArgs;
-use crate::output::{self, heat_color, linear_to_srgb, srgb_to_linear, OutputOptions, RgbImage};
+use crate::output::{heat_color, linear_to_srgb, srgb_to_linear};
 use crate::sheet::{text_width, Canvas, LINE_HEIGHT};
 use crate::Failure;
 use std::time::Instant;
@@ -392,17 +392,7 @@ pub(crate) fn run(args: &CompareAaArgs) -> Result<(), Failure> {
         base.seed
     );
     let canvas = layout(&title, &rows);
-    let flat: Vec<f32> = canvas.pixels.iter().flat_map(|c| c.to_array()).collect();
-    output::write_color(
-        &args.output,
-        &RgbImage {
-            width: canvas.width,
-            height: canvas.height,
-            data: &flat,
-        },
-        &OutputOptions::default(),
-    )
-    .map_err(|e| Failure::Other(e.to_string()))?;
+    canvas.write(&args.output)?;
     if !args.quiet {
         eprintln!(
             "compare-aa: {}x{} sheet in {:.1} s; adaptive used {:.1}% of the {n}-spp grid's camera rays -> {}",

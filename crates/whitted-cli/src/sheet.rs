@@ -92,6 +92,20 @@ pub(crate) fn text_width(text: &str, scale: u32) -> u32 {
     text.chars().count() as u32 * 8 * scale
 }
 
+impl Canvas {
+    /// Writes the sheet as an image file (atomically, in the format of `path`'s extension).
+    pub(crate) fn write(&self, path: &std::path::Path) -> Result<(), crate::Failure> {
+        let flat: Vec<f32> = self.pixels.iter().flat_map(|c| c.to_array()).collect();
+        let img = crate::output::RgbImage {
+            width: self.width,
+            height: self.height,
+            data: &flat,
+        };
+        crate::output::write_color(path, &img, &crate::output::OutputOptions::default())
+            .map_err(|e| crate::Failure::Other(e.to_string()))
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -4,7 +4,7 @@
 
 use crate::args::{parse_size, FresnelArg};
 use crate::compare_aa::{layout, Panel};
-use crate::output::{self, OutputOptions, RgbImage};
+use crate::output;
 use crate::tree::fresnel_of;
 use crate::Failure;
 use clap::Args;
@@ -115,17 +115,7 @@ pub(crate) fn run(args: &SweepArgs) -> Result<(), Failure> {
         &title,
         &[("MAXIMUM DEPTH of the ray tree".to_string(), panels)],
     );
-    let flat: Vec<f32> = canvas.pixels.iter().flat_map(|c| c.to_array()).collect();
-    output::write_color(
-        &args.output,
-        &RgbImage {
-            width: canvas.width,
-            height: canvas.height,
-            data: &flat,
-        },
-        &OutputOptions::default(),
-    )
-    .map_err(|e| Failure::Other(e.to_string()))?;
+    canvas.write(&args.output)?;
     if !args.quiet {
         eprintln!(
             "sweep: depths {d0}..{d1}, {}x{} sheet -> {}",
