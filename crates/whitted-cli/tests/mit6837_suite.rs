@@ -24,21 +24,7 @@ use std::process::Command;
 use std::time::Instant;
 
 /// Consensus rows that fail, with the evidence for why the reference cannot be matched.
-const KNOWN_FAILURES: &[(&str, &str)] = &[
-    (
-        "output6_18a",
-        "the same scene and flags as output7_04a (the scene files are identical; 51% of pixels \
-         differ from this row's reference); see there",
-    ),
-    (
-        "output7_04a",
-        "the floor is a Checkerboard of two Wood materials, whose formulas the handout left to \
-         the student (FORMAT.md marks both [unverified] and says procedural references differ \
-         widely); the geometry, glass and shadows match the reference, the wood grain and the \
-         checker cells do not (49% of pixels differ). Two students happen to agree with each \
-         other; no formula that the course documents reproduces them",
-    ),
-];
+const KNOWN_FAILURES: &[(&str, &str)] = &[];
 
 /// A channel difference above this many 255ths makes a pixel count as different.
 const CHANNEL_TOLERANCE: i32 = 8;
@@ -165,8 +151,9 @@ fn allowed(case: &Case) -> f64 {
 
 #[derive(Debug)]
 enum Outcome {
-    /// Compared: the fraction of differing pixels.
-    Compared(f64),
+    /// Compared: the fraction of differing pixels, and a remark for the report (the reference
+    /// has another size than the row's flags ask for, so every pixel counts as different).
+    Compared(f64, Option<String>),
     /// Rendered; no reference to compare with.
     Rendered,
     /// Something went wrong.
@@ -256,6 +243,13 @@ fn every_row_of_the_suite() {
                 let ours = read_png(&path_of(&row.kind));
                 let reference = read_png(&suite.join(&row.reference));
                 let (fraction, diff) = compare(&ours, &reference);
+                let remark = ((ours.width, ours.height) != (reference.width, reference.height))
+                    .then(|| {
+                        format!(
+                            "the reference is {}×{}, the row's flags render {}×{}: not comparable",
+                            reference.width, reference.height, ours.width, ours.height
+                        )
+                    });
                 std::fs::copy(
                     suite.join(&row.reference),
                     images.join(format!("{}.reference.png", row.id)),
@@ -269,7 +263,7 @@ fn every_row_of_the_suite() {
                     image::ExtendedColorType::Rgb8,
                 )
                 .expect("write the difference");
-                Outcome::Compared(fraction)
+                Outcome::Compared(fraction, remark)
             };
             outcomes.insert(row.id.clone(), (row.clone(), outcome));
         }
@@ -282,7 +276,7 @@ fn every_row_of_the_suite() {
     for (id, (case, outcome)) in &outcomes {
         match outcome {
             Outcome::Error(e) => errors.push(format!("{id}: {e}")),
-            Outcome::Compared(f) if case.status == "consensus" => {
+            Outcome::Compared(f, _) if case.status == "consensus" => {
                 consensus_total += 1;
                 if *f <= allowed(case) {
                     consensus_passed += 1;
@@ -302,7 +296,7 @@ fn every_row_of_the_suite() {
         report.join("index.html").display()
     );
     for id in &failing_consensus {
-        if let (case, Outcome::Compared(f)) = &outcomes[id] {
+        if let (case, Outcome::Compared(f, _)) = &outcomes[id] {
             println!("  FAIL {id}: {f:.4} > {:.4}", allowed(case));
         }
     }
@@ -361,7 +355,7 @@ fn write_report(
         );
         for (case, outcome) in entries {
             let (verdict, class) = match outcome {
-                Outcome::Compared(f) => {
+                Outcome::Compared(f, remark) => {
                     let limit = allowed(case);
                     let ok = *f <= limit;
                     let known = KNOWN_FAILURES.iter().find(|k| k.0 == case.id);
@@ -370,10 +364,13 @@ fn write_report(
                         ("consensus", false) => "fail",
                         _ => "look",
                     };
-                    let why = match known {
+                    let mut why = match known {
                         Some((_, reason)) if !ok => format!("<br>known failure: {reason}"),
                         _ => String::new(),
                     };
+                    if let Some(remark) = remark {
+                        let _ = write!(why, "<br>{remark}");
+                    }
                     (
                         format!(
                             "{:.2}% of pixels differ (limit {:.2}%){why}",

@@ -602,27 +602,32 @@ fn parse_procedural(p: &mut Parser, kind: &Token, own_index: usize) -> Result<Ma
             let octaves = octaves(p)?;
             let frequency = p.field_f("frequency", block)?;
             let amplitude = p.field_f("amplitude", block)?;
-            if block == "Marble" {
-                SolidPattern::Marble {
-                    octaves,
-                    frequency,
-                    amplitude,
-                }
-            } else {
-                SolidPattern::Wood {
-                    octaves,
-                    frequency,
-                    amplitude,
-                }
+            // The course's Wood is its Marble formula: straight stripes along texture-space x,
+            // not rings (the suite's logo scene, output7_04a, differs in 49% of pixels with
+            // rings and in 0.05% with stripes; docs/mit6837.md). The scene's Transform turns
+            // the stripes into the grain.
+            SolidPattern::Marble {
+                octaves,
+                frequency,
+                amplitude,
             }
         }
     };
     p.close(block)?;
+    // The course's Marble and Wood give the *first* material the weight (1 + sin(...)) / 2;
+    // the pattern's factor selects the second, so the two swap places here. The suite's logo
+    // scene (consensus rows output6_18a, output7_04a) tells the two apart: 59% of pixels differ
+    // with the first material weighted by (1 − sin(...)) / 2, 0.05% as here (docs/mit6837.md).
+    let (a, b) = match pattern {
+        SolidPattern::Marble { .. } => (b, a),
+        _ => (a, b),
+    };
     Ok(Material::mixed(MaterialMix {
         pattern,
         texture_from_world,
         a,
         b,
+        shading_only: true,
     }))
 }
 

@@ -165,7 +165,7 @@ fn phong_material_defaults_and_every_field() {
 #[test]
 fn procedural_materials_blend_earlier_materials_through_their_transform() {
     let s = parse(&format!(
-        "{CAMERA}\nMaterials {{ numMaterials 6\n Material {{ diffuseColor 1 0 0 }}\n Material {{ diffuseColor 0 0 1 }}\n Checkerboard {{ Transform {{ UniformScale 2 }} materialIndex 0 materialIndex 1 }}\n Noise {{ materialIndex 0 materialIndex 1 octaves 3 }}\n Marble {{ materialIndex 1 materialIndex 0 octaves 4 frequency 2 amplitude 3 }}\n Wood {{ Transform {{ Translate 0 1 0 }} materialIndex 2 materialIndex 3 octaves 2 frequency 6 amplitude 0.5 }} }}\nGroup {{ numObjects 0 }}"
+        "{CAMERA}\nMaterials {{ numMaterials 6\n Material {{ diffuseColor 1 0 0 reflectiveColor 0.5 0.5 0.5 }}\n Material {{ diffuseColor 0 0 1 transparentColor 0.25 0.25 0.25 }}\n Checkerboard {{ Transform {{ UniformScale 2 }} materialIndex 0 materialIndex 1 }}\n Noise {{ materialIndex 0 materialIndex 1 octaves 3 }}\n Marble {{ materialIndex 1 materialIndex 0 octaves 4 frequency 2 amplitude 3 }}\n Wood {{ Transform {{ Translate 0 1 0 }} materialIndex 2 materialIndex 3 octaves 2 frequency 6 amplitude 0.5 }} }}\nGroup {{ numObjects 0 }}"
     ));
     let mix = |i: usize| s.scene.materials[i].mix.expect("a mix");
     let c = mix(2);
@@ -185,11 +185,23 @@ fn procedural_materials_blend_earlier_materials_through_their_transform() {
             amplitude: 3.0
         }
     );
-    assert_eq!((mix(4).a, mix(4).b), (MaterialId(1), MaterialId(0)));
+    // The course weights the *first* listed material (here 1, blue) by the pattern's
+    // (1 + sin(...)) / 2, which is the weight of `b`.
+    assert_eq!((mix(4).a, mix(4).b), (MaterialId(0), MaterialId(1)));
+    for p in [Vec3::new(0.1, 0.2, 0.3), Vec3::new(0.7, -0.4, 1.3)] {
+        let t = mix(4).pattern.eval(p);
+        let m = s.scene.shading_material(MaterialId(4), [0.0; 2], p);
+        let d = m.diffuse.eval([0.0; 2], p);
+        assert!(
+            (d.b - t).abs() < 1e-6 && (d.r - (1.0 - t)).abs() < 1e-6,
+            "{d:?} at t = {t}"
+        );
+    }
+    // The course's Wood is its Marble formula (stripes along x), through its own transform.
     let w = mix(5);
     assert_eq!(
         w.pattern,
-        SolidPattern::Wood {
+        SolidPattern::Marble {
             octaves: 2,
             frequency: 6.0,
             amplitude: 0.5
@@ -214,6 +226,24 @@ fn procedural_materials_blend_earlier_materials_through_their_transform() {
         blue.diffuse.eval([0.0; 2], Vec3::ZERO),
         Rgb::new(0.0, 0.0, 1.0)
     );
+    // The course's procedural materials blend the local shading only: the mix neither reflects
+    // nor refracts although material 0 reflects and material 1 is transparent, in a cell
+    // (t = 0 or 1) and in a noise blend (0 < t < 1) alike.
+    assert!(c.shading_only && mix(3).shading_only && w.shading_only);
+    for (id, p) in [
+        (2, Vec3::splat(0.25)),
+        (2, Vec3::new(0.75, 0.25, 0.25)),
+        (3, Vec3::new(0.3, 0.7, 0.1)),
+    ] {
+        let m = s.scene.shading_material(MaterialId(id), [0.0; 2], p);
+        assert_eq!(
+            (m.reflective, m.transparent),
+            (Rgb::BLACK, Rgb::BLACK),
+            "material {id} at {p}"
+        );
+    }
+    assert_eq!(s.scene.materials[0].reflective, Rgb::splat(0.5));
+    assert_eq!(s.scene.materials[1].transparent, Rgb::splat(0.25));
 }
 
 #[test]

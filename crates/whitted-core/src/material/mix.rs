@@ -7,6 +7,13 @@
 //! lerp(a, b, t), each of a and b resolved at p in turn (they may be mixes themselves). A mix may
 //! only refer to materials listed before it, which [`crate::Scene::new`] checks, so resolution
 //! always terminates.
+//!
+//! The course's own procedural materials only blend the local shading of the two: their `Shade`
+//! returns ambient, diffuse and specular of the blended Phong material, and the ray tracer asks
+//! the *mix* (whose reflective and transparent colours are black) whether to spawn reflection
+//! and refraction. [`MaterialMix::shading_only`] reproduces that: the reference images of the
+//! suite's logo scene (output6_18a, output7_04a) show a floor that does not reflect although both
+//! of its wood materials have a reflective colour (see docs/mit6837.md).
 
 use crate::color::Rgb;
 use crate::material::Material;
@@ -26,6 +33,10 @@ pub struct MaterialMix {
     pub a: MaterialId,
     /// The material where the pattern is 1.
     pub b: MaterialId,
+    /// Blend only the local shading (ambient, diffuse, specular): the mix neither reflects nor
+    /// refracts, whatever its two materials do. The 6.837 course's procedural materials behave
+    /// so; a blend of whole materials is `false`.
+    pub shading_only: bool,
 }
 
 /// (1 − t)·x + t·y.
@@ -90,7 +101,12 @@ impl Scene {
                 let t = mix.pattern.eval(mix.texture_from_world.point(p));
                 let a = self.shading_material(mix.a, uv, p);
                 let b = self.shading_material(mix.b, uv, p);
-                Cow::Owned(blend(&a, &b, t, uv, p, &self.images))
+                let mut blended = blend(&a, &b, t, uv, p, &self.images);
+                if mix.shading_only {
+                    blended.reflective = Rgb::BLACK;
+                    blended.transparent = Rgb::BLACK;
+                }
+                Cow::Owned(blended)
             }
         }
     }

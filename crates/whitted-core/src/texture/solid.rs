@@ -13,6 +13,10 @@
 //! - marble: t = (1 + sin(frequency·x + amplitude·N(p))) / 2;
 //! - wood: rings around the texture-space y axis, t = (1 + sin(frequency·r + amplitude·N(p))) / 2
 //!   with r = √(x² + z²).
+//!
+//! The 6.837 course's own `Wood` is not these rings: its reference images show marble's straight
+//! stripes, so the course parser (`whitted_scene::mit6837`) reads a course `Wood` as
+//! [`SolidPattern::Marble`].
 
 use super::perlin::octave_noise;
 use crate::color::Rgb;
