@@ -59,7 +59,7 @@ pub use environment::Environment;
 pub use film::{reconstruct, FilmTile, Filter, FilterKind, Picture, Sample};
 pub use integrator::ao::{AoConfig, IntegratorKind};
 pub use integrator::ray_tree::{
-    record_pixel, record_ray, summarize, RayNode, RayTree, StopReason, TreeSummary,
+    record_pixel, record_ray, summarize, PixelSample, RayNode, RayTree, StopReason, TreeSummary,
 };
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
@@ -69,6 +69,7 @@ pub use light::{
 pub use material::{Fresnel, Material, MaterialMix, SpecularModel};
 pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
+pub use render::adaptive::{plan_pixel, PlannedPoint};
 pub use render::{
     assemble, render, render_tile, tiles, trace_samples, trace_tile_samples, Adaptive, AovSet,
     Image, RayStats, RenderConfig, RenderOutput, ShadowMode, TileRect,

@@ -13,8 +13,15 @@ fn centre_tree(scene: &Scene, cfg: &RenderConfig) -> (RayTree, Rgb) {
     let (x, y) = (cfg.width / 2, cfg.height / 2);
     let mut trees = record_pixel(scene, cfg, x, y);
     assert_eq!(trees.len(), 1, "the centre sampler takes one sample");
-    let ((fx, fy), tree) = trees.remove(0);
-    assert_eq!((fx, fy), (x as f32 + 0.5, y as f32 + 0.5));
+    let PixelSample {
+        position,
+        weight,
+        level,
+        tree,
+        ..
+    } = trees.remove(0);
+    assert_eq!(position, (x as f32 + 0.5, y as f32 + 0.5));
+    assert_eq!((weight, level), (1.0, None));
     let image = render_image(scene, cfg);
     (tree, image.color[(y * cfg.width + x) as usize])
 }
@@ -275,4 +282,194 @@ fn recording_leaves_the_image_unchanged_and_back_faces_stop() {
     assert!(t1.children.is_empty() && t1.shadows.is_empty());
     assert_eq!(t1.radiance, Rgb::BLACK);
     assert_sums_to(&tree, pixel, "back faces black");
+}
+
+/// A white floor half in the soft shadow of a plate under a rectangular light sampled 2 times
+/// per shading point, seen from above by an orthographic camera: one row of 64 pixels over
+/// x ∈ [−1.5, 1.5], whose middle third is the penumbra, where each pixel's brightness depends on which points of the light its random
+/// stream picked.
+fn penumbra() -> (Scene, RenderConfig) {
+    let mut b = SceneBuilder::default();
+    let white = b.material(Material::matte(Rgb::WHITE));
+    b.add(plane(Vec3::ZERO, Vec3::Y), white);
+    b.add(
+        Shape::Cuboid(Cuboid {
+            min: Vec3::new(-10.0, 1.0, -10.0),
+            max: Vec3::new(0.0, 1.01, 10.0),
+        }),
+        white,
+    );
+    b.lights.push(Light::Area(AreaLight {
+        shape: AreaShape::Rect {
+            corner: Vec3::new(-1.0, 3.0, -0.1),
+            edge_u: Vec3::new(2.0, 0.0, 0.0),
+            edge_v: Vec3::new(0.0, 0.0, 0.2),
+        },
+        color: Rgb::WHITE,
+        attenuation: Attenuation::NONE,
+        samples: 2,
+        visible: true,
+    }));
+    let scene = b.build(orthographic(
+        Vec3::new(0.0, 0.5, 0.0),
+        -Vec3::Y,
+        Vec3::Z,
+        3.0 / 64.0,
+    ));
+    let cfg = RenderConfig {
+        seed: 7,
+        ..config(64, 1)
+    };
+    (scene, cfg)
+}
+
+#[test]
+fn a_soft_shadowed_pixel_s_tree_is_the_rendered_sample() {
+    let (scene, cfg) = penumbra();
+    let image = render_image(&scene, &cfg);
+    let lit = image.color.iter().map(|c| c.r).fold(0.0, f32::max);
+    let mut penumbra_pixels = 0;
+    let mut differ_under_key_0 = 0;
+    for x in 0..cfg.width {
+        let pixel = image.color[x as usize];
+        let trees = record_pixel(&scene, &cfg, x, 0);
+        let s = &trees[0];
+        // Bit for bit: the same ray, the same random streams, the same arithmetic.
+        assert_eq!(s.tree.radiance, pixel, "pixel {x}");
+        assert_rgb_close(s.tree.contribution_sum(), pixel, 1e-4, "contributions");
+        if pixel.r > 0.02 * lit && pixel.r < 0.98 * lit {
+            penumbra_pixels += 1;
+            // The stream key matters here: the tree of the same ray under another key (the
+            // recorder's old key 0) is a different sample of the light.
+            let camera_ray = Ray::new(s.tree.nodes[0].origin, s.tree.nodes[0].dir);
+            let other = record_ray(&scene, &cfg, &camera_ray, 0);
+            if other.radiance != pixel {
+                differ_under_key_0 += 1;
+            }
+        }
+    }
+    assert!(
+        penumbra_pixels >= 8,
+        "{penumbra_pixels} pixels in the penumbra"
+    );
+    assert!(
+        differ_under_key_0 * 2 >= penumbra_pixels,
+        "only {differ_under_key_0} of {penumbra_pixels} penumbra pixels depend on the key"
+    );
+}
+
+/// The classic scene's look: a glass sphere in front of a mirror sphere over a checkerboard,
+/// rendered adaptively at 48×27.
+fn adaptive_scene() -> (Scene, RenderConfig) {
+    let mut b = SceneBuilder::default();
+    let mut checker = Material::matte(Rgb::WHITE);
+    checker.diffuse = Texture::Checker(Checker {
+        even: Rgb::new(0.95, 0.85, 0.1),
+        odd: Rgb::new(0.85, 0.1, 0.08),
+        size: 1.0,
+        solid: true,
+    });
+    let checker = b.material(checker);
+    let mut m = Material::mirror(Rgb::splat(0.85));
+    m.diffuse = Texture::Constant(Rgb::splat(0.05));
+    let mirror = b.material(m);
+    let glass = b.material(Material::glass(1.5));
+    b.add(plane(Vec3::ZERO, Vec3::Y), checker);
+    b.add(sphere(Vec3::new(-1.0, 1.1, 1.2), 1.1), mirror);
+    b.add(sphere(Vec3::new(0.75, 0.9, -1.2), 0.9), glass);
+    b.point_light(
+        Vec3::new(-4.0, 7.0, -5.0),
+        Rgb::splat(0.75),
+        Attenuation::NONE,
+    );
+    b.point_light(
+        Vec3::new(5.0, 5.0, -3.0),
+        Rgb::splat(0.45),
+        Attenuation::NONE,
+    );
+    b.ambient = Rgb::splat(0.12);
+    b.background = Rgb::new(0.3, 0.5, 0.9);
+    let scene = b.build(perspective(
+        Vec3::new(0.0, 1.6, -6.0),
+        Vec3::new(0.0, 0.9, 0.0),
+        38.0,
+    ));
+    let cfg = RenderConfig {
+        adaptive: Some(Adaptive {
+            threshold: 0.1,
+            max_depth: 2,
+        }),
+        ..config(48, 27)
+    };
+    (scene, cfg)
+}
+
+#[test]
+fn every_adaptive_pixel_is_the_weighted_sum_of_its_trees() {
+    let (scene, cfg) = adaptive_scene();
+    let image = render_image(&scene, &cfg);
+    let (mut flat, mut split) = (0, 0);
+    for y in 0..cfg.height {
+        for x in 0..cfg.width {
+            let trees = record_pixel(&scene, &cfg, x, y);
+            let total: f64 = trees.iter().map(|s| s.weight as f64).sum();
+            assert!(
+                (total - 1.0).abs() < 1e-6,
+                "pixel {x},{y}: weights sum to {total}"
+            );
+            let mut sum = [0.0f64; 3];
+            let mut largest = 0.0f32;
+            for s in &trees {
+                assert!(s.weight > 0.0);
+                let l = s.tree.radiance;
+                for (acc, c) in sum.iter_mut().zip(l.to_array()) {
+                    *acc += s.weight as f64 * c as f64;
+                }
+                largest = largest.max(l.r.max(l.g).max(l.b));
+                assert_rgb_close(s.tree.contribution_sum(), l, 1e-4, "contributions");
+            }
+            // The render adds each final square (at most 16 at depth 2) as area · mean of its
+            // corners, rounded to f32 (a few ulps of the largest corner) and then to the film's
+            // fixed point (2⁻³² per square), and divides in f64 before rounding to f32.
+            let squares = 16.0;
+            let tol = squares / film::FIXED_POINT_ONE + 8.0 * f32::EPSILON as f64 * largest as f64;
+            let pixel = image.color[(y * cfg.width + x) as usize].to_array();
+            for c in 0..3 {
+                assert!(
+                    (sum[c] - pixel[c] as f64).abs() <= tol,
+                    "pixel {x},{y} channel {c}: trees give {}, the render {}",
+                    sum[c],
+                    pixel[c]
+                );
+            }
+            let levels: Vec<u32> = trees.iter().map(|s| s.level.unwrap()).collect();
+            if trees.len() == 4 {
+                // A flat pixel: exactly its four corners, a quarter each.
+                flat += 1;
+                assert_eq!(levels, [0; 4]);
+                let corners: Vec<(f32, f32)> = trees.iter().map(|s| s.position).collect();
+                let (fx, fy) = (x as f32, y as f32);
+                assert_eq!(
+                    corners,
+                    [
+                        (fx, fy),
+                        (fx + 1.0, fy),
+                        (fx, fy + 1.0),
+                        (fx + 1.0, fy + 1.0)
+                    ]
+                );
+                assert!(trees.iter().all(|s| s.weight == 0.25));
+            } else {
+                // A split pixel: its corners, the five points of the first split, and deeper
+                // points where a quadrant split again.
+                assert_eq!(levels.iter().filter(|&&l| l == 0).count(), 4);
+                assert_eq!(levels.iter().filter(|&&l| l == 1).count(), 5);
+                if levels.contains(&2) {
+                    split += 1;
+                }
+            }
+        }
+    }
+    assert!(flat > 100, "{flat} flat pixels");
+    assert!(split > 20, "{split} pixels split twice");
 }

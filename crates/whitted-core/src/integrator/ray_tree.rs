@@ -19,6 +19,8 @@ use crate::interaction::{Hit, SurfaceInteraction};
 use crate::material::{Fresnel, Material};
 use crate::math::{Point3, Vec3};
 use crate::ray::{Ray, RayKind};
+use crate::render::adaptive::plan_pixel;
+use crate::render::supersample::{sample_key, sample_position};
 use crate::render::RenderConfig;
 use crate::scene::Scene;
 
@@ -367,12 +369,15 @@ impl RayTree {
     }
 }
 
-/// Traces the camera ray `ray` with a recorder and returns its tree.
-pub fn record_ray(scene: &Scene, cfg: &RenderConfig, ray: &Ray) -> RayTree {
+/// Traces the camera ray `ray` with a recorder and returns its tree. `key` is the camera
+/// sample's random-stream key (see [`TraceCtx::begin_sample`]): with the key the render used,
+/// area-light and ambient-occlusion samples are the rendered ones, and so is the tree.
+pub fn record_ray(scene: &Scene, cfg: &RenderConfig, ray: &Ray, key: u64) -> RayTree {
     let mut tree = RayTree::default();
     tree.begin_camera(ray);
     let l = {
         let mut ctx = TraceCtx::new(scene, cfg);
+        ctx.begin_sample(key);
         ctx.recorder = Some(&mut tree);
         ctx.trace_camera_ray(ray).0
     };
@@ -380,36 +385,74 @@ pub fn record_ray(scene: &Scene, cfg: &RenderConfig, ray: &Ray) -> RayTree {
     tree
 }
 
-/// Where sample `sample_idx` of pixel (`x`, `y`) lies on the film (pixel units), as the
-/// fixed-count sampler places it.
-pub fn sample_position(cfg: &RenderConfig, x: u32, y: u32, sample_idx: u32) -> (f32, f32) {
-    let [u, v] = cfg.sampler.sample(cfg.seed, x, y, sample_idx);
-    (x as f32 + u, y as f32 + v)
+/// One camera sample of a pixel with its tree.
+#[derive(Clone, Debug, PartialEq)]
+pub struct PixelSample {
+    /// Film position in pixels.
+    pub position: (f32, f32),
+    /// The sample's share of the pixel; the shares of a pixel's samples sum to 1. Under the box
+    /// filter of radius ½ the pixel is Σ weight · radiance. (Wider filters also weigh in the
+    /// neighbours' samples, which these trees do not describe.)
+    pub weight: f32,
+    /// Under adaptive supersampling, the subdivision level that introduced the point (0: a
+    /// corner of the pixel); `None` for fixed-count samplers.
+    pub level: Option<u32>,
+    /// The random-stream key the sample was traced with.
+    pub key: u64,
+    /// The tree.
+    pub tree: RayTree,
 }
 
-/// The trees of every sample of pixel (`x`, `y`) with the configured fixed-count sampler, with
-/// their film positions. (Adaptive supersampling is not followed: its samples depend on the
-/// neighbours'.)
-pub fn record_pixel(
-    scene: &Scene,
-    cfg: &RenderConfig,
-    x: u32,
-    y: u32,
-) -> Vec<((f32, f32), RayTree)> {
-    let aspect = cfg.width as f32 / cfg.height as f32;
-    (0..cfg.sampler.n_samples.max(1))
+/// The trees of every sample of pixel (`x`, `y`), as the render traces them: the fixed-count
+/// sampler's samples, each weighing 1/n, or under adaptive supersampling the corner and
+/// subdivision points of the pixel's own subdivision ([`plan_pixel`]), weighted by the squares
+/// they are corners of.
+pub fn record_pixel(scene: &Scene, cfg: &RenderConfig, x: u32, y: u32) -> Vec<PixelSample> {
+    if let Some(adaptive) = &cfg.adaptive {
+        return plan_pixel(scene, cfg, adaptive, x, y)
+            .into_iter()
+            .map(|p| PixelSample {
+                position: p.position,
+                weight: p.weight,
+                level: Some(p.level),
+                key: p.key,
+                tree: record_ray(scene, cfg, &p.ray, p.key),
+            })
+            .collect();
+    }
+    let n = cfg.sampler.n_samples.max(1);
+    (0..n)
         .map(|i| {
-            let (fx, fy) = sample_position(cfg, x, y, i);
-            let ray =
-                scene
-                    .camera
-                    .generate_ray(fx / cfg.width as f32, fy / cfg.height as f32, aspect);
-            ((fx, fy), record_ray(scene, cfg, &ray))
+            let (position, key, ray) = fixed_sample(scene, cfg, x, y, i);
+            PixelSample {
+                position,
+                weight: 1.0 / n as f32,
+                level: None,
+                key,
+                tree: record_ray(scene, cfg, &ray, key),
+            }
         })
         .collect()
 }
 
-/// Per-pixel summaries of the trees of a whole image (centre sample only), for heat maps.
+/// Film position, random-stream key and camera ray of sample `i` of pixel (`x`, `y`) under the
+/// fixed-count sampler, as `render` traces it.
+fn fixed_sample(
+    scene: &Scene,
+    cfg: &RenderConfig,
+    x: u32,
+    y: u32,
+    i: u32,
+) -> ((f32, f32), u64, Ray) {
+    let (fx, fy) = sample_position(cfg, x, y, i);
+    let aspect = cfg.width as f32 / cfg.height as f32;
+    let ray = scene
+        .camera
+        .generate_ray(fx / cfg.width as f32, fy / cfg.height as f32, aspect);
+    ((fx, fy), sample_key(cfg.seed, x, y, i), ray)
+}
+
+/// Per-pixel summaries of the trees of a whole image (first sample only), for heat maps.
 #[derive(Clone, Copy, Debug, Default, PartialEq, Eq)]
 pub struct TreeSummary {
     /// Deepest recursion reached.
@@ -420,20 +463,16 @@ pub struct TreeSummary {
     pub pruned: u32,
 }
 
-/// The [`TreeSummary`] of every pixel's first sample, row-major, traced in parallel.
+/// The [`TreeSummary`] of every pixel's first sample of the fixed-count sampler (also when
+/// `cfg.adaptive` is set), row-major, traced in parallel.
 pub fn summarize(scene: &Scene, cfg: &RenderConfig) -> Vec<TreeSummary> {
     use rayon::prelude::*;
-    let aspect = cfg.width as f32 / cfg.height as f32;
     (0..cfg.width * cfg.height)
         .into_par_iter()
         .map(|i| {
             let (x, y) = (i % cfg.width, i / cfg.width);
-            let (fx, fy) = sample_position(cfg, x, y, 0);
-            let ray =
-                scene
-                    .camera
-                    .generate_ray(fx / cfg.width as f32, fy / cfg.height as f32, aspect);
-            TreeSummary::from(&record_ray(scene, cfg, &ray))
+            let (_, key, ray) = fixed_sample(scene, cfg, x, y, 0);
+            TreeSummary::from(&record_ray(scene, cfg, &ray, key))
         })
         .collect()
 }

@@ -31,10 +31,13 @@
 //! ```
 
 use super::{AovAccumulator, RenderConfig, TileRect};
+use crate::camera::Camera;
 use crate::color::Rgb;
 use crate::film::{PixelRecord, Sample};
 use crate::integrator::{PrimaryHit, TraceCtx};
+use crate::ray::Ray;
 use crate::sampling::rng::mix_bits;
+use crate::scene::Scene;
 use std::collections::HashMap;
 use std::hash::{BuildHasherDefault, Hasher};
 
@@ -129,6 +132,33 @@ fn key(lx: u32, ly: u32) -> u64 {
     (lx as u64) << 32 | ly as u64
 }
 
+/// Film position in pixels of lattice point (lx, ly) with `scale` points per pixel side.
+#[inline]
+fn lattice_position(lx: u32, ly: u32, scale: u32) -> (f32, f32) {
+    let s = scale as f32;
+    (lx as f32 / s, ly as f32 / s)
+}
+
+/// The camera ray through lattice point (lx, ly) of a `width`×`height` image.
+#[inline]
+fn lattice_ray(
+    camera: &Camera,
+    (lx, ly, scale): (u32, u32, u32),
+    width: u32,
+    height: u32,
+    aspect: f32,
+) -> Ray {
+    let (fx, fy) = lattice_position(lx, ly, scale);
+    camera.generate_ray(fx / width as f32, fy / height as f32, aspect)
+}
+
+/// The random-stream key of lattice point (lx, ly): a function of the point, which neighbouring
+/// pixels and tiles share, so that every square having it as a corner sees the same radiance.
+#[inline]
+fn lattice_key(seed: u64, lx: u32, ly: u32, scale: u32) -> u64 {
+    crate::sampling::rng::hash(&[seed, lx as u64, ly as u64, scale as u64])
+}
+
 /// The tile's lattice points and what it needs to trace new ones.
 struct Lattice<'c, 'a> {
     ctx: &'c mut TraceCtx<'a>,
@@ -145,22 +175,16 @@ impl Lattice<'_, '_> {
         if let Some(p) = self.cache.get(&key(lx, ly)) {
             return *p;
         }
-        let s = self.scale as f32;
-        let (fx, fy) = (lx as f32 / s, ly as f32 / s);
-        let ray = self.ctx.scene.camera.generate_ray(
-            fx / self.width as f32,
-            fy / self.height as f32,
+        let ray = lattice_ray(
+            &self.ctx.scene.camera,
+            (lx, ly, self.scale),
+            self.width,
+            self.height,
             self.aspect,
         );
         let before = self.ctx.stats.total();
-        // Keyed by the lattice point, which tiles share, so both tiles trace it alike.
-        let seed = self.ctx.cfg.seed;
-        self.ctx.begin_sample(crate::sampling::rng::hash(&[
-            seed,
-            lx as u64,
-            ly as u64,
-            self.scale as u64,
-        ]));
+        self.ctx
+            .begin_sample(lattice_key(self.ctx.cfg.seed, lx, ly, self.scale));
         let (l, primary) = self.ctx.trace_camera_ray(&ray);
         let rays = (self.ctx.stats.total() - before).min(u32::MAX as u64) as u32;
         let p = Point { l, primary, rays };
@@ -234,6 +258,30 @@ fn subdivide(
     }
 }
 
+/// A lattice for `cfg`'s image with an empty cache, and `adaptive` with its depth clamped.
+fn lattice<'c, 'a>(
+    ctx: &'c mut TraceCtx<'a>,
+    cfg: &RenderConfig,
+    adaptive: &Adaptive,
+) -> (Lattice<'c, 'a>, Adaptive) {
+    let max_depth = adaptive.max_depth.min(MAX_ADAPTIVE_DEPTH);
+    let lat = Lattice {
+        ctx,
+        scale: 1 << max_depth,
+        width: cfg.width,
+        height: cfg.height,
+        aspect: cfg.width as f32 / cfg.height as f32,
+        cache: HashMap::default(),
+    };
+    (
+        lat,
+        Adaptive {
+            max_depth,
+            ..*adaptive
+        },
+    )
+}
+
 /// Traces `rect`'s pixels adaptively, handing each final square to `sink` as a sample; returns
 /// the pixels' records in row-major order.
 pub fn trace_rect(
@@ -243,19 +291,7 @@ pub fn trace_rect(
     rect: TileRect,
     sink: &mut dyn FnMut(Sample),
 ) -> Vec<PixelRecord> {
-    let max_depth = adaptive.max_depth.min(MAX_ADAPTIVE_DEPTH);
-    let mut lat = Lattice {
-        ctx,
-        scale: 1 << max_depth,
-        width: cfg.width,
-        height: cfg.height,
-        aspect: cfg.width as f32 / cfg.height as f32,
-        cache: HashMap::default(),
-    };
-    let adaptive = Adaptive {
-        max_depth,
-        ..*adaptive
-    };
+    let (mut lat, adaptive) = lattice(ctx, cfg, adaptive);
     let mut records = Vec::with_capacity(rect.area());
     for y in rect.y0..rect.y1 {
         for x in rect.x0..rect.x1 {
@@ -284,6 +320,88 @@ pub fn trace_rect(
         }
     }
     records
+}
+
+/// One lattice point that a pixel's adaptive subdivision traced (see [`plan_pixel`]).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct PlannedPoint {
+    /// Lattice coordinates, `scale` = 2^max_depth points per pixel side.
+    pub lattice: (u32, u32),
+    /// Film position in pixels.
+    pub position: (f32, f32),
+    /// The subdivision level that introduced the point: 0 for the pixel's corners, 1 for the
+    /// edge midpoints and centre of the first split, and so on.
+    pub level: u32,
+    /// The point's share of the pixel: a quarter of the area of every final square it is a
+    /// corner of. The weights of a pixel's points sum to 1, and under the box filter of radius
+    /// ½ the pixel is Σ weight · radiance.
+    pub weight: f32,
+    /// The random-stream key the render traces the point with.
+    pub key: u64,
+    /// The camera ray through the point.
+    pub ray: Ray,
+}
+
+/// Replays the adaptive subdivision of pixel (`x`, `y`) as [`trace_rect`] does it (tracing the
+/// points to decide the splits), and returns the points it traced, by level then row then
+/// column, with their weights.
+pub fn plan_pixel(
+    scene: &Scene,
+    cfg: &RenderConfig,
+    adaptive: &Adaptive,
+    x: u32,
+    y: u32,
+) -> Vec<PlannedPoint> {
+    let mut ctx = TraceCtx::new(scene, cfg);
+    let (mut lat, adaptive) = lattice(&mut ctx, cfg, adaptive);
+    let s = lat.scale;
+    let mut squares = Vec::new();
+    let mut work = PixelWork {
+        aov: AovAccumulator::default(),
+        used: Vec::new(),
+    };
+    subdivide(
+        &mut lat,
+        &adaptive,
+        (x * s, y * s, s),
+        0,
+        &mut |sample| squares.push(sample),
+        &mut work,
+    );
+    // Each final square is a sample at its centre with its area (a power of ¼) as weight: both
+    // exact in f32, so the square's lattice corners follow exactly.
+    let mut weights: Vec<((u32, u32), f32)> = Vec::new();
+    for sq in &squares {
+        let size = (sq.weight.sqrt() * s as f32).round() as u32;
+        let x0 = (sq.x * s as f32 - 0.5 * size as f32).round() as u32;
+        let y0 = (sq.y * s as f32 - 0.5 * size as f32).round() as u32;
+        for corner in [
+            (x0, y0),
+            (x0 + size, y0),
+            (x0, y0 + size),
+            (x0 + size, y0 + size),
+        ] {
+            match weights.iter_mut().find(|(c, _)| *c == corner) {
+                Some((_, w)) => *w += 0.25 * sq.weight,
+                None => weights.push((corner, 0.25 * sq.weight)),
+            }
+        }
+    }
+    let level = |l: u32| adaptive.max_depth - l.trailing_zeros().min(adaptive.max_depth);
+    let (width, height, aspect) = (lat.width, lat.height, lat.aspect);
+    let mut points: Vec<PlannedPoint> = weights
+        .into_iter()
+        .map(|((lx, ly), weight)| PlannedPoint {
+            lattice: (lx, ly),
+            position: lattice_position(lx, ly, s),
+            level: level(lx).max(level(ly)),
+            weight,
+            key: lattice_key(cfg.seed, lx, ly, s),
+            ray: lattice_ray(&scene.camera, (lx, ly, s), width, height, aspect),
+        })
+        .collect();
+    points.sort_by_key(|p| (p.level, p.lattice.1, p.lattice.0));
+    points
 }
 
 #[cfg(test)]

@@ -24,10 +24,9 @@ pub fn trace_rect(
             let before = ctx.stats.total();
             let mut aov = AovAccumulator::default();
             for sample_idx in 0..sampler.n_samples {
-                let [u, v] = sampler.sample(cfg.seed, x, y, sample_idx);
-                let (fx, fy) = (film_coord(x, u), film_coord(y, v));
+                let (fx, fy) = sample_position(cfg, x, y, sample_idx);
                 let ray = camera.generate_ray(fx * inv_w, fy * inv_h, aspect);
-                ctx.begin_sample(hash(&[cfg.seed, x as u64, y as u64, sample_idx as u64]));
+                ctx.begin_sample(sample_key(cfg.seed, x, y, sample_idx));
                 let (l, primary) = ctx.trace_camera_ray(&ray);
                 sink(Sample {
                     x: fx,
@@ -42,6 +41,20 @@ pub fn trace_rect(
         }
     }
     records
+}
+
+/// The random-stream key of sample `sample_idx` of pixel (`x`, `y`): area-light and ambient-
+/// occlusion samples of the camera sample are drawn from streams derived from it.
+#[inline]
+pub(crate) fn sample_key(seed: u64, x: u32, y: u32, sample_idx: u32) -> u64 {
+    hash(&[seed, x as u64, y as u64, sample_idx as u64])
+}
+
+/// Film position in pixels of sample `sample_idx` of pixel (`x`, `y`), as the render places it.
+#[inline]
+pub(crate) fn sample_position(cfg: &RenderConfig, x: u32, y: u32, sample_idx: u32) -> (f32, f32) {
+    let [u, v] = cfg.sampler.sample(cfg.seed, x, y, sample_idx);
+    (film_coord(x, u), film_coord(y, v))
 }
 
 /// Film coordinate `p + u` of an offset `u` in [0, 1) within pixel `p`, kept inside the pixel.
