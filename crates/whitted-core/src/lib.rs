@@ -50,6 +50,7 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod shape;
+pub mod tessellate;
 pub mod texture;
 
 pub use accel::{Aabb, Accel};
@@ -79,6 +80,7 @@ pub use scene::{
     Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
 };
 pub use shape::{Cuboid, Instance, Mesh, Plane, Shape, Sphere, Triangle};
+pub use tessellate::{tessellate, Surface, SurfaceKind, Tessellation};
 pub use texture::{
     Checker, ImageId, ImageTexture, MipMap, SolidPattern, SolidTexture, TexFilter, Texture,
     UvTransform, Wrap,
