@@ -99,9 +99,6 @@ pub(crate) struct RenderArgs {
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
     pub(crate) threads: Option<usize>,
-    /// Seed of all randomness.
-    #[arg(long, value_name = "S")]
-    pub(crate) seed: Option<u64>,
     /// Tile side in pixels (the image does not depend on it).
     #[arg(long, value_name = "N")]
     pub(crate) tile_size: Option<u32>,
@@ -109,21 +106,8 @@ pub(crate) struct RenderArgs {
     /// (.wtile) that `whitted merge` assembles with the other parts.
     #[arg(long, value_name = "I/N", value_parser = parse_part)]
     pub(crate) tile: Option<(u32, u32)>,
-    /// Samples per pixel (a square number for grid and jittered). Without --sampler, more than one
-    /// means jittered.
-    #[arg(long, value_name = "N")]
-    pub(crate) spp: Option<u32>,
-    /// Where in each pixel the samples go.
-    #[arg(long, value_enum)]
-    pub(crate) sampler: Option<SamplerArg>,
-    /// Whitted's adaptive supersampling: subdivide where the corners' contrast exceeds THRESHOLD,
-    /// at most MAXDEPTH levels (default 2). Replaces --spp/--sampler.
-    #[arg(long, value_name = "THRESHOLD[:MAXDEPTH]", value_parser = parse_adaptive)]
-    pub(crate) adaptive: Option<whitted_core::Adaptive>,
-    /// Reconstruction filter and its radius in pixels (defaults: box 0.5, tent 1, gaussian 1,
-    /// mitchell 2, lanczos 2).
-    #[arg(long, value_name = "KIND[:RADIUS]", value_parser = parse_filter)]
-    pub(crate) filter: Option<whitted_core::Filter>,
+    #[command(flatten)]
+    pub(crate) sampling: SamplingArgs,
     /// Also draw where every sample fell (as the 6.837 course's -render_samples), PNG.
     #[arg(long, value_name = "PNG")]
     pub(crate) render_samples: Option<PathBuf>,
@@ -146,6 +130,46 @@ pub(crate) struct RenderArgs {
     /// No progress bar and no summary line.
     #[arg(short, long)]
     pub(crate) quiet: bool,
+}
+
+/// Where the camera rays go and how they make pixels: shared by `whitted render` and `whitted
+/// tree`, whose trees are those of the samples the render traces.
+#[derive(Debug, Args)]
+pub(crate) struct SamplingArgs {
+    /// Seed of all randomness.
+    #[arg(long, value_name = "S")]
+    pub(crate) seed: Option<u64>,
+    /// Samples per pixel (a square number for grid and jittered). Without --sampler, more than one
+    /// means jittered.
+    #[arg(long, value_name = "N")]
+    pub(crate) spp: Option<u32>,
+    /// Where in each pixel the samples go.
+    #[arg(long, value_enum)]
+    pub(crate) sampler: Option<SamplerArg>,
+    /// Whitted's adaptive supersampling: subdivide where the corners' contrast exceeds THRESHOLD,
+    /// at most MAXDEPTH levels (default 2). Replaces --spp/--sampler.
+    #[arg(long, value_name = "THRESHOLD[:MAXDEPTH]", value_parser = parse_adaptive)]
+    pub(crate) adaptive: Option<whitted_core::Adaptive>,
+    /// Reconstruction filter and its radius in pixels (defaults: box 0.5, tent 1, gaussian 1,
+    /// mitchell 2, lanczos 2).
+    #[arg(long, value_name = "KIND[:RADIUS]", value_parser = parse_filter)]
+    pub(crate) filter: Option<whitted_core::Filter>,
+}
+
+impl SamplingArgs {
+    /// The flags over `cfg` (not validated).
+    pub(crate) fn apply(&self, cfg: &mut whitted_core::RenderConfig) {
+        if let Some(s) = self.seed {
+            cfg.seed = s;
+        }
+        crate::render::apply_sampler(cfg, self.spp, self.sampler.map(|s| s.kind()));
+        if let Some(a) = self.adaptive {
+            cfg.adaptive = Some(a);
+        }
+        if let Some(f) = self.filter {
+            cfg.filter = f;
+        }
+    }
 }
 
 /// `whitted merge`.

@@ -193,19 +193,10 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
     if args.threads.is_some() {
         cfg.threads = args.threads;
     }
-    if let Some(s) = args.seed {
-        cfg.seed = s;
-    }
     if let Some(t) = args.tile_size {
         cfg.tile_size = t;
     }
-    apply_sampler(&mut cfg, args.spp, args.sampler.map(|s| s.kind()));
-    if let Some(a) = args.adaptive {
-        cfg.adaptive = Some(a);
-    }
-    if let Some(f) = args.filter {
-        cfg.filter = f;
-    }
+    args.sampling.apply(&mut cfg);
     for aov in &args.aov {
         match aov {
             AovArg::Depth => cfg.aovs.depth = true,

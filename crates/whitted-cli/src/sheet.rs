@@ -55,6 +55,45 @@ impl Canvas {
         }
     }
 
+    /// A line from `a` to `b` (pixel coordinates, pixel centres at half-integers): every pixel
+    /// whose centre lies within `half_width` of the segment, or only those on the dashes of a
+    /// `(on, off)` pattern measured along it. A zero-length line is a disc.
+    pub(crate) fn line(
+        &mut self,
+        a: (f32, f32),
+        b: (f32, f32),
+        half_width: f32,
+        c: Rgb,
+        dash: Option<(f32, f32)>,
+    ) {
+        let (dx, dy) = (b.0 - a.0, b.1 - a.1);
+        let len2 = dx * dx + dy * dy;
+        let x_lo = (a.0.min(b.0) - half_width).floor().max(0.0) as i64;
+        let y_lo = (a.1.min(b.1) - half_width).floor().max(0.0) as i64;
+        let x_hi = (a.0.max(b.0) + half_width).ceil().min(self.width as f32) as i64;
+        let y_hi = (a.1.max(b.1) + half_width).ceil().min(self.height as f32) as i64;
+        for y in y_lo..y_hi {
+            for x in x_lo..x_hi {
+                let (px, py) = (x as f32 + 0.5 - a.0, y as f32 + 0.5 - a.1);
+                let t = if len2 > 0.0 {
+                    ((px * dx + py * dy) / len2).clamp(0.0, 1.0)
+                } else {
+                    0.0
+                };
+                let (ex, ey) = (px - t * dx, py - t * dy);
+                if ex * ex + ey * ey > half_width * half_width {
+                    continue;
+                }
+                if let Some((on, off)) = dash {
+                    if (t * len2.sqrt()) % (on + off) >= on {
+                        continue;
+                    }
+                }
+                self.put(x, y, c);
+            }
+        }
+    }
+
     /// Draws `text` (ASCII; anything else shows as `?`) with its top-left corner at (x, y), each
     /// font pixel `scale`×`scale`. Returns the width drawn.
     pub(crate) fn text(&mut self, x: u32, y: u32, text: &str, scale: u32, c: Rgb) -> u32 {

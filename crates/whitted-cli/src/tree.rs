@@ -1,7 +1,15 @@
 //! `whitted tree`: the ray tree of one pixel, printed in the terminal, as JSON (schema in
-//! `docs/ray-tree.md`) or drawn as an SVG over the rendered image and from the side.
+//! `docs/ray-tree.md`) or drawn as an SVG or PNG over the rendered image and from the side
+//! ([`draw`]).
+//!
+//! The trees are those of the samples the render traces for the pixel, with the render's
+//! sampling flags (shared with `whitted render` through [`SamplingArgs`]): the fixed-count
+//! sampler's samples, or under `--adaptive` the corner and subdivision points of the pixel's
+//! own subdivision, each with its weight in the pixel.
 
-use crate::args::{parse_point, parse_size, FresnelArg};
+mod draw;
+
+use crate::args::{parse_point, parse_size, FresnelArg, SamplingArgs};
 use crate::output::{encode_png, srgb8};
 use crate::Failure;
 use clap::Args;
@@ -10,12 +18,14 @@ use std::fmt::Write as _;
 use std::io::IsTerminal;
 use std::path::PathBuf;
 use whitted_core::{
-    record_pixel, render, Camera, Fresnel, RayKind, RayNode, RayTree, RenderConfig, Rgb, Scene,
-    ShadowMode, Vec3,
+    record_pixel, render, Fresnel, PixelSample, RayKind, RayNode, RayTree, RenderConfig, Rgb,
+    Scene, ShadowMode, Vec3,
 };
 
-/// Version of the JSON schema written by `--json` (bump it on any incompatible change).
-pub(crate) const SCHEMA_VERSION: u32 = 1;
+/// Version of the JSON schema written by `--json` (bump it on any incompatible change). Version
+/// 2: samples carry their weight in the pixel and their adaptive level, and under adaptive
+/// supersampling they are the subdivision's lattice points.
+pub(crate) const SCHEMA_VERSION: u32 = 2;
 
 /// `whitted tree`.
 #[derive(Debug, Args)]
@@ -43,6 +53,11 @@ pub(crate) struct TreeArgs {
     /// Also draw the tree into an SVG file: over the rendered image, and seen from the side.
     #[arg(long, value_name = "FILE")]
     pub(crate) svg: Option<PathBuf>,
+    /// Also draw the same picture as --svg into a PNG file.
+    #[arg(long, value_name = "FILE")]
+    pub(crate) png: Option<PathBuf>,
+    #[command(flatten)]
+    pub(crate) sampling: SamplingArgs,
 }
 
 /// A scene loaded with the names the trees refer to.
@@ -52,10 +67,19 @@ pub(crate) struct Loaded {
     pub(crate) material_names: Vec<String>,
 }
 
-/// The trees of one pixel: each sample's film position and tree.
+/// The trees of one pixel: each sample's film position, weight and tree.
 pub(crate) struct PixelTrees {
     pub(crate) pixel: (u32, u32),
-    pub(crate) samples: Vec<((f32, f32), RayTree)>,
+    pub(crate) samples: Vec<PixelSample>,
+}
+
+impl PixelTrees {
+    /// Σ weight · radiance: the pixel under the box filter of radius ½.
+    pub(crate) fn radiance(&self) -> Rgb {
+        self.samples
+            .iter()
+            .fold(Rgb::BLACK, |a, s| a + s.tree.radiance * s.weight)
+    }
 }
 
 pub(crate) fn load(
@@ -114,19 +138,29 @@ pub(crate) fn trees_of(l: &Loaded, (x, y): (u32, u32)) -> Result<PixelTrees, Fai
 }
 
 pub(crate) fn run(args: &TreeArgs) -> Result<(), Failure> {
-    let l = load(
+    let mut l = load(
         &args.scene,
         args.size,
         args.max_depth,
         args.min_weight,
         args.fresnel,
     )?;
+    args.sampling.apply(&mut l.cfg);
+    l.cfg.validate().map_err(Failure::Input)?;
     let trees = trees_of(&l, args.pixel)?;
-    if let Some(svg_path) = &args.svg {
+    if let Some(path) = &args.png {
+        crate::render::check_output(path)?;
+    }
+    if args.svg.is_some() || args.png.is_some() {
         let image = render(&l.scene, &l.cfg, &|_, _| {}).image;
-        let svg = svg(&l, &trees, &image.color)?;
-        std::fs::write(svg_path, svg)
-            .map_err(|e| Failure::Other(format!("cannot write {}: {e}", svg_path.display())))?;
+        let drawing = draw::drawing(&l, &trees, &image.color);
+        if let Some(path) = &args.svg {
+            crate::output::write_file_atomic(path, drawing.svg()?.as_bytes())
+                .map_err(|e| Failure::Other(format!("cannot write {}: {e}", path.display())))?;
+        }
+        if let Some(path) = &args.png {
+            drawing.canvas().write(path)?;
+        }
     }
     let text = if args.json {
         json(
@@ -171,6 +205,14 @@ fn fresnel_name(f: Fresnel) -> &'static str {
     }
 }
 
+/// The sampler as the print and the JSON name it: `center`, `jittered ×16`, `adaptive 0.1:2`.
+fn sampling_name(cfg: &RenderConfig) -> String {
+    match cfg.adaptive {
+        Some(a) => format!("adaptive {}:{}", a.threshold, a.max_depth),
+        None => format!("{} x{}", cfg.sampler.kind.name(), cfg.sampler.n_samples),
+    }
+}
+
 fn material_name(l: &Loaded, id: u32) -> &str {
     name_of(&l.material_names, id)
 }
@@ -202,18 +244,14 @@ pub(crate) fn print(l: &Loaded, trees: &PixelTrees, color: bool) -> String {
     let mut out = String::new();
     let (x, y) = trees.pixel;
     let n = trees.samples.len();
-    let mean = trees
-        .samples
-        .iter()
-        .fold(Rgb::BLACK, |a, (_, t)| a + t.radiance)
-        * (1.0 / n.max(1) as f32);
     let _ = writeln!(
         out,
-        "{} pixel {x},{y} of {}x{}, {n} sample(s), mean radiance {}",
+        "{} pixel {x},{y} of {}x{}, {n} sample(s), {}, radiance {} (Σ weight · sample radiance)",
         paint("1", "ray tree:"),
         l.cfg.width,
         l.cfg.height,
-        rgb(mean)
+        sampling_name(&l.cfg),
+        rgb(trees.radiance())
     );
     let _ = writeln!(
         out,
@@ -226,10 +264,13 @@ pub(crate) fn print(l: &Loaded, trees: &PixelTrees, color: bool) -> String {
             ShadowMode::None => "none",
         }
     );
-    for ((fx, fy), tree) in &trees.samples {
+    for s in &trees.samples {
+        let ((fx, fy), tree) = (s.position, &s.tree);
+        let level = s.level.map_or(String::new(), |l| format!(", level {l}"));
         let _ = writeln!(
             out,
-            "sample at ({fx:.3}, {fy:.3}): radiance {} = sum of contributions {}; {} rays ({} shadow), depth {}, {} pruned",
+            "sample at ({fx:.3}, {fy:.3}), weight {:.4}{level}: radiance {} = sum of contributions {}; {} rays ({} shadow), depth {}, {} pruned",
+            s.weight,
             rgb(tree.radiance),
             rgb(tree.contribution_sum()),
             tree.ray_count(),
@@ -356,7 +397,7 @@ fn print_node(
 // ---------------------------------------------------------------------------------------------
 // JSON
 
-fn jnum(out: &mut String, x: f32) {
+pub(crate) fn jnum(out: &mut String, x: f32) {
     if x.is_finite() {
         let _ = write!(out, "{x}");
     } else {
@@ -364,7 +405,7 @@ fn jnum(out: &mut String, x: f32) {
     }
 }
 
-fn jrgb(out: &mut String, c: Rgb) {
+pub(crate) fn jrgb(out: &mut String, c: Rgb) {
     out.push('[');
     jnum(out, c.r);
     out.push(',');
@@ -374,7 +415,7 @@ fn jrgb(out: &mut String, c: Rgb) {
     out.push(']');
 }
 
-fn jvec(out: &mut String, v: Vec3) {
+pub(crate) fn jvec(out: &mut String, v: Vec3) {
     out.push('[');
     jnum(out, v.x);
     out.push(',');
@@ -437,16 +478,43 @@ pub(crate) fn json(
             ShadowMode::None => "none",
         },
     );
-    o.push_str("},\"samples\":[");
-    for (i, ((fx, fy), tree)) in trees.samples.iter().enumerate() {
+    let _ = write!(o, ",\"seed\":{},\"sampler\":", cfg.seed);
+    jstr(&mut o, cfg.sampler.kind.name());
+    let _ = write!(o, ",\"spp\":{},\"adaptive\":", cfg.sampler.n_samples);
+    match cfg.adaptive {
+        Some(a) => {
+            o.push_str("{\"threshold\":");
+            jnum(&mut o, a.threshold);
+            let _ = write!(o, ",\"max_depth\":{}}}", a.max_depth);
+        }
+        None => o.push_str("null"),
+    }
+    o.push_str(",\"filter\":{\"kind\":");
+    jstr(&mut o, cfg.filter.kind().name());
+    o.push_str(",\"radius\":");
+    jnum(&mut o, cfg.filter.radius());
+    o.push_str("}},\"radiance\":");
+    jrgb(&mut o, trees.radiance());
+    o.push_str(",\"samples\":[");
+    for (i, s) in trees.samples.iter().enumerate() {
+        let ((fx, fy), tree) = (s.position, &s.tree);
         if i > 0 {
             o.push(',');
         }
         o.push_str("{\"position\":[");
-        jnum(&mut o, *fx);
+        jnum(&mut o, fx);
         o.push(',');
-        jnum(&mut o, *fy);
-        o.push_str("],\"radiance\":");
+        jnum(&mut o, fy);
+        o.push_str("],\"weight\":");
+        jnum(&mut o, s.weight);
+        o.push_str(",\"level\":");
+        match s.level {
+            Some(l) => {
+                let _ = write!(o, "{l}");
+            }
+            None => o.push_str("null"),
+        }
+        o.push_str(",\"radiance\":");
         jrgb(&mut o, tree.radiance);
         o.push_str(",\"contribution_sum\":");
         jrgb(&mut o, tree.contribution_sum());
@@ -615,114 +683,6 @@ fn json_node(o: &mut String, names: &[String], id: usize, n: &RayNode) {
     o.push_str("]}");
 }
 
-// ---------------------------------------------------------------------------------------------
-// SVG
-
-/// Where a world point lands on the film of `camera` for a `width`×`height` image (pixels), if
-/// it is in front of the camera.
-pub(crate) fn project(camera: &Camera, p: Vec3, width: u32, height: u32) -> Option<(f32, f32)> {
-    let aspect = width as f32 / height as f32;
-    let f = camera.frame();
-    let d = p - f.origin;
-    let z = d.dot(f.forward);
-    let (sx, sy) = match *camera {
-        Camera::Perspective { tan_half_fov, .. } => {
-            if z <= 1e-4 {
-                return None;
-            }
-            (
-                d.dot(f.right) / (z * tan_half_fov),
-                d.dot(f.up) / (z * tan_half_fov),
-            )
-        }
-        Camera::Orthographic { size, .. } => {
-            (d.dot(f.right) / (0.5 * size), d.dot(f.up) / (0.5 * size))
-        }
-    };
-    Some((
-        (sx / aspect + 1.0) * 0.5 * width as f32,
-        (1.0 - sy) * 0.5 * height as f32,
-    ))
-}
-
-/// A segment `a`→`b` cut to the part in front of the camera's near plane, in film pixels.
-fn project_segment(
-    camera: &Camera,
-    a: Vec3,
-    b: Vec3,
-    w: u32,
-    h: u32,
-) -> Option<((f32, f32), (f32, f32))> {
-    let f = camera.frame();
-    let near = match camera {
-        Camera::Perspective { .. } => 1e-3,
-        Camera::Orthographic { .. } => f32::NEG_INFINITY,
-    };
-    let (za, zb) = ((a - f.origin).dot(f.forward), (b - f.origin).dot(f.forward));
-    let (mut a, mut b) = (a, b);
-    if za < near && zb < near {
-        return None;
-    }
-    if za < near {
-        a = a + (b - a) * ((near - za) / (zb - za));
-    } else if zb < near {
-        b = a + (b - a) * ((near - za) / (zb - za));
-    }
-    Some((project(camera, a, w, h)?, project(camera, b, w, h)?))
-}
-
-fn stroke(k: RayKind) -> &'static str {
-    match k {
-        RayKind::Camera => "#ffffff",
-        RayKind::Reflection => "#00e5ff",
-        RayKind::Refraction => "#ff4fd8",
-        RayKind::Shadow => "#ffd400",
-    }
-}
-
-/// The segments of a tree, as (kind, from, to, blocked) in world space; misses run out to
-/// `far`, shadow rays to the light or their blocker.
-pub(crate) fn segments(tree: &RayTree, far: f32) -> Vec<(RayKind, Vec3, Vec3, bool)> {
-    let mut out = Vec::new();
-    for n in &tree.nodes {
-        out.push((n.kind, n.origin, n.end(far), false));
-        for s in &n.shadows {
-            if !s.traced {
-                continue;
-            }
-            let (len, blocked) = match s.blocker {
-                Some((t, _, _)) if t < s.distance => (t, true),
-                _ => (s.distance.min(far), false),
-            };
-            out.push((RayKind::Shadow, s.origin, s.origin + s.dir * len, blocked));
-        }
-    }
-    out
-}
-
-fn base64(bytes: &[u8]) -> String {
-    const A: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
-    let mut s = String::with_capacity(bytes.len().div_ceil(3) * 4);
-    for c in bytes.chunks(3) {
-        let n = (c[0] as u32) << 16
-            | (*c.get(1).unwrap_or(&0) as u32) << 8
-            | *c.get(2).unwrap_or(&0) as u32;
-        s.push(A[(n >> 18) as usize & 63] as char);
-        s.push(A[(n >> 12) as usize & 63] as char);
-        s.push(if c.len() > 1 {
-            A[(n >> 6) as usize & 63] as char
-        } else {
-            '='
-        });
-        s.push(if c.len() > 2 {
-            A[n as usize & 63] as char
-        } else {
-            '='
-        });
-    }
-    s
-}
-
 /// A PNG (8-bit sRGB) of a linear image, for embedding.
 pub(crate) fn png_of(color: &[Rgb], width: u32, height: u32) -> Result<Vec<u8>, Failure> {
     let bytes: Vec<u8> = color
@@ -732,118 +692,9 @@ pub(crate) fn png_of(color: &[Rgb], width: u32, height: u32) -> Result<Vec<u8>, 
     encode_png(&bytes, width, height, ExtendedColorType::Rgb8, true).map_err(Failure::Other)
 }
 
-/// The SVG: left, the rendered image with the rays projected by the scene's camera; right, the
-/// same rays seen from the side (the camera's forward axis across, its up axis up).
-pub(crate) fn svg(l: &Loaded, trees: &PixelTrees, color: &[Rgb]) -> Result<String, Failure> {
-    let (w, h) = (l.cfg.width, l.cfg.height);
-    let png = png_of(color, w, h)?;
-    let camera = &l.scene.camera;
-    let bounds = l.scene.geometry.finite_bounds();
-    let extent = if bounds.is_empty() || !bounds.is_finite() {
-        10.0
-    } else {
-        (bounds.max - bounds.min).length().max(1e-3)
-    };
-    let far = 2.0 * extent;
-    let mut s = String::new();
-    let side_w = h;
-    let _ = writeln!(
-        s,
-        "<svg xmlns=\"http://www.w3.org/2000/svg\" width=\"{}\" height=\"{}\" viewBox=\"0 0 {} {}\" font-family=\"monospace\" font-size=\"11\">",
-        w + side_w + 10,
-        h + 20,
-        w + side_w + 10,
-        h + 20
-    );
-    let _ = writeln!(s, "<rect width=\"100%\" height=\"100%\" fill=\"#202020\"/>");
-    let _ = writeln!(
-        s,
-        "<text x=\"4\" y=\"14\" fill=\"#ddd\">pixel {},{}: rays over the image</text><text x=\"{}\" y=\"14\" fill=\"#ddd\">side view (forward →, up ↑)</text>",
-        trees.pixel.0,
-        trees.pixel.1,
-        w + 14
-    );
-    let _ = writeln!(
-        s,
-        "<g transform=\"translate(0,20)\"><image width=\"{w}\" height=\"{h}\" href=\"data:image/png;base64,{}\"/>",
-        base64(&png)
-    );
-    let all: Vec<_> = trees
-        .samples
-        .iter()
-        .flat_map(|(_, t)| segments(t, far))
-        .collect();
-    for (kind, a, b, blocked) in &all {
-        if let Some(((x0, y0), (x1, y1))) = project_segment(camera, *a, *b, w, h) {
-            let _ = writeln!(
-                s,
-                "<line class=\"{}\" x1=\"{x0:.2}\" y1=\"{y0:.2}\" x2=\"{x1:.2}\" y2=\"{y1:.2}\" stroke=\"{}\" stroke-width=\"1.5\"{}/>",
-                kind_name(*kind),
-                stroke(*kind),
-                if *blocked { " stroke-dasharray=\"4 3\"" } else { "" }
-            );
-        }
-    }
-    let _ = writeln!(
-        s,
-        "<rect x=\"{}\" y=\"{}\" width=\"1\" height=\"1\" fill=\"none\" stroke=\"red\"/></g>",
-        trees.pixel.0, trees.pixel.1
-    );
-    // Side view: coordinates (forward, up) relative to the camera, fitted to the panel.
-    let f = camera.frame();
-    let to2 = |p: Vec3| ((p - f.origin).dot(f.forward), (p - f.origin).dot(f.up));
-    let mut pts: Vec<(f32, f32)> = vec![(0.0, 0.0)];
-    for (_, a, b, _) in &all {
-        pts.push(to2(*a));
-        pts.push(to2(*b));
-    }
-    let (mut x0, mut x1, mut y0, mut y1) = (f32::MAX, f32::MIN, f32::MAX, f32::MIN);
-    for (x, y) in &pts {
-        x0 = x0.min(*x);
-        x1 = x1.max(*x);
-        y0 = y0.min(*y);
-        y1 = y1.max(*y);
-    }
-    let span = (x1 - x0).max(y1 - y0).max(1e-3);
-    let scale = (side_w as f32 - 20.0) / span;
-    let map = |(x, y): (f32, f32)| (10.0 + (x - x0) * scale, h as f32 - 10.0 - (y - y0) * scale);
-    let _ = writeln!(
-        s,
-        "<g transform=\"translate({},20)\"><rect width=\"{side_w}\" height=\"{h}\" fill=\"#101018\"/>",
-        w + 10
-    );
-    for (kind, a, b, blocked) in &all {
-        let ((ax, ay), (bx, by)) = (map(to2(*a)), map(to2(*b)));
-        let _ = writeln!(
-            s,
-            "<line class=\"side {}\" x1=\"{ax:.2}\" y1=\"{ay:.2}\" x2=\"{bx:.2}\" y2=\"{by:.2}\" stroke=\"{}\" stroke-width=\"1.5\"{}/>",
-            kind_name(*kind),
-            stroke(*kind),
-            if *blocked { " stroke-dasharray=\"4 3\"" } else { "" }
-        );
-    }
-    let (cx, cy) = map((0.0, 0.0));
-    let _ = writeln!(
-        s,
-        "<circle cx=\"{cx:.2}\" cy=\"{cy:.2}\" r=\"3\" fill=\"#fff\"/><text x=\"{:.2}\" y=\"{:.2}\" fill=\"#fff\">camera</text></g>",
-        cx + 5.0,
-        cy - 5.0
-    );
-    s.push_str("</svg>\n");
-    Ok(s)
-}
-
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn base64_matches_the_rfc_examples() {
-        assert_eq!(base64(b""), "");
-        assert_eq!(base64(b"f"), "Zg==");
-        assert_eq!(base64(b"fo"), "Zm8=");
-        assert_eq!(base64(b"foobar"), "Zm9vYmFy");
-    }
 
     #[test]
     fn json_strings_are_escaped() {
