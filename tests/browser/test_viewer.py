@@ -7,8 +7,8 @@ Needs Debian's Chromium and Playwright (never `playwright install`, which downlo
     python3 -m pytest tests/browser
 
 Nothing is skipped: without /usr/bin/chromium (or $CHROMIUM) or Playwright the test fails and
-says what to install. The `whitted` binary is $WHITTED_BIN, or target/debug/whitted (built with
-cargo when missing).
+says what to install. The `whitted` binary is $WHITTED_BIN, or the debug build in
+$CARGO_TARGET_DIR (default target/), which `cargo build -p whitted-cli` brings up to date first.
 """
 
 import http.client
@@ -42,10 +42,11 @@ def whitted_bin():
     b = os.environ.get("WHITTED_BIN")
     if b:
         return b
-    path = ROOT / "target" / "debug" / "whitted"
-    if not path.exists():
-        subprocess.run(["cargo", "build", "-p", "whitted-cli"], cwd=ROOT, check=True)
-    return str(path)
+    subprocess.run(["cargo", "build", "-q", "-p", "whitted-cli"], cwd=ROOT, check=True)
+    target = Path(os.environ.get("CARGO_TARGET_DIR", ROOT / "target"))
+    if not target.is_absolute():
+        target = ROOT / target
+    return str(target / "debug" / "whitted")
 
 
 @pytest.fixture()
@@ -176,6 +177,23 @@ def test_click_a_pixel_shows_its_ray_tree(viewer, browser, tmp_path):
     )
     assert magenta > 10, "no transmitted ray in the 3-D view"
 
+    # The 3-D view rasterised every triangle the server sent (2 spheres of 960 and the floor cut
+    # to the scene's region), and they cover a good part of it.
+    served = page.request.get(viewer + "api/surfaces").json()
+    assert served["triangles"] == sum(s["count"] for s in served["surfaces"]) == len(served["positions"]) // 9
+    assert [s["kind"] for s in served["surfaces"]] == ["plane", "sphere", "sphere"]
+    assert served["simplified"] == []
+    assert page.get_attribute("#view3d", "data-triangles") == str(served["triangles"])
+    assert f"{served['triangles']} triangles" in page.inner_text("#surfaces-note")
+    covered = page.evaluate(
+        """() => {
+        const g = document.getElementById('view3d').getContext('2d');
+        const d = g.getImageData(0, 0, g.canvas.width, g.canvas.height).data;
+        let n = 0; for (let i = 0; i < d.length; i += 4) if (d[i] !== 16 || d[i + 1] !== 16 || d[i + 2] !== 24) n++;
+        return n / (d.length / 4); }"""
+    )
+    assert covered > 0.1, f"surfaces cover only {covered:.1%} of the 3-D view"
+
     # Re-render with max depth 0: the same pixel has only its camera ray and shadow rays.
     page.fill("#max-depth", "0")
     page.dispatch_event("#max-depth", "change")
@@ -187,6 +205,59 @@ def test_click_a_pixel_shows_its_ray_tree(viewer, browser, tmp_path):
     page.select_option("#heat", "rays")
     page.wait_for_function("!document.getElementById('heat-img').hidden && document.getElementById('heat-img').naturalWidth === 160")
     assert errors == [], errors
+
+
+def test_sampler_controls_follow_adaptive_supersampling(viewer, browser):
+    page = browser.new_page(viewport={"width": 1400, "height": 1000})
+    errors = []
+    page.on("pageerror", lambda e: errors.append(str(e)))
+    page.goto(viewer)
+    ready = "document.getElementById('status').textContent === 'ready'"
+    page.wait_for_function(ready)
+    assert page.is_hidden("#threshold")
+    page.select_option("#sampler", "adaptive")
+    page.fill("#threshold", "0.1")
+    page.fill("#adaptive-depth", "2")
+    page.dispatch_event("#adaptive-depth", "change")
+    page.wait_for_function(ready)
+    assert "sampler=adaptive" in page.get_attribute("#render", "src")
+    assert page.is_visible("#threshold") and page.is_hidden("#spp")
+
+    # Pixel 20,30 lies on the mirror sphere's edge, where the subdivision goes two levels deep
+    # (crates/whitted-cli/tests/tree.rs checks the same pixel against the render).
+    zoom = page.query_selector("#overlay").bounding_box()["width"] / 160
+    page.click("#overlay", position={"x": 20.5 * zoom, "y": 30.5 * zoom})
+    page.wait_for_function("document.querySelector('#summary #samples') !== null")
+    page.wait_for_function(ready)
+    n = int(page.get_attribute("#samples", "data-samples"))
+    assert n > 9, n
+    assert abs(float(page.get_attribute("#samples", "data-weights")) - 1) < 1e-4
+    levels = [e.get_attribute("data-level") for e in page.query_selector_all("#table div.sample")]
+    assert len(levels) == n and levels.count("0") == 4 and levels.count("1") == 5 and "2" in levels
+
+    # A 2×2 grid: four samples of a quarter each.
+    page.select_option("#sampler", "grid")
+    page.fill("#spp", "4")
+    page.dispatch_event("#spp", "change")
+    page.wait_for_function("document.getElementById('samples').dataset.samples === '4'")
+    assert float(page.get_attribute("#samples", "data-weights")) == 1
+    assert errors == [], errors
+
+    # Settings the renderer refuses are 400s, with a reason.
+    for bad in [
+        "spp=0",
+        "spp=65",
+        "sampler=bogus",
+        "sampler=grid&spp=5",
+        "sampler=adaptive&threshold=-1",
+        "sampler=adaptive&adaptive_depth=5",
+        "filter=bogus",
+        "filter=box:-1",
+    ]:
+        for route in ["api/tree?x=1&y=1&", "api/image.png?"]:
+            r = page.request.get(viewer + route + bad)
+            assert r.status == 400, (bad, route, r.status)
+            assert r.text(), bad
 
 
 def test_requests_outside_the_scene_folder_are_refused(viewer, browser):

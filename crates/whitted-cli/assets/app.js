@@ -4,12 +4,29 @@
 
 const COLORS = { camera: "#ffffff", reflected: "#00e5ff", transmitted: "#ff4fd8", shadow: "#ffd400" };
 const $ = (id) => document.getElementById(id);
-let info = null, zoom = 1, tree = null, picked = null;
+let info = null, zoom = 1, tree = null, picked = null, surfaces = null;
 const orbit = { yaw: 0.6, pitch: 0.35, dist: 3 };
 
+// The render settings of every request; the server refuses bad ones with a 400, shown in the
+// status line.
 function options() {
-  return "max_depth=" + encodeURIComponent($("max-depth").value) +
-    "&fresnel=" + $("fresnel").value + "&spp=" + $("spp").value;
+  const sampler = $("sampler").value;
+  let o = "max_depth=" + encodeURIComponent($("max-depth").value) +
+    "&fresnel=" + $("fresnel").value + "&sampler=" + sampler + "&filter=" + $("filter").value;
+  if (sampler === "adaptive") {
+    o += "&threshold=" + encodeURIComponent($("threshold").value) +
+      "&adaptive_depth=" + encodeURIComponent($("adaptive-depth").value);
+  } else {
+    o += "&spp=" + encodeURIComponent(sampler === "center" ? "1" : $("spp").value);
+  }
+  return o;
+}
+
+// Shows the spp field for the fixed-count samplers, threshold and levels for adaptive.
+function showSamplerFields() {
+  const adaptive = $("sampler").value === "adaptive";
+  for (const el of document.querySelectorAll("header label.adaptive")) el.hidden = !adaptive;
+  for (const el of document.querySelectorAll("header label.fixed")) el.hidden = adaptive || $("sampler").value === "center";
 }
 
 async function getJson(url) {
@@ -44,7 +61,7 @@ async function refresh() {
     } else {
       $("heat-img").hidden = true;
     }
-    if (picked) await pick(picked[0], picked[1]); else drawOverlay();
+    if (picked) await pick(picked[0], picked[1]); else { drawOverlay(); draw3d(); }
     $("status").textContent = "ready";
   } catch (e) {
     $("status").textContent = String(e);
@@ -143,6 +160,7 @@ function draw3d() {
     if (z <= 1e-3) return null;
     return [cv.width / 2 + f * dot(d, right) / z, cv.height / 2 - f * dot(d, up) / z];
   };
+  drawSurfaces(g, cv, eye, fwd, right, up, f);
   const line = (a, b, color, dash) => {
     const p = proj(a), q = proj(b);
     if (!p || !q) return;
@@ -158,6 +176,82 @@ function draw3d() {
   g.lineWidth = 2;
   for (const [kind, a, b, blocked] of segments()) line(a, b, COLORS[kind], blocked);
   g.setLineDash([]);
+}
+
+// The scene's surfaces (GET /api/surfaces), rasterised in plain JavaScript into the canvas's
+// pixels with a depth buffer: no WebGL, so that any browser, headless ones included, draws them.
+// Flat shading by the angle to the view; no back-face culling (planes are seen from both sides);
+// triangles crossing the eye's near plane are cut to the part in front. The canvas's
+// data-triangles attribute counts the triangles drawn (those with a part in front of the eye).
+function drawSurfaces(g, cv, eye, fwd, right, up, f) {
+  if (!surfaces) return;
+  const W = cv.width, H = cv.height, img = g.getImageData(0, 0, W, H), px = img.data;
+  const depth = new Float32Array(W * H);         // 1/z of the nearest surface, 0 = nothing
+  const pos = surfaces.positions, near = 1e-3 * sceneExtent();
+  // One triangle of view-space points [x, y, z], all at z >= near.
+  const fill = (a, b, c, r, gg, bb) => {
+    const v = [a, b, c], sx = [], sy = [], iz = [];
+    for (const p of v) { sx.push(W / 2 + f * p[0] / p[2]); sy.push(H / 2 - f * p[1] / p[2]); iz.push(1 / p[2]); }
+    const area = (sx[1] - sx[0]) * (sy[2] - sy[0]) - (sx[2] - sx[0]) * (sy[1] - sy[0]);
+    if (area === 0) return;
+    const x0 = Math.max(0, Math.floor(Math.min(sx[0], sx[1], sx[2]))), x1 = Math.min(W - 1, Math.ceil(Math.max(sx[0], sx[1], sx[2])));
+    const y0 = Math.max(0, Math.floor(Math.min(sy[0], sy[1], sy[2]))), y1 = Math.min(H - 1, Math.ceil(Math.max(sy[0], sy[1], sy[2])));
+    for (let y = y0; y <= y1; y++) {
+      const py = y + 0.5;
+      for (let x = x0; x <= x1; x++) {
+        const qx = x + 0.5;
+        // Barycentric weights by edge functions; the pixel centre is inside when all three are
+        // non-negative.
+        const w0 = ((sx[2] - sx[1]) * (py - sy[1]) - (sy[2] - sy[1]) * (qx - sx[1])) / area;
+        const w1 = ((sx[0] - sx[2]) * (py - sy[2]) - (sy[0] - sy[2]) * (qx - sx[2])) / area;
+        const w2 = 1 - w0 - w1;
+        if (w0 < 0 || w1 < 0 || w2 < 0) continue;
+        const z = w0 * iz[0] + w1 * iz[1] + w2 * iz[2];   // 1/z is linear on the screen
+        const i = y * W + x;
+        if (z <= depth[i]) continue;
+        depth[i] = z;
+        px[4 * i] = r; px[4 * i + 1] = gg; px[4 * i + 2] = bb; px[4 * i + 3] = 255;
+      }
+    }
+  };
+  let drawn = 0, t = 0;
+  for (const s of surfaces.surfaces) {
+    for (let k = 0; k < s.count; k++, t++) {
+      const o = 9 * t, v = [];
+      for (let j = 0; j < 3; j++) {
+        const d = [pos[o + 3 * j] - eye[0], pos[o + 3 * j + 1] - eye[1], pos[o + 3 * j + 2] - eye[2]];
+        v.push([dot(d, right), dot(d, up), dot(d, fwd)]);
+      }
+      // Sutherland–Hodgman against the near plane: the part with z >= near, 0 to 4 corners.
+      const poly = [];
+      for (let j = 0; j < 3; j++) {
+        const a = v[j], b = v[(j + 1) % 3];
+        if (a[2] >= near) poly.push(a);
+        if ((a[2] >= near) !== (b[2] >= near)) {
+          const u = (near - a[2]) / (b[2] - a[2]);
+          poly.push([a[0] + u * (b[0] - a[0]), a[1] + u * (b[1] - a[1]), near]);
+        }
+      }
+      if (poly.length < 3) continue;
+      drawn++;
+      const e1 = sub(v[1], v[0]), e2 = sub(v[2], v[0]);
+      const n = [e1[1] * e2[2] - e1[2] * e2[1], e1[2] * e2[0] - e1[0] * e2[2], e1[0] * e2[1] - e1[1] * e2[0]];
+      const shade = 0.35 + 0.65 * Math.abs(n[2]) / (Math.hypot(n[0], n[1], n[2]) || 1);
+      const [r, gg, bb] = s.color.map((c) => c * shade);
+      for (let j = 1; j + 1 < poly.length; j++) fill(poly[0], poly[j], poly[j + 1], r, gg, bb);
+    }
+  }
+  g.putImageData(img, 0, 0);
+  cv.dataset.triangles = String(drawn);
+}
+
+async function loadSurfaces() {
+  surfaces = await getJson("/api/surfaces");
+  let note = surfaces.triangles + " triangles";
+  for (const m of surfaces.simplified) {
+    note += "; mesh " + m.mesh + " simplified from " + m.from + " to " + m.to + " triangles by vertex clustering";
+  }
+  $("surfaces-note").textContent = note + ".";
 }
 
 function setupOrbit() {
@@ -236,12 +330,21 @@ function showTree() {
   for (const [k, v] of Object.entries(counts)) {
     sum.append(el("span", { class: "count k-" + k, "data-kind": k, "data-count": String(v) }, k + " " + v));
   }
-  const s0 = tree.samples[0];
-  sum.append(el("span", {}, "radiance " + rgb(s0.radiance) + " = Σ contributions " + rgb(s0.contribution_sum)));
+  const weights = tree.samples.reduce((a, s) => a + s.weight, 0);
+  sum.append(el("span", { id: "samples", "data-samples": String(tree.samples.length), "data-weights": String(weights) },
+    tree.samples.length + " sample(s), weights sum to " + weights.toFixed(4)));
+  if (tree.samples.length === 1) {
+    const s0 = tree.samples[0];
+    sum.append(el("span", {}, "radiance " + rgb(s0.radiance) + " = Σ contributions " + rgb(s0.contribution_sum)));
+  } else {
+    sum.append(el("span", {}, "pixel " + rgb(tree.radiance) + " = Σ weight · sample radiance"));
+  }
   const table = $("table");
   table.replaceChildren();
   tree.samples.forEach((s, i) => {
-    table.append(el("div", { class: "sample" }, "sample " + i + " at (" + s.position.map(fmt).join(", ") + ")"));
+    const level = s.level === null ? "" : ", level " + s.level;
+    table.append(el("div", { class: "sample", "data-level": s.level === null ? "" : String(s.level) },
+      "sample " + i + " at (" + s.position.map(fmt).join(", ") + "), weight " + fmt(s.weight) + level));
     table.append(nodeView(s, 0));
   });
 }
@@ -261,12 +364,21 @@ $("overlay").addEventListener("click", (e) => {
   const x = Math.floor((e.clientX - r.left) / zoom), y = Math.floor((e.clientY - r.top) / zoom);
   if (x >= 0 && y >= 0 && x < info.width && y < info.height) pick(x, y).catch((err) => { $("status").textContent = String(err); });
 });
-for (const id of ["max-depth", "fresnel", "spp", "heat"]) $(id).addEventListener("change", refresh);
+for (const id of ["max-depth", "fresnel", "sampler", "spp", "threshold", "adaptive-depth", "filter", "heat"]) {
+  $(id).addEventListener("change", () => { showSamplerFields(); refresh(); });
+}
 
 (async () => {
   const first = await getJson("/api/info");
   $("max-depth").value = first.max_depth;
+  $("sampler").value = first.sampler;
+  $("spp").value = first.spp;
+  $("threshold").value = first.threshold;
+  $("adaptive-depth").value = first.adaptive_depth;
+  $("filter").value = first.filter;
+  showSamplerFields();
   setupOrbit();
+  await loadSurfaces();
   await refresh();
   draw3d();
 })();

@@ -13,21 +13,28 @@
 //! - `GET /scene/PATH`: a file of the scene's folder, nothing outside it (`..`, absolute paths
 //!   and symbolic links that leave it get 403).
 //!
-//! OPTIONS are `max_depth=N`, `fresnel=none|schlick|exact|scene` and `spp=N` (jittered when
-//! N > 1). Malformed requests get 400, unknown paths 404, methods other than GET 405.
+//! - `GET /api/surfaces`: the scene's surfaces as triangles ([`whitted_core::tessellate`]), for
+//!   the 3-D view, which rasterises them on a plain 2-D canvas (no WebGL).
+//!
+//! OPTIONS are `max_depth=N`, `fresnel=none|schlick|exact|scene`, `sampler=center|grid|random|
+//! jittered|halton|sobol|adaptive`, `spp=N` (at most 64; without `sampler`, N > 1 means
+//! jittered, as on the command line), `threshold=T` and `adaptive_depth=D` (at most 4) for the
+//! adaptive sampler, and `filter=KIND[:RADIUS]`. Malformed requests and refused settings get 400,
+//! unknown paths 404, methods other than GET 405.
 
-use crate::args::parse_size;
-use crate::output::heat_color;
-use crate::tree::{json, png_of, Loaded, PixelTrees};
+use crate::args::{parse_filter, parse_size};
+use crate::output::{heat_color, srgb8};
+use crate::tree::{jnum, json, jstr, jvec, png_of, Loaded, PixelTrees};
 use crate::Failure;
 use clap::Args;
 use std::collections::HashMap;
+use std::fmt::Write as _;
 use std::io::Write as _;
 use std::path::{Path, PathBuf};
 use tiny_http::{Header, Method, Response, Server};
 use whitted_core::{
-    record_pixel, render, summarize, Camera, Fresnel, PixelSampler, RenderConfig, Rgb, SamplerKind,
-    TreeSummary,
+    record_pixel, render, summarize, tessellate, Adaptive, Camera, Fresnel, RenderConfig, Rgb,
+    SamplerKind, Scene, TreeSummary,
 };
 
 const INDEX_HTML: &str = include_str!("../assets/index.html");
@@ -47,21 +54,20 @@ pub(crate) struct ViewArgs {
     pub(crate) size: Option<(u32, u32)>,
 }
 
-/// What a request may change about the render.
-#[derive(Clone, Copy, Debug, PartialEq, Eq)]
-struct Options {
-    max_depth: u32,
-    fresnel: Option<Fresnel>,
-    spp: u32,
-}
+/// Most samples per pixel the viewer renders with.
+const MAX_SPP: u32 = 64;
+/// Deepest adaptive subdivision the viewer renders with (up to 289 rays per pixel).
+const MAX_ADAPTIVE_DEPTH: u32 = 4;
 
 struct State {
     loaded: Loaded,
     scene_name: String,
     folder: PathBuf,
-    /// Renders and heat-map summaries by the options they were made with (a few at most).
-    images: Vec<(Options, Vec<u8>)>,
-    summaries: Vec<(Options, Vec<TreeSummary>)>,
+    /// Renders and heat-map summaries by the settings they were made with.
+    images: Vec<(RenderConfig, Vec<u8>)>,
+    summaries: Vec<(RenderConfig, Vec<TreeSummary>)>,
+    /// The `/api/surfaces` document, made on first request.
+    surfaces: Option<String>,
 }
 
 type Reply = Response<std::io::Cursor<Vec<u8>>>;
@@ -103,6 +109,7 @@ pub(crate) fn run(args: &ViewArgs) -> Result<(), Failure> {
         folder,
         images: Vec::new(),
         summaries: Vec::new(),
+        surfaces: None,
     };
     for request in server.incoming_requests() {
         let reply = if *request.method() != Method::Get {
@@ -182,16 +189,18 @@ fn number<T: std::str::FromStr>(
 }
 
 impl State {
-    fn options(&self, q: &HashMap<String, String>) -> Result<Options, String> {
-        let base = &self.loaded.cfg;
-        let max_depth = number(q, "max_depth")?.unwrap_or(base.max_depth);
-        if max_depth > 64 {
+    /// The scene's settings with the request's options, validated (a sentence for a 400 if not).
+    fn config(&self, q: &HashMap<String, String>) -> Result<RenderConfig, String> {
+        let mut cfg = self.loaded.cfg.clone();
+        cfg.max_depth = number(q, "max_depth")?.unwrap_or(cfg.max_depth);
+        if cfg.max_depth > 64 {
             return Err(format!(
-                "max_depth {max_depth} is too deep for the viewer (at most 64)"
+                "max_depth {} is too deep for the viewer (at most 64)",
+                cfg.max_depth
             ));
         }
-        let fresnel = match q.get("fresnel").map(String::as_str) {
-            None | Some("scene") => base.force_fresnel,
+        cfg.force_fresnel = match q.get("fresnel").map(String::as_str) {
+            None | Some("scene") => cfg.force_fresnel,
             Some("none") => Some(Fresnel::None),
             Some("schlick") => Some(Fresnel::Schlick),
             Some("exact") => Some(Fresnel::Exact),
@@ -201,32 +210,50 @@ impl State {
                 ))
             }
         };
-        let spp = number(q, "spp")?.unwrap_or(base.sampler.n_samples);
-        if !(1..=64).contains(&spp) {
-            return Err(format!("spp must be between 1 and 64, found {spp}"));
+        let spp: Option<u32> = number(q, "spp")?;
+        if let Some(n) = spp {
+            if !(1..=MAX_SPP).contains(&n) {
+                return Err(format!("spp must be between 1 and {MAX_SPP}, found {n}"));
+            }
         }
-        Ok(Options {
-            max_depth,
-            fresnel,
-            spp,
-        })
-    }
-
-    fn config(&self, o: Options) -> Result<RenderConfig, String> {
-        let mut cfg = self.loaded.cfg.clone();
-        cfg.max_depth = o.max_depth;
-        cfg.force_fresnel = o.fresnel;
-        if o.spp != cfg.sampler.n_samples {
-            cfg.sampler = PixelSampler {
-                kind: if o.spp == 1 {
-                    SamplerKind::Center
-                } else {
-                    SamplerKind::Jittered
-                },
-                n_samples: o.spp,
-            };
+        match q.get("sampler").map(String::as_str) {
+            Some("adaptive") => {
+                let base = cfg.adaptive.unwrap_or_default();
+                let threshold = match q.get("threshold") {
+                    None => base.threshold,
+                    Some(t) => t
+                        .parse()
+                        .map_err(|_| format!("`threshold` must be a number, found `{t}`"))?,
+                };
+                let max_depth = number(q, "adaptive_depth")?.unwrap_or(base.max_depth);
+                if max_depth > MAX_ADAPTIVE_DEPTH {
+                    return Err(format!(
+                        "adaptive_depth must be at most {MAX_ADAPTIVE_DEPTH} in the viewer, found {max_depth}"
+                    ));
+                }
+                cfg.adaptive = Some(Adaptive {
+                    threshold,
+                    max_depth,
+                });
+            }
+            other => {
+                let kind = match other {
+                    None => None,
+                    Some(name) => Some(SamplerKind::from_name(name).ok_or_else(|| {
+                        format!("unknown sampler `{name}`; expected center, grid, random, jittered, halton, sobol or adaptive")
+                    })?),
+                };
+                // The viewer always names the sampler; without one, the scene's stays (adaptive
+                // included) unless spp asks for another count.
+                if kind.is_some() || spp.is_some() {
+                    cfg.adaptive = None;
+                }
+                crate::render::apply_sampler(&mut cfg, spp, kind);
+            }
         }
-        cfg.adaptive = None;
+        if let Some(f) = q.get("filter") {
+            cfg.filter = parse_filter(f)?;
+        }
         cfg.validate()?;
         Ok(cfg)
     }
@@ -245,6 +272,7 @@ impl State {
             "/api/image.png" => self.image(&q),
             "/api/tree" => self.tree(&q),
             "/api/heat.png" => self.heat(&q),
+            "/api/surfaces" => Ok(self.surfaces()),
             p if p.starts_with("/scene/") => Ok(self.scene_file(&p["/scene/".len()..])),
             _ => Ok(text(404, "no such page")),
         };
@@ -252,11 +280,9 @@ impl State {
     }
 
     fn info(&self, q: &HashMap<String, String>) -> Result<Reply, String> {
-        let o = self.options(q)?;
-        let cfg = &self.loaded.cfg;
+        let cfg = self.config(q)?;
         let cam = &self.loaded.scene.camera;
         let f = cam.frame();
-        let v = |v: whitted_core::Vec3| format!("[{},{},{}]", v.x, v.y, v.z);
         let (kind, scale) = match *cam {
             Camera::Perspective { tan_half_fov, .. } => ("perspective", tan_half_fov),
             Camera::Orthographic { size, .. } => ("orthographic", 0.5 * size),
@@ -270,39 +296,64 @@ impl State {
         } else {
             (b.min, b.max)
         };
-        let mut name = String::new();
-        crate::tree::jstr(&mut name, &self.scene_name);
-        let body = format!(
-            "{{\"scene\":{name},\"width\":{},\"height\":{},\"max_depth\":{},\"spp\":{},\"camera\":{{\"kind\":\"{kind}\",\"origin\":{},\"forward\":{},\"right\":{},\"up\":{},\"scale\":{scale}}},\"bounds\":[{},{}]}}",
-            cfg.width,
-            cfg.height,
-            o.max_depth,
-            o.spp,
-            v(f.origin),
-            v(f.forward),
-            v(f.right),
-            v(f.up),
-            v(lo),
-            v(hi)
+        let adaptive = cfg.adaptive.unwrap_or_default();
+        let mut o = String::from("{\"scene\":");
+        jstr(&mut o, &self.scene_name);
+        let _ = write!(
+            o,
+            ",\"width\":{},\"height\":{},\"max_depth\":{},\"sampler\":",
+            cfg.width, cfg.height, cfg.max_depth
         );
-        Ok(ok(body.into_bytes(), "application/json"))
+        jstr(
+            &mut o,
+            match cfg.adaptive {
+                Some(_) => "adaptive",
+                None => cfg.sampler.kind.name(),
+            },
+        );
+        let _ = write!(o, ",\"spp\":{},\"threshold\":", cfg.sampler.n_samples);
+        jnum(&mut o, adaptive.threshold);
+        let _ = write!(o, ",\"adaptive_depth\":{},\"filter\":", adaptive.max_depth);
+        jstr(&mut o, cfg.filter.kind().name());
+        let _ = write!(o, ",\"camera\":{{\"kind\":\"{kind}\",\"origin\":");
+        jvec(&mut o, f.origin);
+        for (key, v) in [("forward", f.forward), ("right", f.right), ("up", f.up)] {
+            let _ = write!(o, ",\"{key}\":");
+            jvec(&mut o, v);
+        }
+        o.push_str(",\"scale\":");
+        jnum(&mut o, scale);
+        o.push_str("},\"bounds\":[");
+        jvec(&mut o, lo);
+        o.push(',');
+        jvec(&mut o, hi);
+        o.push_str("]}");
+        Ok(ok(o.into_bytes(), "application/json"))
+    }
+
+    /// The scene's surfaces, made once: `{"triangles": N, "simplified": [...], "surfaces":
+    /// [{kind, material, color, instance, count}], "positions": [9 numbers per triangle]}`.
+    fn surfaces(&mut self) -> Reply {
+        let body = self
+            .surfaces
+            .get_or_insert_with(|| surfaces_json(&self.loaded))
+            .clone();
+        ok(body.into_bytes(), "application/json")
     }
 
     fn image(&mut self, q: &HashMap<String, String>) -> Result<Reply, String> {
-        let o = self.options(q)?;
-        if let Some((_, png)) = self.images.iter().find(|(k, _)| *k == o) {
+        let cfg = self.config(q)?;
+        if let Some((_, png)) = self.images.iter().find(|(k, _)| *k == cfg) {
             return Ok(ok(png.clone(), "image/png"));
         }
-        let cfg = self.config(o)?;
         let img = render(&self.loaded.scene, &cfg, &|_, _| {}).image;
         let png = png_of(&img.color, cfg.width, cfg.height).map_err(|_| "PNG encoding failed")?;
-        self.images.push((o, png.clone()));
+        self.images.push((cfg, png.clone()));
         Ok(ok(png, "image/png"))
     }
 
     fn tree(&self, q: &HashMap<String, String>) -> Result<Reply, String> {
-        let o = self.options(q)?;
-        let cfg = self.config(o)?;
+        let cfg = self.config(q)?;
         let (Some(x), Some(y)) = (number::<u32>(q, "x")?, number::<u32>(q, "y")?) else {
             return Err("the tree needs x=COLUMN&y=ROW".into());
         };
@@ -321,7 +372,7 @@ impl State {
     }
 
     fn heat(&mut self, q: &HashMap<String, String>) -> Result<Reply, String> {
-        let o = self.options(q)?;
+        let cfg = self.config(q)?;
         let pick: fn(&TreeSummary) -> u32 = match q.get("kind").map(String::as_str) {
             Some("depth") => |s| s.depth,
             Some("rays") => |s| s.rays,
@@ -333,15 +384,14 @@ impl State {
                 ))
             }
         };
-        let cfg = self.config(o)?;
-        if !self.summaries.iter().any(|(k, _)| *k == o) {
+        if !self.summaries.iter().any(|(k, _)| *k == cfg) {
             let s = summarize(&self.loaded.scene, &cfg);
-            self.summaries.push((o, s));
+            self.summaries.push((cfg.clone(), s));
         }
         let summaries = &self
             .summaries
             .iter()
-            .find(|(k, _)| *k == o)
+            .find(|(k, _)| *k == cfg)
             .expect("just added")
             .1;
         let values: Vec<u32> = summaries.iter().map(pick).collect();
@@ -394,6 +444,69 @@ impl State {
             Err(_) => text(404, "cannot read the file"),
         }
     }
+}
+
+/// The colour a surface is drawn with in the 3-D view: its diffuse colour, with half its
+/// reflective and transparent colours added so that mirrors and glass are not black (sRGB bytes).
+fn surface_color(scene: &Scene, material: whitted_core::MaterialId) -> [u8; 3] {
+    let Some(m) = scene.materials.get(material.0 as usize) else {
+        return [128; 3];
+    };
+    let c = m.diffuse.average() + (m.reflective + m.transparent) * 0.5;
+    [c.r, c.g, c.b].map(|v| srgb8(v.min(1.0)))
+}
+
+fn surfaces_json(l: &Loaded) -> String {
+    let t = tessellate(&l.scene);
+    let mut o = String::new();
+    let _ = write!(o, "{{\"triangles\":{},\"simplified\":[", t.triangle_count());
+    for (i, s) in t.simplified.iter().enumerate() {
+        if i > 0 {
+            o.push(',');
+        }
+        let _ = write!(
+            o,
+            "{{\"mesh\":{},\"from\":{},\"to\":{}}}",
+            s.mesh.0, s.from, s.to
+        );
+    }
+    o.push_str("],\"surfaces\":[");
+    for (i, s) in t.surfaces.iter().enumerate() {
+        if i > 0 {
+            o.push(',');
+        }
+        o.push_str("{\"kind\":");
+        jstr(&mut o, s.kind.name());
+        o.push_str(",\"material\":");
+        jstr(
+            &mut o,
+            l.material_names
+                .get(s.material.0 as usize)
+                .map_or("?", String::as_str),
+        );
+        let [r, g, b] = surface_color(&l.scene, s.material);
+        let _ = write!(o, ",\"color\":[{r},{g},{b}],\"instance\":");
+        match s.instance {
+            Some(i) => {
+                let _ = write!(o, "{i}");
+            }
+            None => o.push_str("null"),
+        }
+        let _ = write!(o, ",\"count\":{}}}", s.triangles.len());
+    }
+    o.push_str("],\"positions\":[");
+    let mut first = true;
+    for p in t.surfaces.iter().flat_map(|s| s.triangles.iter().flatten()) {
+        for v in p.to_array() {
+            if !first {
+                o.push(',');
+            }
+            first = false;
+            jnum(&mut o, v);
+        }
+    }
+    o.push_str("]}");
+    o
 }
 
 #[cfg(test)]

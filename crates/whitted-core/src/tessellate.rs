@@ -97,14 +97,14 @@ impl Tessellation {
 }
 
 /// The box planes are cut to: the finite shapes' bounds grown by half their diagonal on every
-/// side (at least 1), or a box of side 10 around the camera when everything is a plane.
+/// side, or a box of side 10 around the camera when everything is a plane.
 pub fn plane_region(scene: &Scene) -> Aabb {
     let b = scene.geometry.finite_bounds();
     if b.is_empty() || !b.is_finite() {
         let o = scene.camera.frame().origin;
         return Aabb::from_points(o - Vec3::splat(5.0), o + Vec3::splat(5.0));
     }
-    let grow = Vec3::splat((0.5 * (b.max - b.min).length()).max(1.0));
+    let grow = Vec3::splat((0.5 * (b.max - b.min).length()).max(1e-3));
     Aabb::from_points(b.min - grow, b.max + grow)
 }
 
