@@ -81,7 +81,7 @@ fn clip(p: (f32, f32), q: (f32, f32), (w, h): (f32, f32)) -> Option<((f32, f32),
             }
         }
     }
-    (t0 <= t1).then(|| {
+    (t0 <= t1).then_some({
         (
             (p.0 + t0 * dx, p.1 + t0 * dy),
             (p.0 + t1 * dx, p.1 + t1 * dy),
