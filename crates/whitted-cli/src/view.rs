@@ -513,6 +513,58 @@ fn surfaces_json(l: &Loaded) -> String {
 mod tests {
     use super::*;
 
+    fn state() -> State {
+        let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/whitted_1980.toml");
+        State {
+            loaded: crate::tree::load(&scene, Some((32, 18)), None, None, None)
+                .unwrap_or_else(|_| panic!("cannot load {}", scene.display())),
+            scene_name: "whitted_1980.toml".into(),
+            folder: PathBuf::from("."),
+            images: Vec::new(),
+            summaries: Vec::new(),
+            surfaces: None,
+        }
+    }
+
+    #[test]
+    fn sampler_options_follow_the_command_line_rules() {
+        let s = state();
+        let cfg = |query: &str| s.config(&parse_query(query).unwrap());
+        let c = cfg("sampler=adaptive&threshold=0.2&adaptive_depth=3").unwrap();
+        assert_eq!(
+            c.adaptive,
+            Some(Adaptive {
+                threshold: 0.2,
+                max_depth: 3
+            })
+        );
+        // More samples without a sampler named means jittered, as `--spp` does.
+        let c = cfg("spp=4").unwrap();
+        assert_eq!(
+            (c.sampler.kind, c.sampler.n_samples),
+            (SamplerKind::Jittered, 4)
+        );
+        assert_eq!(c.adaptive, None);
+        let c = cfg("sampler=halton&spp=8&filter=tent:1.5").unwrap();
+        assert_eq!(
+            (c.sampler.kind, c.sampler.n_samples),
+            (SamplerKind::Halton, 8)
+        );
+        assert_eq!(c.filter.kind().name(), "tent");
+        assert_eq!(c.filter.radius(), 1.5);
+        for (bad, says) in [
+            ("sampler=grid&spp=5", "square"),
+            ("sampler=adaptive&threshold=-1", "threshold"),
+            ("sampler=adaptive&adaptive_depth=5", "at most 4"),
+            ("spp=65", "between 1 and 64"),
+            ("sampler=bogus", "unknown sampler"),
+            ("filter=bogus", "unknown filter"),
+        ] {
+            let e = cfg(bad).unwrap_err();
+            assert!(e.contains(says), "{bad}: {e}");
+        }
+    }
+
     #[test]
     fn percent_decoding() {
         assert_eq!(percent_decode("a%2e%2E/b+c").as_deref(), Some("a../b c"));
