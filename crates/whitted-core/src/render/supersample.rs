@@ -51,7 +51,9 @@ pub(crate) fn sample_key(seed: u64, x: u32, y: u32, sample_idx: u32) -> u64 {
 }
 
 /// Film position in pixels of sample `sample_idx` of pixel (`x`, `y`), as the render places it.
-#[inline]
+/// Always inlined: with a second caller (the ray tree's) it stayed out of line, and the call per
+/// sample cost the classic scene 1.2 % more instructions.
+#[inline(always)]
 pub(crate) fn sample_position(cfg: &RenderConfig, x: u32, y: u32, sample_idx: u32) -> (f32, f32) {
     let [u, v] = cfg.sampler.sample(cfg.seed, x, y, sample_idx);
     (film_coord(x, u), film_coord(y, v))
