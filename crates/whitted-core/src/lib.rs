@@ -50,6 +50,7 @@ pub mod render;
 pub mod sampling;
 pub mod scene;
 pub mod shape;
+pub mod tessellate;
 pub mod texture;
 
 pub use accel::{Aabb, Accel};
@@ -59,7 +60,7 @@ pub use environment::Environment;
 pub use film::{reconstruct, FilmTile, Filter, FilterKind, Picture, Sample};
 pub use integrator::ao::{AoConfig, IntegratorKind};
 pub use integrator::ray_tree::{
-    record_pixel, record_ray, summarize, RayNode, RayTree, StopReason, TreeSummary,
+    record_pixel, record_ray, summarize, PixelSample, RayNode, RayTree, StopReason, TreeSummary,
 };
 pub use integrator::{MediumStack, PrimaryHit, TraceCtx};
 pub use interaction::{Hit, SurfaceInteraction};
@@ -69,6 +70,7 @@ pub use light::{
 pub use material::{Fresnel, Material, MaterialMix, SpecularModel};
 pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
+pub use render::adaptive::{plan_pixel, PlannedPoint};
 pub use render::{
     assemble, render, render_tile, tiles, trace_samples, trace_tile_samples, Adaptive, AovSet,
     Image, RayStats, RenderConfig, RenderOutput, ShadowMode, TileRect,
@@ -78,6 +80,7 @@ pub use scene::{
     Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
 };
 pub use shape::{Cuboid, Instance, Mesh, Plane, Shape, Sphere, Triangle};
+pub use tessellate::{tessellate, Surface, SurfaceKind, Tessellation};
 pub use texture::{
     Checker, ImageId, ImageTexture, MipMap, SolidPattern, SolidTexture, TexFilter, Texture,
     UvTransform, Wrap,
