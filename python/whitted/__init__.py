@@ -7,8 +7,8 @@
 
 Rendering releases the GIL for its whole duration. Images are NumPy arrays whose memory was
 allocated by the renderer and handed over without a copy. ``whitted.distributed`` renders the same
-image on a Dask cluster, byte for byte, whatever the sampler and filter. Not here yet:
-``trace_pixel`` (the ray tree of a pixel) arrives with the ray-tree issue.
+image on a Dask cluster, byte for byte, whatever the sampler and filter. ``trace_pixel`` returns
+the ray tree of one pixel as plain Python objects.
 """
 
 from __future__ import annotations
