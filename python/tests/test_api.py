@@ -44,6 +44,17 @@ def test_render_hands_the_rust_buffer_to_numpy_without_a_copy(scene):
     assert img[0, 0, 0] == 42.0
 
 
+def test_the_ao_aov_is_a_fraction_and_leaves_the_colour_alone(scene):
+    out = scene.render(width=20, height=10, aovs=["ao"])
+    ao = out["ao"]
+    assert ao.shape == (10, 20) and ao.dtype == np.float32
+    assert ((ao >= 0) & (ao <= 1)).all()
+    # The sky rows see nothing: fully open. The floor under the spheres is partly occluded.
+    assert (ao[0] == 1).all()
+    assert ao[-3:].min() < 1
+    assert out["color"].tobytes() == scene.render(width=20, height=10).tobytes()
+
+
 def test_aovs_come_as_a_dict_of_arrays(scene):
     out = scene.render(width=20, height=10, aovs=["depth", "normal", "albedo", "rays"])
     assert set(out) == {"color", "depth", "normal", "albedo", "rays"}

@@ -163,7 +163,8 @@ class Scene:
         """Renders the image with the GIL released.
 
         Returns an (H, W, 3) float32 array of linear radiance; with ``aovs`` (some of "depth",
-        "normal", "albedo", "rays", "samples") a dict holding "color" and each AOV instead.
+        "normal", "albedo", "rays", "samples", "ao") a dict holding "color" and each AOV instead
+        ("ao": ambient occlusion at the first hit, with the scene's AO settings).
         ``spp``, ``sampler``, ``filter`` (``"KIND[:RADIUS]"``) and ``adaptive``
         (``"THRESHOLD[:MAXDEPTH]"``, a threshold, or False) mean what ``whitted render``'s flags
         of the same names mean. ``None`` keeps the scene's setting. ``progress`` is a callable ``(done_pixels, total_pixels)`` or

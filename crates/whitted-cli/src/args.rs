@@ -134,7 +134,8 @@ pub(crate) struct RenderArgs {
     #[arg(long, value_name = "Z", default_value_t = 20)]
     pub(crate) picture_zoom: u32,
     /// Extra outputs, written beside OUT as `STEM.AOV.EXT` (out.png gives out.depth.png): depth,
-    /// normal, albedo, rays, samples.
+    /// normal, albedo, rays, samples, ao (ambient occlusion at the first hit, with --ao N rays
+    /// and --ao-distance D, 16 rays at any distance by default).
     #[arg(long, value_enum, value_delimiter = ',', value_name = "LIST")]
     pub(crate) aov: Vec<AovArg>,
     /// Write 16-bit PNGs instead of 8-bit.
@@ -229,6 +230,8 @@ pub(crate) enum AovArg {
     Rays,
     /// Camera samples spent per pixel (a heat map in PNG; shows adaptive sampling at work).
     Samples,
+    /// Ambient occlusion at the first hit, averaged over the pixel (grey in PNG).
+    Ao,
 }
 
 #[derive(Debug, Clone, Copy, ValueEnum, PartialEq, Eq)]

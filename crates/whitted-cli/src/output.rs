@@ -140,6 +140,8 @@ pub(crate) enum AovKind {
     Albedo,
     /// Number of rays traced per pixel. Written with [`write_aov_gray`].
     Rays,
+    /// Ambient occlusion per pixel, in `[0, 1]`. Written with [`write_aov_gray`].
+    Occlusion,
 }
 
 impl AovKind {
@@ -150,6 +152,7 @@ impl AovKind {
             AovKind::Normal => "normal",
             AovKind::Albedo => "albedo",
             AovKind::Rays => "rays",
+            AovKind::Occlusion => "ao",
         }
     }
 }
@@ -387,7 +390,7 @@ pub(crate) fn write_aov_gray(
     opts: &OutputOptions,
 ) -> Result<(), OutputError> {
     let format = ImageFormat::from_path(path)?;
-    if !matches!(kind, AovKind::Depth | AovKind::Rays) {
+    if !matches!(kind, AovKind::Depth | AovKind::Rays | AovKind::Occlusion) {
         return Err(OutputError::write(
             path,
             format!(
@@ -400,10 +403,10 @@ pub(crate) fn write_aov_gray(
         .map_err(|e| OutputError::write(path, e))?;
     match format {
         ImageFormat::Png => write_atomic(path, |w| {
-            let bytes = if kind == AovKind::Depth {
-                png_depth(img, opts.png_depth)?
-            } else {
-                png_rays(img, opts.png_depth)?
+            let bytes = match kind {
+                AovKind::Depth => png_depth(img, opts.png_depth)?,
+                AovKind::Occlusion => png_unit_gray(img, opts.png_depth)?,
+                _ => png_rays(img, opts.png_depth)?,
             };
             write_bytes(w, &bytes)
         }),
@@ -447,7 +450,7 @@ pub(crate) fn write_aov_rgb(
                 }
             }
         }
-        AovKind::Depth | AovKind::Rays => Err(OutputError::write(
+        AovKind::Depth | AovKind::Rays | AovKind::Occlusion => Err(OutputError::write(
             path,
             format!(
                 "the {} AOV has one channel; it is written with write_aov_gray",
@@ -764,6 +767,23 @@ fn png_rays(img: &GrayImage, depth: PngDepth) -> Result<Vec<u8>, String> {
     let color = match depth {
         PngDepth::Eight => ExtendedColorType::Rgb8,
         PngDepth::Sixteen => ExtendedColorType::Rgb16,
+    };
+    encode_png(&buf, img.width, img.height, color, false)
+}
+
+/// Encodes values in `[0, 1]` (ambient occlusion) as a grey PNG, linearly: AO is a fraction, not
+/// light, so no sRGB curve (as for normals); 0.5 is sample 128 of 255.
+fn png_unit_gray(img: &GrayImage, depth: PngDepth) -> Result<Vec<u8>, String> {
+    let mut buf = Vec::new();
+    for &v in img.data {
+        match depth {
+            PngDepth::Eight => push_sample(&mut buf, Sample::U8(unorm8(v))),
+            PngDepth::Sixteen => push_sample(&mut buf, Sample::U16(unorm16(v))),
+        }
+    }
+    let color = match depth {
+        PngDepth::Eight => ExtendedColorType::L8,
+        PngDepth::Sixteen => ExtendedColorType::L16,
     };
     encode_png(&buf, img.width, img.height, color, false)
 }

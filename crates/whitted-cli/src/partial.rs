@@ -10,7 +10,7 @@
 //! A tile's sums cover its pixels (`rect`) grown by the filter's reach (`padded`): with a filter
 //! wider than a pixel, neighbouring tiles add into each other's border pixels, and the fixed-point
 //! sums make that addition exact in any order. Output variables (depth, normal, albedo, rays,
-//! samples) are per-pixel values, not sums: each pixel takes the value of the tile whose `rect`
+//! samples, ao) are per-pixel values, not sums: each pixel takes the value of the tile whose `rect`
 //! covers it.
 //!
 //! # File format (`.wtile`), all numbers little-endian
@@ -19,7 +19,7 @@
 //! magic        8 bytes  "WHTILE02"
 //! width        u32      image width in pixels
 //! height       u32      image height in pixels
-//! aovs         u32      bit 0 depth, 1 normal, 2 albedo, 3 rays, 4 samples
+//! aovs         u32      bit 0 depth, 1 normal, 2 albedo, 3 rays, 4 samples, 5 ao
 //! fingerprint  u64      FNV-1a of the scene text and the pixel-affecting settings
 //! part, parts  u32 u32  which part of how many (`--tile I/N`); 0 0 when not from --tile
 //! n_tiles      u32
@@ -29,7 +29,8 @@
 //!   weighted_sum               i64 ×3p   Σ w·L in fixed point (2³² = 1), row-major over padded,
 //!                                        p = its area
 //!   weight_sum                 i64 ×p    Σ w in fixed point
-//!   depth, normal, albedo, rays, samples f32 ×n, f32 ×3n, f32 ×3n, u32 ×n, f32 ×n, each only if
+//!   depth, normal, albedo, rays, samples, ao
+//!                              f32 ×n, f32 ×3n, f32 ×3n, u32 ×n, f32 ×n, f32 ×n, each only if
 //!                                        in aovs, row-major over rect, n = its area
 //!   camera shadow reflection refraction  u64 ×4   rays traced in the tile
 //! checksum     u64      FNV-1a of every byte before it
@@ -287,7 +288,8 @@ impl Partial {
             | (a.normal as u32) << 1
             | (a.albedo as u32) << 2
             | (a.rays as u32) << 3
-            | (a.samples as u32) << 4;
+            | (a.samples as u32) << 4
+            | (a.ao as u32) << 5;
         let (part, parts) = match self.parts.as_slice() {
             [p] => (p.index, p.count),
             _ => (0, 0),
@@ -337,12 +339,18 @@ impl Partial {
         let width = r.u32()?;
         let height = r.u32()?;
         let flags = r.u32()?;
+        if flags >> 6 != 0 {
+            return Err(format!(
+                "the partial render has output variables this whitted does not know (flags {flags:#x}): render the parts again with this version"
+            ));
+        }
         let aovs = AovSet {
             depth: flags & 1 != 0,
             normal: flags & 2 != 0,
             albedo: flags & 4 != 0,
             rays: flags & 8 != 0,
             samples: flags & 16 != 0,
+            ao: flags & 32 != 0,
         };
         let fingerprint = r.u64()?;
         let (part, parts) = (r.u32()?, r.u32()?);
@@ -400,6 +408,9 @@ fn write_tile(out: &mut Vec<u8>, t: &FilmTile, a: AovSet) {
     }
     if a.samples {
         put_f32s(out, t.samples.iter().copied());
+    }
+    if a.ao {
+        put_f32s(out, t.ao.iter().copied());
     }
     let s = t.stats;
     for v in [s.camera, s.shadow, s.reflection, s.refraction] {
@@ -471,6 +482,7 @@ fn read_tile(
         Vec::new()
     };
     let samples = f32s(r, aovs.samples)?;
+    let ao = f32s(r, aovs.ao)?;
     let stats = RayStats {
         camera: r.u64()?,
         shadow: r.u64()?,
@@ -487,6 +499,7 @@ fn read_tile(
         albedo,
         rays,
         samples,
+        ao,
         stats,
     })
 }
@@ -547,6 +560,7 @@ mod tests {
             albedo: Vec::new(),
             rays: vec![7; n],
             samples: vec![v + 0.5; n],
+            ao: vec![0.25 * v; n],
             stats: RayStats {
                 camera: n as u64,
                 ..Default::default()
@@ -564,6 +578,7 @@ mod tests {
         c.aovs.depth = true;
         c.aovs.rays = true;
         c.aovs.samples = true;
+        c.aovs.ao = true;
         c
     }
 
@@ -636,6 +651,8 @@ mod tests {
         assert_eq!(full.weight_sum[1], 2 * one);
         assert_eq!(full.weighted_sum[1][1], -2 * one);
         assert_eq!(full.samples[1], 0.5);
+        // Pixel (2, 0) belongs to tile 1 (v = 1), whatever the padding of tile 0 says.
+        assert_eq!(ia.ao.as_ref().unwrap()[2], 0.25);
         assert!((ia.color[1].r - 0.5).abs() < 1e-6, "{:?}", ia.color[1]);
         assert!(a.develop().unwrap_err().contains("in no part"));
         let mut other = Partial::new(&c, 2);

@@ -213,6 +213,7 @@ fn config(mut cfg: RenderConfig, args: &RenderArgs) -> Result<RenderConfig, Fail
             AovArg::Albedo => cfg.aovs.albedo = true,
             AovArg::Rays => cfg.aovs.rays = true,
             AovArg::Samples => cfg.aovs.samples = true,
+            AovArg::Ao => cfg.aovs.ao = true,
         }
     }
     cfg.validate().map_err(Failure::Input)?;
@@ -319,6 +320,19 @@ pub(crate) fn write_outputs(
                 width,
                 height,
                 data: &data,
+            },
+            opts,
+        )
+        .map_err(fail)?;
+    }
+    if let Some(ao) = &image.ao {
+        output::write_aov_gray(
+            &aov_path(out, "ao"),
+            AovKind::Occlusion,
+            &GrayImage {
+                width,
+                height,
+                data: ao,
             },
             opts,
         )

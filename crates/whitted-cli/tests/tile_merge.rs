@@ -36,10 +36,12 @@ fn parts_merged_equal_the_whole_render_byte_for_byte() {
         "--tile-size",
         "8",
         "--aov",
-        "depth,rays",
+        "depth,rays,ao",
+        "--ao",
+        "4",
         "-q",
     ];
-    split_and_merge(&common, &["depth", "rays"], &[1, 3, 7]);
+    split_and_merge(&common, &["depth", "rays", "ao"], &[1, 3, 7]);
 }
 
 /// With a filter wider than a pixel, a tile's samples reach into its neighbours' pixels: the

@@ -63,6 +63,8 @@ pub struct PixelRecord {
     /// Camera samples spent on the pixel (fractional in adaptive sampling, where a corner
     /// ray is shared by the pixels that meet there).
     pub samples: f32,
+    /// Mean ambient occlusion at the first hits (1 for misses).
+    pub ao: f32,
 }
 
 /// Quantises one contribution to fixed point.
@@ -101,6 +103,8 @@ pub struct FilmTile {
     pub rays: Vec<u32>,
     /// Per-pixel camera samples over `rect`, when requested.
     pub samples: Vec<f32>,
+    /// Per-pixel first-hit ambient occlusion over `rect`, when requested.
+    pub ao: Vec<f32>,
     /// Rays traced for this tile.
     pub stats: RayStats,
 }
@@ -121,6 +125,7 @@ impl FilmTile {
             albedo: vec![Rgb::BLACK; sized(aovs.albedo)],
             rays: vec![0; sized(aovs.rays)],
             samples: vec![0.0; sized(aovs.samples)],
+            ao: vec![1.0; sized(aovs.ao)],
             stats: RayStats::default(),
         }
     }
@@ -226,6 +231,9 @@ impl FilmTile {
         if let Some(d) = self.samples.get_mut(i) {
             *d = rec.samples;
         }
+        if let Some(d) = self.ao.get_mut(i) {
+            *d = rec.ao;
+        }
     }
 
     /// Adds `other`'s sums where its padded rectangle overlaps this one's, copies its output
@@ -253,6 +261,7 @@ impl FilmTile {
                 copy_at(&mut self.albedo, &other.albedo, dst, src);
                 copy_at(&mut self.rays, &other.rays, dst, src);
                 copy_at(&mut self.samples, &other.samples, dst, src);
+                copy_at(&mut self.ao, &other.ao, dst, src);
             }
         }
         self.stats = self.stats.add(&other.stats);

@@ -50,6 +50,9 @@ pub struct PrimaryHit {
     pub normal: Vec3,
     /// Diffuse reflectance at the hit, black for a miss.
     pub albedo: Rgb,
+    /// Ambient occlusion at the hit when the `ao` output variable is on (1 for a miss, and 1
+    /// when it is off): see [`TraceCtx::occlusion_aov`].
+    pub ao: f32,
 }
 
 impl PrimaryHit {
@@ -58,6 +61,7 @@ impl PrimaryHit {
         depth: f32::INFINITY,
         normal: Vec3::ZERO,
         albedo: Rgb::BLACK,
+        ao: 1.0,
     };
 }
 

@@ -77,6 +77,8 @@ pub struct AovSet {
     pub rays: bool,
     /// Camera samples spent on the pixel (shows adaptive sampling at work).
     pub samples: bool,
+    /// Ambient occlusion at the first hit, averaged over the pixel's samples.
+    pub ao: bool,
 }
 
 /// Everything that controls a render besides the scene.
@@ -361,6 +363,7 @@ pub(crate) struct AovAccumulator {
     depth: f32,
     normal: Vec3,
     albedo: Rgb,
+    ao: f32,
     weight: f32,
 }
 
@@ -370,6 +373,7 @@ impl Default for AovAccumulator {
             depth: f32::INFINITY,
             normal: Vec3::ZERO,
             albedo: Rgb::BLACK,
+            ao: 0.0,
             weight: 0.0,
         }
     }
@@ -380,6 +384,7 @@ impl AovAccumulator {
         self.depth = self.depth.min(hit.depth);
         self.normal += weight * hit.normal;
         self.albedo += weight * hit.albedo;
+        self.ao += weight * hit.ao;
         self.weight += weight;
     }
 
@@ -393,6 +398,7 @@ impl AovAccumulator {
             depth: self.depth,
             normal: self.normal * inv,
             albedo: self.albedo * inv,
+            ao: self.ao * inv,
             rays,
             samples,
         }
@@ -418,6 +424,8 @@ pub struct Image {
     pub rays: Option<Vec<u32>>,
     /// Camera samples per pixel, if requested.
     pub samples: Option<Vec<f32>>,
+    /// Ambient occlusion at the first hits, if requested.
+    pub ao: Option<Vec<f32>>,
 }
 
 /// A render's image, counts and time.
@@ -448,6 +456,7 @@ pub fn assemble(cfg: &RenderConfig, tiles: &[FilmTile]) -> (Image, RayStats) {
         albedo: aovs.albedo.then_some(film.albedo),
         rays: aovs.rays.then_some(film.rays),
         samples: aovs.samples.then_some(film.samples),
+        ao: aovs.ao.then_some(film.ao),
     };
     (image, film.stats)
 }

@@ -258,3 +258,131 @@ fn ao_with_an_environment_lights_by_the_open_directions() {
         assert!((c.r - 1.0).abs() < 1e-5, "{c:?}");
     }
 }
+
+/// The Whitted integrator with the `ao` output variable on, `samples` AO rays per first hit (the
+/// ambient term stays flat: no ambient light in these scenes) and `spp` jittered camera samples.
+fn ao_aov_config(width: u32, height: u32, samples: u32, spp: u32) -> RenderConfig {
+    RenderConfig {
+        integrator: IntegratorKind::Whitted,
+        sampler: PixelSampler {
+            kind: SamplerKind::Jittered,
+            n_samples: spp,
+        },
+        aovs: AovSet {
+            ao: true,
+            ..Default::default()
+        },
+        ..ao_config(width, height, samples, f32::INFINITY)
+    }
+}
+
+#[test]
+fn the_ao_output_variable_is_one_on_an_open_plane_and_zero_in_a_closed_box() {
+    let mut b = SceneBuilder::default();
+    let m = b.material(Material::default());
+    b.add(plane(Vec3::ZERO, Vec3::Y), m);
+    let open = b.build(down_at(Vec3::ZERO, 4.0));
+    for adaptive in [None, Some(Adaptive::default())] {
+        let cfg = RenderConfig {
+            adaptive,
+            ..ao_aov_config(8, 8, 64, 4)
+        };
+        let img = render_image(&open, &cfg);
+        let ao = img.ao.expect("the ao output variable was asked for");
+        assert!(ao.iter().all(|&v| v == 1.0), "{adaptive:?}: {ao:?}");
+    }
+
+    let mut b = SceneBuilder::default();
+    let m = b.material(Material::default());
+    b.add(
+        Shape::Cuboid(Cuboid {
+            min: Vec3::splat(-1.0),
+            max: Vec3::splat(1.0),
+        }),
+        m,
+    );
+    let closed = b.build(perspective(Vec3::ZERO, Vec3::new(0.3, -1.0, 0.2), 90.0));
+    let ao = render_image(&closed, &ao_aov_config(8, 8, 64, 4))
+        .ao
+        .unwrap();
+    assert!(ao.iter().all(|&v| v == 0.0), "{ao:?}");
+}
+
+#[test]
+fn the_ao_output_variable_is_one_half_at_the_foot_of_an_infinite_wall() {
+    // The wall x = 0 hides exactly the directions with x < 0 from any point of the floor, so
+    // AO is ½ at every pixel. Each pixel averages n = spp · rays Bernoulli trials of p = ½ (the
+    // stratification only lowers the variance, here to about nothing: N-rooks strata split
+    // evenly between the two sides), σ = ½/√n.
+    let (rays, spp) = (256, 4);
+    let img = render_image(&wall_scene(), &ao_aov_config(4, 4, rays, spp));
+    let sigma = 0.5 / ((rays * spp) as f32).sqrt();
+    let ao = img.ao.unwrap();
+    for &v in &ao {
+        assert!((v - 0.5).abs() < 4.0 * sigma, "{v} (σ = {sigma})");
+    }
+}
+
+#[test]
+fn the_ao_output_variable_is_the_same_for_any_tiling_and_leaves_the_colour_alone() {
+    // A ball on a floor under an area light with AO as the ambient term: the colour draws two
+    // random streams per first hit, which the output variable must not shift.
+    let mut b = SceneBuilder::default();
+    let m = b.material(Material::matte(Rgb::splat(0.8)));
+    b.add(plane(Vec3::ZERO, Vec3::Y), m);
+    b.add(sphere(Vec3::new(0.0, 1.0, 0.0), 1.0), m);
+    b.ambient = Rgb::splat(0.3);
+    b.lights.push(Light::Area(AreaLight {
+        shape: AreaShape::Rect {
+            corner: Vec3::new(-1.0, 4.0, -1.0),
+            edge_u: Vec3::new(2.0, 0.0, 0.0),
+            edge_v: Vec3::new(0.0, 0.0, 2.0),
+        },
+        color: Rgb::splat(10.0),
+        attenuation: Attenuation::INVERSE_SQUARE,
+        samples: 4,
+        visible: true,
+    }));
+    let scene = b.build(perspective(Vec3::new(0.0, 2.0, -4.0), Vec3::ZERO, 60.0));
+    for adaptive in [None, Some(Adaptive::default())] {
+        let off = RenderConfig {
+            adaptive,
+            aovs: AovSet::default(),
+            ..ao_aov_config(24, 16, 8, 2)
+        };
+        let on = RenderConfig {
+            aovs: AovSet {
+                ao: true,
+                ..Default::default()
+            },
+            ..off.clone()
+        };
+        let plain = render_image(&scene, &off);
+        let a = render_image(
+            &scene,
+            &RenderConfig {
+                threads: Some(1),
+                tile_size: 5,
+                ..on.clone()
+            },
+        );
+        let b = render_image(
+            &scene,
+            &RenderConfig {
+                threads: Some(2),
+                tile_size: 64,
+                ..on.clone()
+            },
+        );
+        let bits = |c: &[Rgb]| -> Vec<[u32; 3]> {
+            c.iter().map(|c| c.to_array().map(f32::to_bits)).collect()
+        };
+        assert_eq!(bits(&a.color), bits(&plain.color), "{adaptive:?}");
+        let (ao_a, ao_b) = (a.ao.unwrap(), b.ao.unwrap());
+        let to_bits = |v: &[f32]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(to_bits(&ao_a), to_bits(&ao_b), "{adaptive:?}");
+        // The floor beside the ball is partly hidden, the sky fully open.
+        assert!(ao_a.iter().any(|&v| v > 0.0 && v < 0.9), "{adaptive:?}");
+        assert_eq!(ao_a[0], 1.0);
+    }
+}

@@ -219,6 +219,7 @@ fn the_image_does_not_depend_on_threads_or_tile_size() {
             albedo: true,
             rays: true,
             samples: true,
+            ao: true,
         },
         ..config(77, 53)
     };

@@ -15,7 +15,7 @@ use whitted_cli::flags;
 use whitted_core::{Fresnel, RenderConfig, SamplerKind, ShadowMode};
 
 /// Names of the output variables, in the order they are reported.
-pub(crate) const AOV_NAMES: [&str; 5] = ["depth", "normal", "albedo", "rays", "samples"];
+pub(crate) const AOV_NAMES: [&str; 6] = ["depth", "normal", "albedo", "rays", "samples", "ao"];
 
 /// `base` with the settings of `kwargs` applied, validated.
 pub(crate) fn apply(
@@ -78,6 +78,7 @@ pub(crate) fn apply(
                         "albedo" => cfg.aovs.albedo = true,
                         "rays" => cfg.aovs.rays = true,
                         "samples" => cfg.aovs.samples = true,
+                        "ao" => cfg.aovs.ao = true,
                         _ => {
                             return Err(value_error(format!(
                                 "unknown AOV {name:?}; expected some of {AOV_NAMES:?}"
@@ -171,7 +172,7 @@ pub(crate) fn to_dict<'py>(py: Python<'py>, cfg: &RenderConfig) -> PyResult<Boun
     let a = cfg.aovs;
     let on: Vec<&str> = AOV_NAMES
         .iter()
-        .zip([a.depth, a.normal, a.albedo, a.rays, a.samples])
+        .zip([a.depth, a.normal, a.albedo, a.rays, a.samples, a.ao])
         .filter_map(|(n, on)| on.then_some(*n))
         .collect();
     d.set_item("aovs", on)?;

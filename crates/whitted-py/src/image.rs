@@ -61,6 +61,14 @@ pub(crate) fn to_py<'py>(
                 .into_pyarray(py),
         )?;
     }
+    if let Some(o) = image.ao {
+        aovs.set_item(
+            "ao",
+            Array2::from_shape_vec((h, w), o)
+                .map_err(shape_err)?
+                .into_pyarray(py),
+        )?;
+    }
     let s = PyDict::new(py);
     s.set_item("camera", stats.camera)?;
     s.set_item("shadow", stats.shadow)?;

@@ -283,6 +283,7 @@ pub(crate) fn render_grid(scene: &Scene, cfg: &RenderConfig, n: [u32; 3]) -> Ren
         albedo: None,
         rays: None,
         samples: None,
+        ao: None,
     };
     let aspect = w as f32 / h as f32;
     for y in 0..h {

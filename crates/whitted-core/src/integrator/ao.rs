@@ -18,6 +18,12 @@
 //!   with 1 for camera rays that hit nothing. It records no first-hit output variables (depth,
 //!   normal, albedo stay at their miss values).
 //!
+//! - an **output variable**: `--aov ao` (or `aovs=["ao"]` in Python) records AO(first hit) of
+//!   every camera sample, averaged over the pixel, with the scene's or the flags' sample count
+//!   and distance (the defaults of [`AoConfig`] when AO is off). Its rays come from a stream of
+//!   their own ([`TraceCtx::occlusion_aov`]), so the colour image is the same, byte for byte,
+//!   with or without it.
+//!
 //! The hemisphere is around the geometric normal on the side the ray came from. Shading normals
 //! are not used because they can tilt the hemisphere into the surface.
 
@@ -27,6 +33,7 @@ use crate::interaction::SurfaceInteraction;
 use crate::light::area::{concentric_disk, stratified};
 use crate::math::{coordinate_system, Vec3};
 use crate::ray::{Ray, RayKind};
+use crate::sampling::rng::hash;
 
 /// Most AO rays per shading point.
 pub const MAX_AO_SAMPLES: u32 = 4096;
@@ -99,6 +106,18 @@ impl TraceCtx<'_> {
         weight: impl Fn(Vec3) -> Rgb,
     ) -> Rgb {
         let key = self.next_stream();
+        self.occlusion_keyed(si, n, cfg, key, weight)
+    }
+
+    /// [`TraceCtx::occlusion_weighted`] with the directions drawn from stream `key`.
+    fn occlusion_keyed(
+        &mut self,
+        si: &SurfaceInteraction,
+        n: Vec3,
+        cfg: &AoConfig,
+        key: u64,
+        weight: impl Fn(Vec3) -> Rgb,
+    ) -> Rgb {
         let count = cfg.samples.max(1);
         let mut sum = Rgb::BLACK;
         for i in 0..count {
@@ -117,6 +136,18 @@ impl TraceCtx<'_> {
     /// AO(p) at `si` (see the module doc).
     pub fn ambient_occlusion(&mut self, si: &SurfaceInteraction, n: Vec3, cfg: &AoConfig) -> f32 {
         self.occlusion_weighted(si, n, cfg, |_| Rgb::WHITE).r
+    }
+
+    /// AO(p) at a camera ray's first hit `si` for the `ao` output variable, `n` the geometric
+    /// normal on the incident side. The directions come from a stream keyed by the camera sample
+    /// alone, outside the numbered streams of [`TraceCtx::next_stream`]: taking a number would
+    /// shift every later stream of the sample (area-light samples, the AO ambient term) and so
+    /// change the colour image.
+    pub fn occlusion_aov(&mut self, si: &SurfaceInteraction, n: Vec3) -> f32 {
+        let cfg = self.cfg.ao.unwrap_or_default();
+        // Stream numbers count up from 1, so u64::MAX is never one of them.
+        let key = hash(&[self.sample_key, u64::MAX]);
+        self.occlusion_keyed(si, n, &cfg, key, |_| Rgb::WHITE).r
     }
 
     /// The ambient light reaching `si` with reflectance `ka`: `ambient · ka`, times AO when

@@ -52,7 +52,16 @@ impl TraceCtx<'_> {
     /// Traces a camera ray and also reports its first hit for the output variables.
     pub fn trace_camera_ray(&mut self, ray: &Ray) -> (Rgb, PrimaryHit) {
         if self.cfg.integrator == IntegratorKind::AmbientOcclusion {
-            return (self.trace_ao_ray(ray), PrimaryHit::MISS);
+            let l = self.trace_ao_ray(ray);
+            // The AO integrator's value is the AO output variable's, from the same estimate.
+            let ao = if self.cfg.aovs.ao { l.r } else { 1.0 };
+            return (
+                l,
+                PrimaryHit {
+                    ao,
+                    ..PrimaryHit::MISS
+                },
+            );
         }
         let mut primary = PrimaryHit::MISS;
         let l = self.li(
@@ -137,6 +146,11 @@ impl TraceCtx<'_> {
                 depth: si.distance,
                 normal: si.ns,
                 albedo: kd,
+                ao: if self.cfg.aovs.ao {
+                    self.occlusion_aov(&si, ng)
+                } else {
+                    1.0
+                },
             };
         }
         if !si.front_face && self.cfg.back_faces == BackFaces::Black {
