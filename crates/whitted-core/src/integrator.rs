@@ -16,6 +16,7 @@ use crate::camera::Camera;
 use crate::color::Rgb;
 use crate::interaction::SurfaceInteraction;
 use crate::math::Vec3;
+use crate::ray::differential::SurfaceDifferential;
 use crate::render::{RayStats, RenderConfig};
 use crate::sampling::rng::hash;
 use crate::scene::Scene;
@@ -39,6 +40,9 @@ pub struct TraceCtx<'a> {
     pub streams: u64,
     /// Where the ray tree is recorded, if it is ([`ray_tree`]); `None` for ordinary renders.
     pub recorder: Option<&'a mut RayTree>,
+    /// Whether rays carry [ray differentials](crate::ray::differential): only when some
+    /// material has an image texture, the one thing that reads them.
+    pub differentials: bool,
 }
 
 /// What the first hit of a camera ray looked like, for the arbitrary output variables.
@@ -86,8 +90,9 @@ impl TraceCtx<'_> {
     /// Width in world units of one pixel's footprint at a hit, for texture filtering: the camera
     /// ray cone at the hit's distance (the orthographic camera's pixel size), widened by
     /// 1/√cos θ towards grazing angles, where the footprint stretches along one axis (the square
-    /// root splits the difference between blurring and aliasing there). Secondary rays use the
-    /// distance of their own segment only, so reflections are filtered a little too sharply.
+    /// root splits the difference between blurring and aliasing there). This is the closed form
+    /// of the camera's ray differential at its first hit; rays seen through mirrors and glass
+    /// take their footprint from their differentials instead ([`TraceCtx::texture`]).
     pub fn footprint(&self, si: &SurfaceInteraction) -> f32 {
         let height = self.cfg.height.max(1) as f32;
         let width = match self.scene.camera {
@@ -98,12 +103,24 @@ impl TraceCtx<'_> {
         width / cos.sqrt()
     }
 
-    /// Texture `tex` at the hit, filtered over the pixel's footprint.
+    /// Texture `tex` at the hit, filtered over the pixel's footprint: the one `diff` gives (for
+    /// rays after a reflection or refraction), or else the camera's ([`TraceCtx::footprint`]).
     #[inline]
-    pub fn texture(&self, tex: &Texture, si: &SurfaceInteraction) -> Rgb {
+    pub fn texture(
+        &self,
+        tex: &Texture,
+        si: &SurfaceInteraction,
+        diff: Option<&SurfaceDifferential>,
+    ) -> Rgb {
         match tex {
             Texture::Constant(c) => *c,
-            Texture::Image(_) => self.scene.texture(tex, si, self.footprint(si)),
+            Texture::Image(_) => {
+                let width = match diff {
+                    Some(d) => d.footprint(),
+                    None => self.footprint(si),
+                };
+                self.scene.texture(tex, si, width)
+            }
             _ => tex.eval(si.uv, si.p),
         }
     }
@@ -120,6 +137,10 @@ impl<'a> TraceCtx<'a> {
             sample_key: 0,
             streams: 0,
             recorder: None,
+            differentials: scene
+                .materials
+                .iter()
+                .any(|m| matches!(m.diffuse, Texture::Image(_))),
         }
     }
 }

@@ -4,6 +4,11 @@
 //! direction is transformed without renormalising, so `t` keeps its world-space meaning. New rays
 //! leaving a surface are made only by [`crate::SurfaceInteraction::spawn_ray`] and
 //! [`crate::SurfaceInteraction::spawn_ray_to`], which apply the robust origin offset.
+//!
+//! [`differential`] holds the ray differentials that carry a pixel's footprint through mirrors
+//! and glass for texture filtering.
+
+pub mod differential;
 
 use crate::math::{Float, Point3, Vec3};
 

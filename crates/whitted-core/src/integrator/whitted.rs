@@ -42,8 +42,19 @@ use crate::interaction::SurfaceInteraction;
 use crate::light::{area, light_samples, LightSample};
 use crate::material::fresnel::{dielectric, reflect, refract, schlick, schlick_rgb};
 use crate::material::{Fresnel, SpecularModel};
+use crate::math::Vec3;
+use crate::ray::differential::RayDifferential;
 use crate::ray::{Ray, RayKind};
 use crate::render::{BackFaces, PruneMeasure, ShadowMode};
+
+/// A reflected or refracted ray to trace from a hit: which, where to, with what weight, and its
+/// differentials when the scene carries them.
+struct Branch {
+    kind: RayKind,
+    dir: Vec3,
+    weight: Rgb,
+    diff: Option<RayDifferential>,
+}
 
 /// Most transparent surfaces a tinted shadow ray passes through before it counts as blocked.
 const MAX_TINTED_SHADOW_CROSSINGS: u32 = 32;
@@ -64,13 +75,17 @@ impl TraceCtx<'_> {
             );
         }
         let mut primary = PrimaryHit::MISS;
-        let l = self.li(
+        let diff = self
+            .differentials
+            .then(|| RayDifferential::camera(&self.scene.camera, self.cfg.height, ray.dir));
+        let l = self.trace(
             ray,
             RayKind::Camera,
             0,
             Rgb::WHITE,
             &MediumStack::default(),
             Some(&mut primary),
+            diff.as_ref(),
         );
         (l, primary)
     }
@@ -86,15 +101,32 @@ impl TraceCtx<'_> {
         media: &MediumStack,
         primary: Option<&mut PrimaryHit>,
     ) -> Rgb {
+        self.trace(ray, kind, depth, throughput, media, primary, None)
+    }
+
+    /// [`TraceCtx::li`] for a ray with differentials `diff` (see [`crate::ray::differential`]),
+    /// if it carries them.
+    #[allow(clippy::too_many_arguments)]
+    fn trace(
+        &mut self,
+        ray: &Ray,
+        kind: RayKind,
+        depth: u32,
+        throughput: Rgb,
+        media: &MediumStack,
+        primary: Option<&mut PrimaryHit>,
+        diff: Option<&RayDifferential>,
+    ) -> Rgb {
         // Two copies of the recursion: with the ray-tree hooks, and without any (renders).
         if self.recorder.is_some() {
-            self.li_impl::<true>(ray, kind, depth, throughput, media, primary)
+            self.li_impl::<true>(ray, kind, depth, throughput, media, primary, diff)
         } else {
-            self.li_impl::<false>(ray, kind, depth, throughput, media, primary)
+            self.li_impl::<false>(ray, kind, depth, throughput, media, primary, diff)
         }
     }
 
-    /// [`TraceCtx::li`], with the ray-tree hooks compiled in when `REC`.
+    /// [`TraceCtx::trace`], with the ray-tree hooks compiled in when `REC`.
+    #[allow(clippy::too_many_arguments)]
     fn li_impl<const REC: bool>(
         &mut self,
         ray: &Ray,
@@ -103,6 +135,7 @@ impl TraceCtx<'_> {
         throughput: Rgb,
         media: &MediumStack,
         primary: Option<&mut PrimaryHit>,
+        diff: Option<&RayDifferential>,
     ) -> Rgb {
         self.stats.count(kind);
         let scene = self.scene;
@@ -136,7 +169,11 @@ impl TraceCtx<'_> {
         if n.dot(wo) <= 0.0 {
             n = ng;
         }
-        let kd = self.texture(&material.diffuse, &si);
+        // The footprint of this hit for the children's differentials; the first hit's own
+        // texture lookup uses the camera's closed form instead (the same footprint, without the
+        // rounding of the vector algebra).
+        let sd = diff.map(|d| d.at_hit(&scene.geometry, &hit, &si, -wo, n));
+        let kd = self.texture(&material.diffuse, &si, sd.as_ref().filter(|_| depth > 0));
         if let Some(rec) = self.hook(REC) {
             let att = medium.absorption.beer_lambert(si.distance);
             rec.hit(&si, &hit, n, material, att, medium.ior);
@@ -236,56 +273,78 @@ impl TraceCtx<'_> {
                         Some(f) => material.transparent * (1.0 - f),
                         None => material.transparent,
                     };
-                    let traced = self.worth_tracing(throughput, w_transmit);
-                    if let Some(rec) = self.hook(REC) {
-                        rec.branch(RayKind::Refraction, w_transmit, traced);
-                    }
-                    if traced {
-                        let ray_t = si.spawn_ray(wt_dir);
-                        let child = throughput * w_transmit;
-                        if let Some(rec) = self.hook(REC) {
-                            rec.descend(RayKind::Refraction, &ray_t, w_transmit, child);
-                        }
-                        let parent = self.enter_branch(w_transmit);
-                        let lt = self.li_impl::<REC>(
-                            &ray_t,
-                            RayKind::Refraction,
-                            depth + 1,
-                            child,
-                            &inside,
-                            None,
-                        );
-                        if let Some(rec) = self.hook(REC) {
-                            rec.ascend(lt);
-                        }
-                        color += w_transmit * lt;
-                        self.path_magnitude = parent;
+                    let child_diff = match (diff, &sd) {
+                        (Some(d), Some(s)) => Some(d.refract(s, -wo, n, eta_i / eta_t, wt_dir)),
+                        _ => None,
+                    };
+                    let branch = Branch {
+                        kind: RayKind::Refraction,
+                        dir: wt_dir,
+                        weight: w_transmit,
+                        diff: child_diff,
+                    };
+                    if let Some(lt) = self.branch::<REC>(&si, &branch, throughput, depth, &inside) {
+                        color += lt;
                     }
                 }
             } else if fresnel != Fresnel::None && !material.reflective.is_black() {
                 w_reflect = schlick_rgb(cos_theta_i, material.reflective);
             }
-            let traced = self.worth_tracing(throughput, w_reflect);
-            if let Some(rec) = self.hook(REC) {
-                rec.branch(RayKind::Reflection, w_reflect, traced);
-            }
-            if traced {
-                let ray_r = si.spawn_ray(reflect(wo, n));
-                let child = throughput * w_reflect;
-                if let Some(rec) = self.hook(REC) {
-                    rec.descend(RayKind::Reflection, &ray_r, w_reflect, child);
-                }
-                let parent = self.enter_branch(w_reflect);
-                let lr =
-                    self.li_impl::<REC>(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
-                if let Some(rec) = self.hook(REC) {
-                    rec.ascend(lr);
-                }
-                color += w_reflect * lr;
-                self.path_magnitude = parent;
+            let branch = Branch {
+                kind: RayKind::Reflection,
+                dir: reflect(wo, n),
+                weight: w_reflect,
+                diff: match (diff, &sd) {
+                    (Some(d), Some(s)) => Some(d.reflect(s, -wo, n)),
+                    _ => None,
+                },
+            };
+            if let Some(lr) = self.branch::<REC>(&si, &branch, throughput, depth, media) {
+                color += lr;
             }
         }
         color * medium.absorption.beer_lambert(si.distance)
+    }
+
+    /// Traces the reflected or refracted `branch` from `si` when its weight is worth it, with the
+    /// ray-tree hooks when `REC`: the weighted colour it brings, or `None` when pruned.
+    #[inline(always)]
+    fn branch<const REC: bool>(
+        &mut self,
+        si: &SurfaceInteraction,
+        branch: &Branch,
+        throughput: Rgb,
+        depth: u32,
+        media: &MediumStack,
+    ) -> Option<Rgb> {
+        let (kind, w) = (branch.kind, branch.weight);
+        let traced = self.worth_tracing(throughput, w);
+        if let Some(rec) = self.hook(REC) {
+            rec.branch(kind, w, traced);
+        }
+        if !traced {
+            return None;
+        }
+        let ray = si.spawn_ray(branch.dir);
+        let child = throughput * w;
+        if let Some(rec) = self.hook(REC) {
+            rec.descend(kind, &ray, w, child);
+        }
+        let parent = self.enter_branch(w);
+        let l = self.li_impl::<REC>(
+            &ray,
+            kind,
+            depth + 1,
+            child,
+            media,
+            None,
+            branch.diff.as_ref(),
+        );
+        if let Some(rec) = self.hook(REC) {
+            rec.ascend(l);
+        }
+        self.path_magnitude = parent;
+        Some(w * l)
     }
 
     /// The recorder, when `REC` (a constant) and one is set: with `REC` false this is `None` at
