@@ -405,7 +405,8 @@ pub(crate) fn write_aov_gray(
         ImageFormat::Png => write_atomic(path, |w| {
             let bytes = match kind {
                 AovKind::Depth => png_depth(img, opts.png_depth)?,
-                AovKind::Occlusion => png_unit_gray(img, opts.png_depth)?,
+                // AO is a fraction, not light: stored linearly (0.5 is 128 of 255), as normals are.
+                AovKind::Occlusion => png_gray(img, opts.png_depth, |v| v)?,
                 _ => png_rays(img, opts.png_depth)?,
             };
             write_bytes(w, &bytes)
@@ -731,6 +732,15 @@ fn png_depth(img: &GrayImage, depth: PngDepth) -> Result<Vec<u8>, String> {
             1.0
         }
     };
+    png_gray(img, depth, shade)
+}
+
+/// Encodes `shade(v)` of every value, in `[0, 1]`, as an untagged grey PNG (no sRGB curve).
+fn png_gray(
+    img: &GrayImage,
+    depth: PngDepth,
+    shade: impl Fn(f32) -> f32,
+) -> Result<Vec<u8>, String> {
     let mut buf = Vec::new();
     for &v in img.data {
         let s = shade(v);
@@ -767,23 +777,6 @@ fn png_rays(img: &GrayImage, depth: PngDepth) -> Result<Vec<u8>, String> {
     let color = match depth {
         PngDepth::Eight => ExtendedColorType::Rgb8,
         PngDepth::Sixteen => ExtendedColorType::Rgb16,
-    };
-    encode_png(&buf, img.width, img.height, color, false)
-}
-
-/// Encodes values in `[0, 1]` (ambient occlusion) as a grey PNG, linearly: AO is a fraction, not
-/// light, so no sRGB curve (as for normals); 0.5 is sample 128 of 255.
-fn png_unit_gray(img: &GrayImage, depth: PngDepth) -> Result<Vec<u8>, String> {
-    let mut buf = Vec::new();
-    for &v in img.data {
-        match depth {
-            PngDepth::Eight => push_sample(&mut buf, Sample::U8(unorm8(v))),
-            PngDepth::Sixteen => push_sample(&mut buf, Sample::U16(unorm16(v))),
-        }
-    }
-    let color = match depth {
-        PngDepth::Eight => ExtendedColorType::L8,
-        PngDepth::Sixteen => ExtendedColorType::L16,
     };
     encode_png(&buf, img.width, img.height, color, false)
 }

@@ -284,18 +284,16 @@ pub(crate) fn write_outputs(
         opts,
     )
     .map_err(fail)?;
+    let gray = |name: &str, kind: AovKind, data: &[f32]| {
+        let img = GrayImage {
+            width,
+            height,
+            data,
+        };
+        output::write_aov_gray(&aov_path(out, name), kind, &img, opts).map_err(fail)
+    };
     if let Some(depth) = &image.depth {
-        output::write_aov_gray(
-            &aov_path(out, "depth"),
-            AovKind::Depth,
-            &GrayImage {
-                width,
-                height,
-                data: depth,
-            },
-            opts,
-        )
-        .map_err(fail)?;
+        gray("depth", AovKind::Depth, depth)?;
     }
     if let Some(normal) = &image.normal {
         let data: Vec<f32> = normal.iter().flat_map(|n| n.to_array()).collect();
@@ -326,44 +324,14 @@ pub(crate) fn write_outputs(
         .map_err(fail)?;
     }
     if let Some(ao) = &image.ao {
-        output::write_aov_gray(
-            &aov_path(out, "ao"),
-            AovKind::Occlusion,
-            &GrayImage {
-                width,
-                height,
-                data: ao,
-            },
-            opts,
-        )
-        .map_err(fail)?;
+        gray("ao", AovKind::Occlusion, ao)?;
     }
     if let Some(samples) = &image.samples {
-        output::write_aov_gray(
-            &aov_path(out, "samples"),
-            AovKind::Rays,
-            &GrayImage {
-                width,
-                height,
-                data: samples,
-            },
-            opts,
-        )
-        .map_err(fail)?;
+        gray("samples", AovKind::Rays, samples)?;
     }
     if let Some(rays) = &image.rays {
         let data: Vec<f32> = rays.iter().map(|&r| r as f32).collect();
-        output::write_aov_gray(
-            &aov_path(out, "rays"),
-            AovKind::Rays,
-            &GrayImage {
-                width,
-                height,
-                data: &data,
-            },
-            opts,
-        )
-        .map_err(fail)?;
+        gray("rays", AovKind::Rays, &data)?;
     }
     Ok(())
 }

@@ -22,22 +22,16 @@ fn down_at(center: Vec3, size: f32) -> Camera {
     orthographic(center + Vec3::new(0.0, 2.0, 0.0), -Vec3::Y, Vec3::Z, size)
 }
 
-#[test]
-fn ao_is_one_on_an_open_plane() {
+/// A plane seen from above.
+fn open_plane() -> Scene {
     let mut b = SceneBuilder::default();
     let m = b.material(Material::default());
     b.add(plane(Vec3::ZERO, Vec3::Y), m);
-    let scene = b.build(down_at(Vec3::ZERO, 4.0));
-    let img = render_image(&scene, &ao_config(8, 8, 64, f32::INFINITY));
-    assert!(
-        img.color.iter().all(|c| *c == Rgb::WHITE),
-        "{:?}",
-        img.color
-    );
+    b.build(down_at(Vec3::ZERO, 4.0))
 }
 
-#[test]
-fn ao_is_zero_inside_a_closed_box() {
+/// The inside of a box, seen from its centre.
+fn closed_box() -> Scene {
     let mut b = SceneBuilder::default();
     let m = b.material(Material::default());
     b.add(
@@ -47,8 +41,22 @@ fn ao_is_zero_inside_a_closed_box() {
         }),
         m,
     );
-    let scene = b.build(perspective(Vec3::ZERO, Vec3::new(0.3, -1.0, 0.2), 90.0));
-    let img = render_image(&scene, &ao_config(8, 8, 64, f32::INFINITY));
+    b.build(perspective(Vec3::ZERO, Vec3::new(0.3, -1.0, 0.2), 90.0))
+}
+
+#[test]
+fn ao_is_one_on_an_open_plane() {
+    let img = render_image(&open_plane(), &ao_config(8, 8, 64, f32::INFINITY));
+    assert!(
+        img.color.iter().all(|c| *c == Rgb::WHITE),
+        "{:?}",
+        img.color
+    );
+}
+
+#[test]
+fn ao_is_zero_inside_a_closed_box() {
+    let img = render_image(&closed_box(), &ao_config(8, 8, 64, f32::INFINITY));
     assert!(
         img.color.iter().all(|c| *c == Rgb::BLACK),
         "{:?}",
@@ -278,10 +286,7 @@ fn ao_aov_config(width: u32, height: u32, samples: u32, spp: u32) -> RenderConfi
 
 #[test]
 fn the_ao_output_variable_is_one_on_an_open_plane_and_zero_in_a_closed_box() {
-    let mut b = SceneBuilder::default();
-    let m = b.material(Material::default());
-    b.add(plane(Vec3::ZERO, Vec3::Y), m);
-    let open = b.build(down_at(Vec3::ZERO, 4.0));
+    let open = open_plane();
     for adaptive in [None, Some(Adaptive::default())] {
         let cfg = RenderConfig {
             adaptive,
@@ -292,17 +297,7 @@ fn the_ao_output_variable_is_one_on_an_open_plane_and_zero_in_a_closed_box() {
         assert!(ao.iter().all(|&v| v == 1.0), "{adaptive:?}: {ao:?}");
     }
 
-    let mut b = SceneBuilder::default();
-    let m = b.material(Material::default());
-    b.add(
-        Shape::Cuboid(Cuboid {
-            min: Vec3::splat(-1.0),
-            max: Vec3::splat(1.0),
-        }),
-        m,
-    );
-    let closed = b.build(perspective(Vec3::ZERO, Vec3::new(0.3, -1.0, 0.2), 90.0));
-    let ao = render_image(&closed, &ao_aov_config(8, 8, 64, 4))
+    let ao = render_image(&closed_box(), &ao_aov_config(8, 8, 64, 4))
         .ao
         .unwrap();
     assert!(ao.iter().all(|&v| v == 0.0), "{ao:?}");

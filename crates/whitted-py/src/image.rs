@@ -23,15 +23,11 @@ pub(crate) fn to_py<'py>(
     let (h, w) = (image.height as usize, image.width as usize);
     let shape_err = |e: numpy::ndarray::ShapeError| value_error(e.to_string());
     let rgb = |v: Vec<f32>| Array3::from_shape_vec((h, w, 3), v).map_err(shape_err);
+    let gray = |v: Vec<f32>| Array2::from_shape_vec((h, w), v).map_err(shape_err);
     let color = rgb(image.color.iter().flat_map(|c| c.to_array()).collect())?.into_pyarray(py);
     let aovs = PyDict::new(py);
     if let Some(d) = image.depth {
-        aovs.set_item(
-            "depth",
-            Array2::from_shape_vec((h, w), d)
-                .map_err(shape_err)?
-                .into_pyarray(py),
-        )?;
+        aovs.set_item("depth", gray(d)?.into_pyarray(py))?;
     }
     if let Some(n) = image.normal {
         aovs.set_item(
@@ -54,20 +50,10 @@ pub(crate) fn to_py<'py>(
         )?;
     }
     if let Some(n) = image.samples {
-        aovs.set_item(
-            "samples",
-            Array2::from_shape_vec((h, w), n)
-                .map_err(shape_err)?
-                .into_pyarray(py),
-        )?;
+        aovs.set_item("samples", gray(n)?.into_pyarray(py))?;
     }
     if let Some(o) = image.ao {
-        aovs.set_item(
-            "ao",
-            Array2::from_shape_vec((h, w), o)
-                .map_err(shape_err)?
-                .into_pyarray(py),
-        )?;
+        aovs.set_item("ao", gray(o)?.into_pyarray(py))?;
     }
     let s = PyDict::new(py);
     s.set_item("camera", stats.camera)?;

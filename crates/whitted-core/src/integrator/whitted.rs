@@ -78,7 +78,7 @@ impl TraceCtx<'_> {
         let diff = self
             .differentials
             .then(|| RayDifferential::camera(&self.scene.camera, self.cfg.height, ray.dir));
-        let l = self.trace(
+        let l = self.li(
             ray,
             RayKind::Camera,
             0,
@@ -91,23 +91,10 @@ impl TraceCtx<'_> {
     }
 
     /// The colour arriving along `ray`, a ray of `kind` at recursion `depth` whose contribution to
-    /// the pixel will be scaled by `throughput`, travelling inside `media`.
-    pub fn li(
-        &mut self,
-        ray: &Ray,
-        kind: RayKind,
-        depth: u32,
-        throughput: Rgb,
-        media: &MediumStack,
-        primary: Option<&mut PrimaryHit>,
-    ) -> Rgb {
-        self.trace(ray, kind, depth, throughput, media, primary, None)
-    }
-
-    /// [`TraceCtx::li`] for a ray with differentials `diff` (see [`crate::ray::differential`]),
-    /// if it carries them.
+    /// the pixel will be scaled by `throughput`, travelling inside `media`, with its
+    /// [differentials](crate::ray::differential) `diff` if it carries them.
     #[allow(clippy::too_many_arguments)]
-    fn trace(
+    pub fn li(
         &mut self,
         ray: &Ray,
         kind: RayKind,
@@ -125,7 +112,7 @@ impl TraceCtx<'_> {
         }
     }
 
-    /// [`TraceCtx::trace`], with the ray-tree hooks compiled in when `REC`.
+    /// [`TraceCtx::li`], with the ray-tree hooks compiled in when `REC`.
     #[allow(clippy::too_many_arguments)]
     fn li_impl<const REC: bool>(
         &mut self,
