@@ -43,17 +43,17 @@ use crate::light::{area, light_samples, LightSample};
 use crate::material::fresnel::{dielectric, reflect, refract, schlick, schlick_rgb};
 use crate::material::{Fresnel, SpecularModel};
 use crate::math::Vec3;
-use crate::ray::differential::RayDifferential;
+use crate::ray::differential::{RayDifferential, SurfaceDifferential};
 use crate::ray::{Ray, RayKind};
 use crate::render::{BackFaces, PruneMeasure, ShadowMode};
 
-/// A reflected or refracted ray to trace from a hit: which, where to, with what weight, and its
-/// differentials when the scene carries them.
+/// A reflected or refracted ray to trace from a hit: which, where to, with what weight, and
+/// (for refraction) the relative index η_i/η_t its differentials need.
 struct Branch {
     kind: RayKind,
     dir: Vec3,
     weight: Rgb,
-    diff: Option<RayDifferential>,
+    eta: f32,
 }
 
 /// Most transparent surfaces a tinted shadow ray passes through before it counts as blocked.
@@ -104,17 +104,21 @@ impl TraceCtx<'_> {
         primary: Option<&mut PrimaryHit>,
         diff: Option<&RayDifferential>,
     ) -> Rgb {
-        // Two copies of the recursion: with the ray-tree hooks, and without any (renders).
-        if self.recorder.is_some() {
-            self.li_impl::<true>(ray, kind, depth, throughput, media, primary, diff)
-        } else {
-            self.li_impl::<false>(ray, kind, depth, throughput, media, primary, diff)
+        // Copies of the recursion with and without the ray-tree hooks, and with and without the
+        // differentials: ordinary renders of scenes without image textures run neither.
+        let (t, m, p, d) = (throughput, media, primary, diff);
+        match (self.recorder.is_some(), diff.is_some()) {
+            (true, true) => self.li_impl::<true, true>(ray, kind, depth, t, m, p, d),
+            (true, false) => self.li_impl::<true, false>(ray, kind, depth, t, m, p, d),
+            (false, true) => self.li_impl::<false, true>(ray, kind, depth, t, m, p, d),
+            (false, false) => self.li_impl::<false, false>(ray, kind, depth, t, m, p, d),
         }
     }
 
-    /// [`TraceCtx::li`], with the ray-tree hooks compiled in when `REC`.
+    /// [`TraceCtx::li`], with the ray-tree hooks compiled in when `REC` and the differentials
+    /// (`diff` is then `Some`) when `DIFF`.
     #[allow(clippy::too_many_arguments)]
-    fn li_impl<const REC: bool>(
+    fn li_impl<const REC: bool, const DIFF: bool>(
         &mut self,
         ray: &Ray,
         kind: RayKind,
@@ -159,8 +163,13 @@ impl TraceCtx<'_> {
         // The footprint of this hit for the children's differentials; the first hit's own
         // texture lookup uses the camera's closed form instead (the same footprint, without the
         // rounding of the vector algebra).
-        let sd = diff.map(|d| d.at_hit(&scene.geometry, &hit, &si, -wo, n));
+        let sd = if DIFF {
+            diff.map(|d| d.at_hit(&scene.geometry, &hit, &si, -wo, n))
+        } else {
+            None
+        };
         let kd = self.texture(&material.diffuse, &si, sd.as_ref().filter(|_| depth > 0));
+        let diffs = if DIFF { diff.zip(sd.as_ref()) } else { None };
         if let Some(rec) = self.hook(REC) {
             let att = medium.absorption.beer_lambert(si.distance);
             rec.hit(&si, &hit, n, material, att, medium.ior);
@@ -260,17 +269,15 @@ impl TraceCtx<'_> {
                         Some(f) => material.transparent * (1.0 - f),
                         None => material.transparent,
                     };
-                    let child_diff = match (diff, &sd) {
-                        (Some(d), Some(s)) => Some(d.refract(s, -wo, n, eta_i / eta_t, wt_dir)),
-                        _ => None,
-                    };
                     let branch = Branch {
                         kind: RayKind::Refraction,
                         dir: wt_dir,
                         weight: w_transmit,
-                        diff: child_diff,
+                        eta: eta_i / eta_t,
                     };
-                    if let Some(lt) = self.branch::<REC>(&si, &branch, throughput, depth, &inside) {
+                    if let Some(lt) =
+                        self.branch::<REC, DIFF>(&si, n, &branch, throughput, depth, &inside, diffs)
+                    {
                         color += lt;
                     }
                 }
@@ -281,28 +288,33 @@ impl TraceCtx<'_> {
                 kind: RayKind::Reflection,
                 dir: reflect(wo, n),
                 weight: w_reflect,
-                diff: match (diff, &sd) {
-                    (Some(d), Some(s)) => Some(d.reflect(s, -wo, n)),
-                    _ => None,
-                },
+                eta: 1.0,
             };
-            if let Some(lr) = self.branch::<REC>(&si, &branch, throughput, depth, media) {
+            if let Some(lr) =
+                self.branch::<REC, DIFF>(&si, n, &branch, throughput, depth, media, diffs)
+            {
                 color += lr;
             }
         }
         color * medium.absorption.beer_lambert(si.distance)
     }
 
-    /// Traces the reflected or refracted `branch` from `si` when its weight is worth it, with the
-    /// ray-tree hooks when `REC`: the weighted colour it brings, or `None` when pruned.
+    /// Traces the reflected or refracted `branch` from `si` (shading normal `n` on the incident
+    /// side) when its weight is worth it, with the ray-tree hooks when `REC`: the weighted colour
+    /// it brings, or `None` when pruned. `diffs` are the parent ray's differentials and their
+    /// transfer to `si`, when the scene carries them; the child's are derived only once it is
+    /// traced.
+    #[allow(clippy::too_many_arguments)]
     #[inline(always)]
-    fn branch<const REC: bool>(
+    fn branch<const REC: bool, const DIFF: bool>(
         &mut self,
         si: &SurfaceInteraction,
+        n: Vec3,
         branch: &Branch,
         throughput: Rgb,
         depth: u32,
         media: &MediumStack,
+        diffs: Option<(&RayDifferential, &SurfaceDifferential)>,
     ) -> Option<Rgb> {
         let (kind, w) = (branch.kind, branch.weight);
         let traced = self.worth_tracing(throughput, w);
@@ -318,14 +330,18 @@ impl TraceCtx<'_> {
             rec.descend(kind, &ray, w, child);
         }
         let parent = self.enter_branch(w);
-        let l = self.li_impl::<REC>(
+        let child_diff = diffs.filter(|_| DIFF).map(|(d, s)| match kind {
+            RayKind::Refraction => d.refract(s, -si.wo, n, branch.eta, branch.dir),
+            _ => d.reflect(s, -si.wo, n),
+        });
+        let l = self.li_impl::<REC, DIFF>(
             &ray,
             kind,
             depth + 1,
             child,
             media,
             None,
-            branch.diff.as_ref(),
+            child_diff.as_ref(),
         );
         if let Some(rec) = self.hook(REC) {
             rec.ascend(l);
