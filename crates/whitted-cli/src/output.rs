@@ -140,6 +140,8 @@ pub(crate) enum AovKind {
     Albedo,
     /// Number of rays traced per pixel. Written with [`write_aov_gray`].
     Rays,
+    /// Ambient occlusion per pixel, in `[0, 1]`. Written with [`write_aov_gray`].
+    Occlusion,
 }
 
 impl AovKind {
@@ -150,6 +152,7 @@ impl AovKind {
             AovKind::Normal => "normal",
             AovKind::Albedo => "albedo",
             AovKind::Rays => "rays",
+            AovKind::Occlusion => "ao",
         }
     }
 }
@@ -387,7 +390,7 @@ pub(crate) fn write_aov_gray(
     opts: &OutputOptions,
 ) -> Result<(), OutputError> {
     let format = ImageFormat::from_path(path)?;
-    if !matches!(kind, AovKind::Depth | AovKind::Rays) {
+    if !matches!(kind, AovKind::Depth | AovKind::Rays | AovKind::Occlusion) {
         return Err(OutputError::write(
             path,
             format!(
@@ -400,10 +403,11 @@ pub(crate) fn write_aov_gray(
         .map_err(|e| OutputError::write(path, e))?;
     match format {
         ImageFormat::Png => write_atomic(path, |w| {
-            let bytes = if kind == AovKind::Depth {
-                png_depth(img, opts.png_depth)?
-            } else {
-                png_rays(img, opts.png_depth)?
+            let bytes = match kind {
+                AovKind::Depth => png_depth(img, opts.png_depth)?,
+                // AO is a fraction, not light: stored linearly (0.5 is 128 of 255), as normals are.
+                AovKind::Occlusion => png_gray(img, opts.png_depth, |v| v)?,
+                _ => png_rays(img, opts.png_depth)?,
             };
             write_bytes(w, &bytes)
         }),
@@ -447,7 +451,7 @@ pub(crate) fn write_aov_rgb(
                 }
             }
         }
-        AovKind::Depth | AovKind::Rays => Err(OutputError::write(
+        AovKind::Depth | AovKind::Rays | AovKind::Occlusion => Err(OutputError::write(
             path,
             format!(
                 "the {} AOV has one channel; it is written with write_aov_gray",
@@ -728,6 +732,15 @@ fn png_depth(img: &GrayImage, depth: PngDepth) -> Result<Vec<u8>, String> {
             1.0
         }
     };
+    png_gray(img, depth, shade)
+}
+
+/// Encodes `shade(v)` of every value, in `[0, 1]`, as an untagged grey PNG (no sRGB curve).
+fn png_gray(
+    img: &GrayImage,
+    depth: PngDepth,
+    shade: impl Fn(f32) -> f32,
+) -> Result<Vec<u8>, String> {
     let mut buf = Vec::new();
     for &v in img.data {
         let s = shade(v);

@@ -42,8 +42,19 @@ use crate::interaction::SurfaceInteraction;
 use crate::light::{area, light_samples, LightSample};
 use crate::material::fresnel::{dielectric, reflect, refract, schlick, schlick_rgb};
 use crate::material::{Fresnel, SpecularModel};
+use crate::math::Vec3;
+use crate::ray::differential::{RayDifferential, SurfaceDifferential};
 use crate::ray::{Ray, RayKind};
 use crate::render::{BackFaces, PruneMeasure, ShadowMode};
+
+/// A reflected or refracted ray to trace from a hit: which, where to, with what weight, and
+/// (for refraction) the relative index η_i/η_t its differentials need.
+struct Branch {
+    kind: RayKind,
+    dir: Vec3,
+    weight: Rgb,
+    eta: f32,
+}
 
 /// Most transparent surfaces a tinted shadow ray passes through before it counts as blocked.
 const MAX_TINTED_SHADOW_CROSSINGS: u32 = 32;
@@ -52,9 +63,21 @@ impl TraceCtx<'_> {
     /// Traces a camera ray and also reports its first hit for the output variables.
     pub fn trace_camera_ray(&mut self, ray: &Ray) -> (Rgb, PrimaryHit) {
         if self.cfg.integrator == IntegratorKind::AmbientOcclusion {
-            return (self.trace_ao_ray(ray), PrimaryHit::MISS);
+            let l = self.trace_ao_ray(ray);
+            // The AO integrator's value is the AO output variable's, from the same estimate.
+            let ao = if self.cfg.aovs.ao { l.r } else { 1.0 };
+            return (
+                l,
+                PrimaryHit {
+                    ao,
+                    ..PrimaryHit::MISS
+                },
+            );
         }
         let mut primary = PrimaryHit::MISS;
+        let diff = self
+            .differentials
+            .then(|| RayDifferential::camera(&self.scene.camera, self.cfg.height, ray.dir));
         let l = self.li(
             ray,
             RayKind::Camera,
@@ -62,12 +85,15 @@ impl TraceCtx<'_> {
             Rgb::WHITE,
             &MediumStack::default(),
             Some(&mut primary),
+            diff.as_ref(),
         );
         (l, primary)
     }
 
     /// The colour arriving along `ray`, a ray of `kind` at recursion `depth` whose contribution to
-    /// the pixel will be scaled by `throughput`, travelling inside `media`.
+    /// the pixel will be scaled by `throughput`, travelling inside `media`, with its
+    /// [differentials](crate::ray::differential) `diff` if it carries them.
+    #[allow(clippy::too_many_arguments)]
     pub fn li(
         &mut self,
         ray: &Ray,
@@ -76,17 +102,23 @@ impl TraceCtx<'_> {
         throughput: Rgb,
         media: &MediumStack,
         primary: Option<&mut PrimaryHit>,
+        diff: Option<&RayDifferential>,
     ) -> Rgb {
-        // Two copies of the recursion: with the ray-tree hooks, and without any (renders).
-        if self.recorder.is_some() {
-            self.li_impl::<true>(ray, kind, depth, throughput, media, primary)
-        } else {
-            self.li_impl::<false>(ray, kind, depth, throughput, media, primary)
+        // Copies of the recursion with and without the ray-tree hooks, and with and without the
+        // differentials: ordinary renders of scenes without image textures run neither.
+        let (t, m, p, d) = (throughput, media, primary, diff);
+        match (self.recorder.is_some(), diff.is_some()) {
+            (true, true) => self.li_impl::<true, true>(ray, kind, depth, t, m, p, d),
+            (true, false) => self.li_impl::<true, false>(ray, kind, depth, t, m, p, d),
+            (false, true) => self.li_impl::<false, true>(ray, kind, depth, t, m, p, d),
+            (false, false) => self.li_impl::<false, false>(ray, kind, depth, t, m, p, d),
         }
     }
 
-    /// [`TraceCtx::li`], with the ray-tree hooks compiled in when `REC`.
-    fn li_impl<const REC: bool>(
+    /// [`TraceCtx::li`], with the ray-tree hooks compiled in when `REC` and the differentials
+    /// (`diff` is then `Some`) when `DIFF`.
+    #[allow(clippy::too_many_arguments)]
+    fn li_impl<const REC: bool, const DIFF: bool>(
         &mut self,
         ray: &Ray,
         kind: RayKind,
@@ -94,6 +126,7 @@ impl TraceCtx<'_> {
         throughput: Rgb,
         media: &MediumStack,
         primary: Option<&mut PrimaryHit>,
+        diff: Option<&RayDifferential>,
     ) -> Rgb {
         self.stats.count(kind);
         let scene = self.scene;
@@ -127,7 +160,16 @@ impl TraceCtx<'_> {
         if n.dot(wo) <= 0.0 {
             n = ng;
         }
-        let kd = self.texture(&material.diffuse, &si);
+        // The footprint of this hit for the children's differentials; the first hit's own
+        // texture lookup uses the camera's closed form instead (the same footprint, without the
+        // rounding of the vector algebra).
+        let sd = if DIFF {
+            diff.map(|d| d.at_hit(&scene.geometry, &hit, &si, -wo, n))
+        } else {
+            None
+        };
+        let kd = self.texture(&material.diffuse, &si, sd.as_ref().filter(|_| depth > 0));
+        let diffs = if DIFF { diff.zip(sd.as_ref()) } else { None };
         if let Some(rec) = self.hook(REC) {
             let att = medium.absorption.beer_lambert(si.distance);
             rec.hit(&si, &hit, n, material, att, medium.ior);
@@ -137,6 +179,11 @@ impl TraceCtx<'_> {
                 depth: si.distance,
                 normal: si.ns,
                 albedo: kd,
+                ao: if self.cfg.aovs.ao {
+                    self.occlusion_aov(&si, ng)
+                } else {
+                    1.0
+                },
             };
         }
         if !si.front_face && self.cfg.back_faces == BackFaces::Black {
@@ -222,56 +269,85 @@ impl TraceCtx<'_> {
                         Some(f) => material.transparent * (1.0 - f),
                         None => material.transparent,
                     };
-                    let traced = self.worth_tracing(throughput, w_transmit);
-                    if let Some(rec) = self.hook(REC) {
-                        rec.branch(RayKind::Refraction, w_transmit, traced);
-                    }
-                    if traced {
-                        let ray_t = si.spawn_ray(wt_dir);
-                        let child = throughput * w_transmit;
-                        if let Some(rec) = self.hook(REC) {
-                            rec.descend(RayKind::Refraction, &ray_t, w_transmit, child);
-                        }
-                        let parent = self.enter_branch(w_transmit);
-                        let lt = self.li_impl::<REC>(
-                            &ray_t,
-                            RayKind::Refraction,
-                            depth + 1,
-                            child,
-                            &inside,
-                            None,
-                        );
-                        if let Some(rec) = self.hook(REC) {
-                            rec.ascend(lt);
-                        }
-                        color += w_transmit * lt;
-                        self.path_magnitude = parent;
+                    let branch = Branch {
+                        kind: RayKind::Refraction,
+                        dir: wt_dir,
+                        weight: w_transmit,
+                        eta: eta_i / eta_t,
+                    };
+                    if let Some(lt) =
+                        self.branch::<REC, DIFF>(&si, n, &branch, throughput, depth, &inside, diffs)
+                    {
+                        color += lt;
                     }
                 }
             } else if fresnel != Fresnel::None && !material.reflective.is_black() {
                 w_reflect = schlick_rgb(cos_theta_i, material.reflective);
             }
-            let traced = self.worth_tracing(throughput, w_reflect);
-            if let Some(rec) = self.hook(REC) {
-                rec.branch(RayKind::Reflection, w_reflect, traced);
-            }
-            if traced {
-                let ray_r = si.spawn_ray(reflect(wo, n));
-                let child = throughput * w_reflect;
-                if let Some(rec) = self.hook(REC) {
-                    rec.descend(RayKind::Reflection, &ray_r, w_reflect, child);
-                }
-                let parent = self.enter_branch(w_reflect);
-                let lr =
-                    self.li_impl::<REC>(&ray_r, RayKind::Reflection, depth + 1, child, media, None);
-                if let Some(rec) = self.hook(REC) {
-                    rec.ascend(lr);
-                }
-                color += w_reflect * lr;
-                self.path_magnitude = parent;
+            let branch = Branch {
+                kind: RayKind::Reflection,
+                dir: reflect(wo, n),
+                weight: w_reflect,
+                eta: 1.0,
+            };
+            if let Some(lr) =
+                self.branch::<REC, DIFF>(&si, n, &branch, throughput, depth, media, diffs)
+            {
+                color += lr;
             }
         }
         color * medium.absorption.beer_lambert(si.distance)
+    }
+
+    /// Traces the reflected or refracted `branch` from `si` (shading normal `n` on the incident
+    /// side) when its weight is worth it, with the ray-tree hooks when `REC`: the weighted colour
+    /// it brings, or `None` when pruned. `diffs` are the parent ray's differentials and their
+    /// transfer to `si`, when the scene carries them; the child's are derived only once it is
+    /// traced.
+    #[allow(clippy::too_many_arguments)]
+    #[inline(always)]
+    fn branch<const REC: bool, const DIFF: bool>(
+        &mut self,
+        si: &SurfaceInteraction,
+        n: Vec3,
+        branch: &Branch,
+        throughput: Rgb,
+        depth: u32,
+        media: &MediumStack,
+        diffs: Option<(&RayDifferential, &SurfaceDifferential)>,
+    ) -> Option<Rgb> {
+        let (kind, w) = (branch.kind, branch.weight);
+        let traced = self.worth_tracing(throughput, w);
+        if let Some(rec) = self.hook(REC) {
+            rec.branch(kind, w, traced);
+        }
+        if !traced {
+            return None;
+        }
+        let ray = si.spawn_ray(branch.dir);
+        let child = throughput * w;
+        if let Some(rec) = self.hook(REC) {
+            rec.descend(kind, &ray, w, child);
+        }
+        let parent = self.enter_branch(w);
+        let child_diff = diffs.filter(|_| DIFF).map(|(d, s)| match kind {
+            RayKind::Refraction => d.refract(s, -si.wo, n, branch.eta, branch.dir),
+            _ => d.reflect(s, -si.wo, n),
+        });
+        let l = self.li_impl::<REC, DIFF>(
+            &ray,
+            kind,
+            depth + 1,
+            child,
+            media,
+            None,
+            child_diff.as_ref(),
+        );
+        if let Some(rec) = self.hook(REC) {
+            rec.ascend(l);
+        }
+        self.path_magnitude = parent;
+        Some(w * l)
     }
 
     /// The recorder, when `REC` (a constant) and one is set: with `REC` false this is `None` at
