@@ -49,9 +49,11 @@ def test_the_ao_aov_is_a_fraction_and_leaves_the_colour_alone(scene):
     ao = out["ao"]
     assert ao.shape == (10, 20) and ao.dtype == np.float32
     assert ((ao >= 0) & (ao <= 1)).all()
-    # The sky rows see nothing: fully open. The spheres' undersides see the floor below them.
+    # The sky rows see nothing: fully open. The floor near the spheres is partly occluded by
+    # them, and so are the spheres' undersides by the floor below them.
     assert (ao[0] == 1).all()
-    assert ao.min() < 1
+    assert ao[-3:].min() < 1
+    assert ao[3:7, 5:14].min() < 0.5
     assert out["color"].tobytes() == scene.render(width=20, height=10).tobytes()
 
 
