@@ -71,7 +71,9 @@ fi
 
 echo "building whitted's bench (release) ..." >&2
 cargo build --release -q -p whitted-core --example bvh_bench
-WHITTED_BENCH="$ROOT/target/release/examples/bvh_bench"
+# Cargo puts binaries under CARGO_TARGET_DIR when it is set, not under ./target.
+TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+WHITTED_BENCH="$TARGET_DIR/release/examples/bvh_bench"
 echo "building the Embree harness ..." >&2
 gcc -O3 -march=native -fopenmp -Wall -Wextra benches/embree/bvh_embree.c -lembree3 -lm \
   -o "$OUT/bvh_embree"
@@ -99,7 +101,7 @@ if [ "$DRAGON" = 1 ]; then
   echo "building the whitted command (release) ..." >&2
   cargo build --release -q -p whitted-cli
   for t in $THREAD_LIST; do
-    line="$(target/release/whitted render scenes/dragon_glass.toml --threads "$t" \
+    line="$("$TARGET_DIR/release/whitted" render scenes/dragon_glass.toml --threads "$t" \
       -o "$OUT/dragon_glass_t$t.png" 2>&1 | grep '^rendered' || true)"
     DRAGON_LINES="$DRAGON_LINES| $t | ${line#rendered } |"$'\n'
   done
@@ -129,9 +131,10 @@ done
 w1="$(head -1 "$OUT/whitted.txt")"; e1l="$(head -1 "$OUT/embree.txt")"
 MEM="| | bytes per triangle |
 |---|---|
-| whitted BVH (nodes, leaf indices, leaf-ordered vertex cache) | $(val "$w1" bvh_bytes_per_tri) |
+| whitted BVH of the mesh (nodes, leaf triangle indices) | $(val "$w1" bvh_bytes_per_tri) |
 | whitted mesh (positions + index triples) | $(val "$w1" mesh_bytes_per_tri) |
-| whitted \`Primitive\` array of the group (not BVH, not mesh) | $(val "$w1" prim_bytes_per_tri) |
+| whitted \`Primitive\` array (the mesh is one primitive) | $(val "$w1" prim_bytes_per_tri) |
+| whitted, everything above | $(val "$w1" total_bytes_per_tri) |
 | Embree, everything it allocates for the high-quality scene incl. its vertex and index buffers | $(val "$e1l" bytes_per_tri) |
 "
 COUNTS="whitted: $(val "$w1" primary_hits) of $(val "$w1" primary_rays) primary rays hit, $(val "$w1" shadow_occluded) of $(val "$w1" shadow_rays) shadow rays occluded; Embree: $(val "$e1l" primary_hits) hit (packets $(val "$e1l" primary_hits16)), $(val "$e1l" shadow_occluded) occluded (packets $(val "$e1l" shadow_occluded16))."
@@ -173,7 +176,7 @@ Embree: $(dpkg-query -W -f='${Package} ${Version}' libembree-dev 2>/dev/null || 
 benches/bvh_vs_embree.sh --repeat $REPEAT --rounds $ROUNDS --threads \"$THREAD_LIST\"
 $WHITTED_BENCH --threads $THREADS_CSV --repeat $REPEAT --out DIR
 DIR/bvh_embree DIR THREADS $REPEAT   # gcc -O3 -march=native -fopenmp benches/embree/bvh_embree.c -lembree3
-target/release/whitted render scenes/dragon_glass.toml --threads N
+\$CARGO_TARGET_DIR/release/whitted render scenes/dragon_glass.toml --threads N
 \`\`\`
 "
 echo "$REPORT"

@@ -8,6 +8,16 @@
 //! cargo run --release -p whitted-core --example bvh_bench -- --threads 2 --repeat 3 --out /tmp/bvh
 //! ```
 //!
+//! Instruction counts of the traversal alone (the repeatable measure on a busy machine): every
+//! 16th row of rays, one thread, counting only inside the two trace functions:
+//!
+//! ```text
+//! cargo build --profile profiling -p whitted-core --example bvh_bench
+//! valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*trace_primary*' \
+//!   --toggle-collect='*trace_shadow*' $CARGO_TARGET_DIR/profiling/examples/bvh_bench \
+//!   --threads 1 --repeat 1 --row-step 16
+//! ```
+//!
 //! File formats (little-endian): `mesh.bin` is `u32 n_vertices, u32 n_triangles`, then
 //! `n_vertices × [f32; 3]`, then `n_triangles × [u32; 3]`; `primary.bin` and `shadow.bin` are
 //! `u32 n_rays`, then `n_rays × [f32; 7]` (origin, direction, t_max; t_max = +∞ for primary rays).
@@ -77,7 +87,7 @@ fn height_field() -> Mesh {
     mesh
 }
 
-fn primary_rays() -> Vec<Ray> {
+fn primary_rays(row_step: u32) -> Vec<Ray> {
     let from = Vec3::new(0.0, 7.0, -9.0);
     let forward = (Vec3::new(0.0, 0.0, 9.0) - from).normalize();
     let right = Vec3::Y.cross(forward).normalize();
@@ -85,7 +95,7 @@ fn primary_rays() -> Vec<Ray> {
     let tan_half = (50.0f32.to_radians() / 2.0).tan();
     let aspect = WIDTH as f32 / HEIGHT as f32;
     let mut rays = Vec::with_capacity((WIDTH * HEIGHT) as usize);
-    for y in 0..HEIGHT {
+    for y in (0..HEIGHT).step_by(row_step as usize) {
         for x in 0..WIDTH {
             let sx = (2.0 * (x as f32 + 0.5) / WIDTH as f32 - 1.0) * tan_half * aspect;
             let sy = (1.0 - 2.0 * (y as f32 + 0.5) / HEIGHT as f32) * tan_half;
@@ -99,6 +109,8 @@ struct Args {
     threads: Vec<usize>,
     repeat: usize,
     out: Option<PathBuf>,
+    /// Trace every `row_step`-th row of the image only (1: all), for runs under callgrind.
+    row_step: u32,
 }
 
 fn parse_args() -> Result<Args, String> {
@@ -106,6 +118,7 @@ fn parse_args() -> Result<Args, String> {
         threads: vec![1, 2],
         repeat: 3,
         out: None,
+        row_step: 1,
     };
     let mut it = std::env::args().skip(1);
     while let Some(a) = it.next() {
@@ -119,6 +132,12 @@ fn parse_args() -> Result<Args, String> {
             }
             "--repeat" => args.repeat = value()?.parse().map_err(|_| "bad --repeat")?,
             "--out" => args.out = Some(PathBuf::from(value()?)),
+            "--row-step" => {
+                args.row_step = value()?.parse().map_err(|_| "bad --row-step")?;
+                if args.row_step == 0 {
+                    return Err("--row-step must be at least 1".into());
+                }
+            }
             other => return Err(format!("unknown argument `{other}`")),
         }
     }
@@ -155,6 +174,22 @@ fn write_mesh(path: &std::path::Path, mesh: &Mesh) -> std::io::Result<()> {
     f.flush()
 }
 
+/// How many of `rays` hit something. Out of line so that callgrind can count it alone.
+#[inline(never)]
+fn trace_primary(geometry: &Geometry, rays: &[Ray], chunk: usize) -> usize {
+    rays.par_chunks(chunk)
+        .map(|c| c.iter().filter(|r| geometry.intersect(r).is_some()).count())
+        .sum()
+}
+
+/// How many of `rays` are blocked.
+#[inline(never)]
+fn trace_shadow(geometry: &Geometry, rays: &[Ray], chunk: usize) -> usize {
+    rays.par_chunks(chunk)
+        .map(|c| c.iter().filter(|r| geometry.occluded(r)).count())
+        .sum()
+}
+
 /// Best wall-clock seconds of `repeat` runs of `f`, and its last result.
 fn best_of<T>(repeat: usize, mut f: impl FnMut() -> T) -> (f64, T) {
     let mut best = f64::INFINITY;
@@ -181,16 +216,14 @@ fn main() {
     let n_tris = mesh.indices.len();
     let mut geometry = Geometry::default();
     let mesh_id = geometry.add_mesh(mesh);
-    geometry.root.prims = (0..n_tris as u32)
-        .map(|index| Primitive {
-            shape: Shape::Triangle(Triangle {
-                mesh: mesh_id,
-                index,
-            }),
-            material: MaterialId(0),
-        })
-        .collect();
-    let rays = primary_rays();
+    geometry.root.prims = vec![Primitive {
+        shape: Shape::Mesh(MeshShape {
+            mesh: mesh_id,
+            face_materials: false,
+        }),
+        material: MaterialId(0),
+    }];
+    let rays = primary_rays(args.row_step);
     eprintln!(
         "generated {n_tris} triangles and {} rays in {:.2} s",
         rays.len(),
@@ -217,11 +250,7 @@ fn main() {
             let stats = built.bvh_stats();
             let chunk = 4096;
             // Timed like the Embree harness: trace and count, keeping nothing per ray.
-            let (primary_s, n_hits) = best_of(args.repeat, || {
-                rays.par_chunks(chunk)
-                    .map(|c| c.iter().filter(|r| built.intersect(r).is_some()).count())
-                    .sum::<usize>()
-            });
+            let (primary_s, n_hits) = best_of(args.repeat, || trace_primary(&built, &rays, chunk));
             if shadow_rays.is_empty() {
                 shadow_rays = rays
                     .par_iter()
@@ -232,19 +261,18 @@ fn main() {
                     })
                     .collect();
             }
-            let (shadow_s, n_occluded) = best_of(args.repeat, || {
-                shadow_rays
-                    .par_chunks(chunk)
-                    .map(|c| c.iter().filter(|r| built.occluded(r)).count())
-                    .sum::<usize>()
-            });
-            let mesh_bytes = built.meshes[0].positions.len() * 12 + n_tris * 12;
+            let (shadow_s, n_occluded) =
+                best_of(args.repeat, || trace_shadow(&built, &shadow_rays, chunk));
+            let mesh = &built.meshes[0];
+            let mesh_bytes = std::mem::size_of_val(mesh.positions.as_slice())
+                + std::mem::size_of_val(mesh.indices.as_slice());
             let prim_bytes = built.root.prims.len() * std::mem::size_of::<Primitive>();
+            let total_bytes = stats.bytes + mesh_bytes + prim_bytes;
             println!(
                 "whitted threads={n_threads} build_s={build_s:.4} primary_mrays={:.3} shadow_mrays={:.3} \
                  primary_rays={} primary_hits={n_hits} shadow_rays={} shadow_occluded={n_occluded} \
                  nodes={} leaves={} depth={} sah_cost={:.2} bvh_bytes_per_tri={:.1} mesh_bytes_per_tri={:.1} \
-                 prim_bytes_per_tri={:.1}",
+                 prim_bytes_per_tri={:.1} total_bytes_per_tri={:.1}",
                 rays.len() as f64 / primary_s / 1e6,
                 shadow_rays.len() as f64 / shadow_s / 1e6,
                 rays.len(),
@@ -256,6 +284,7 @@ fn main() {
                 stats.bytes as f64 / n_tris as f64,
                 mesh_bytes as f64 / n_tris as f64,
                 prim_bytes as f64 / n_tris as f64,
+                total_bytes as f64 / n_tris as f64,
             );
         });
     }

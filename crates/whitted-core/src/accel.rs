@@ -38,28 +38,6 @@ impl Accel {
         }
     }
 
-    /// The closest triangle hit `(t, prim_idx, (b1, b2))` through the tree's triangle cache, or
-    /// `None` when there is no cache and [`Accel::intersect`] must be used.
-    #[inline]
-    pub fn intersect_cached_triangles(
-        &self,
-        ray: &Ray,
-    ) -> Option<Option<(Float, u32, [Float; 2])>> {
-        match self {
-            Accel::Linear => None,
-            Accel::Bvh(bvh) => bvh.intersect_cached_triangles(ray),
-        }
-    }
-
-    /// Whether a cached triangle blocks `ray`, or `None` when there is no cache.
-    #[inline]
-    pub fn occluded_cached_triangles(&self, ray: &Ray) -> Option<bool> {
-        match self {
-            Accel::Linear => None,
-            Accel::Bvh(bvh) => bvh.occluded_cached_triangles(ray),
-        }
-    }
-
     /// The tree's numbers, if it is a tree.
     pub fn bvh_stats(&self) -> Option<BvhStats> {
         match self {

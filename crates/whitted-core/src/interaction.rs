@@ -30,6 +30,8 @@ pub struct Hit {
     pub instance_idx: u32,
     /// Shape-specific numbers: barycentrics (b1, b2) for triangles, the face for boxes.
     pub uv: [Float; 2],
+    /// Which triangle, when the primitive is a mesh; 0 otherwise.
+    pub face: u32,
 }
 
 impl Hit {

@@ -77,7 +77,7 @@ pub use sampling::{PixelSampler, SamplerKind};
 pub use scene::{
     Geometry, Group, GroupId, MaterialId, MeshId, Primitive, Scene, SceneError, SceneStats,
 };
-pub use shape::{Cuboid, Instance, Mesh, Plane, Shape, Sphere, Triangle};
+pub use shape::{Cuboid, Instance, Mesh, MeshShape, Plane, Shape, ShapeHit, Sphere, Triangle};
 pub use texture::{
     Checker, ImageId, ImageTexture, MipMap, SolidPattern, SolidTexture, TexFilter, Texture,
     UvTransform, Wrap,

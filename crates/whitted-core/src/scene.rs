@@ -10,6 +10,7 @@
 //! *Invariant:* a `Scene` that [`Scene::new`] accepted never panics while rendering: every index
 //! is in range, every mesh validated, every number finite.
 
+use crate::accel::bvh::mesh::{intersect_mesh_linear, occluded_mesh_linear};
 use crate::accel::{linear_intersect, linear_occluded, Aabb, Accel};
 use crate::camera::Camera;
 use crate::color::Rgb;
@@ -19,7 +20,7 @@ use crate::light::Light;
 use crate::material::Material;
 use crate::math::{Float, Vec3};
 use crate::ray::Ray;
-use crate::shape::{Instance, Mesh, Shape};
+use crate::shape::{Instance, Mesh, Shape, ShapeHit};
 use crate::texture::{MipMap, Texture};
 
 /// Index of a material in [`Scene::materials`].
@@ -59,13 +60,77 @@ pub struct Geometry {
     pub groups: Vec<Group>,
     /// The top-level group: shapes and instances.
     pub root: Group,
+    /// Each mesh's own search structure, by [`MeshId`], shared by every primitive and instance
+    /// that uses the mesh; built by [`Geometry::build_accel`] for the meshes that
+    /// [`Shape::Mesh`] primitives use (the others, and all before a build, are searched
+    /// linearly, which gives the same answers).
+    mesh_accels: Vec<Accel>,
+    /// The box of each mesh's triangles, by [`MeshId`], filled with `mesh_accels`.
+    mesh_boxes: Vec<Aabb>,
 }
+
+/// The search of a mesh that has no tree: every triangle in order.
+static LINEAR: Accel = Accel::Linear;
 
 impl Geometry {
     /// A mesh by id.
     #[inline]
     pub fn mesh(&self, id: MeshId) -> &Mesh {
         &self.meshes[id.0 as usize]
+    }
+
+    /// How mesh `id`'s triangles are searched: its own tree once [`Geometry::build_accel`] has
+    /// run, else a linear search.
+    #[inline]
+    pub fn mesh_accel(&self, id: MeshId) -> &Accel {
+        self.mesh_accels.get(id.0 as usize).unwrap_or(&LINEAR)
+    }
+
+    /// The box of mesh `id`'s triangles (vertices no triangle uses are left out).
+    pub fn mesh_bounds(&self, id: MeshId) -> Aabb {
+        if let Some(b) = self.mesh_boxes.get(id.0 as usize) {
+            return *b;
+        }
+        let mesh = self.mesh(id);
+        (0..mesh.indices.len()).fold(Aabb::EMPTY, |b, i| b.union(&mesh.triangle_bounds(i)))
+    }
+
+    /// The closest hit of `ray` in `(0, t_max)` on mesh `id`.
+    // Never inlined: `Shape::intersect` calls it, and inlined there the traversal cost scenes
+    // without meshes instructions in their hot loop.
+    #[inline(never)]
+    pub fn intersect_mesh(&self, id: MeshId, ray: &Ray, t_max: Float) -> Option<(Float, ShapeHit)> {
+        let mesh = self.mesh(id);
+        match self.mesh_accel(id) {
+            Accel::Bvh(bvh) => bvh.intersect_mesh(mesh, ray, t_max),
+            Accel::Linear => intersect_mesh_linear(mesh, ray, t_max),
+        }
+    }
+
+    /// Whether mesh `id` blocks `ray` in `(0, ray.t_max)`.
+    #[inline(never)]
+    pub fn occluded_mesh(&self, id: MeshId, ray: &Ray) -> bool {
+        let mesh = self.mesh(id);
+        match self.mesh_accel(id) {
+            Accel::Bvh(bvh) => bvh.occluded_mesh(mesh, ray),
+            Accel::Linear => occluded_mesh_linear(mesh, ray),
+        }
+    }
+
+    /// The material of the surface a hit is on: the primitive's, or its triangle's for a mesh
+    /// with per-face materials.
+    #[inline]
+    pub fn hit_material(&self, hit: &Hit) -> MaterialId {
+        let (prim, _) = self.hit_primitive(hit);
+        match &prim.shape {
+            Shape::Mesh(m) if m.face_materials => self
+                .mesh(m.mesh)
+                .face_materials
+                .get(hit.face as usize)
+                .copied()
+                .unwrap_or(prim.material),
+            _ => prim.material,
+        }
     }
 
     /// Adds a mesh, returning its id.
@@ -105,6 +170,34 @@ impl Geometry {
     /// trust them. Groups are built in parallel, and large trees build in parallel inside.
     pub fn build_accel(&mut self) {
         use rayon::prelude::*;
+        // Meshes first: the groups' boxes of mesh primitives come from the meshes' trees.
+        let mut used = vec![false; self.meshes.len()];
+        for p in std::iter::once(&self.root)
+            .chain(&self.groups)
+            .flat_map(|g| &g.prims)
+        {
+            if let Shape::Mesh(m) = &p.shape {
+                if let Some(u) = used.get_mut(m.mesh.0 as usize) {
+                    *u = true;
+                }
+            }
+        }
+        let built: Vec<(Accel, Aabb)> = self
+            .meshes
+            .par_iter()
+            .zip(&used)
+            .map(|(mesh, &used)| {
+                if !used {
+                    return (Accel::Linear, Aabb::EMPTY);
+                }
+                let bounds: Vec<Aabb> = (0..mesh.indices.len())
+                    .map(|i| mesh.triangle_bounds(i))
+                    .collect();
+                let all = bounds.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
+                (Accel::build(&bounds), all)
+            })
+            .collect();
+        (self.mesh_accels, self.mesh_boxes) = built.into_iter().unzip();
         let accels: Vec<Accel> = self
             .groups
             .par_iter()
@@ -133,16 +226,9 @@ impl Geometry {
         self.root.accel = self.build_group_accel(&self.root);
     }
 
-    /// The structure for one group; a BVH over triangles only also caches their vertices.
+    /// The structure for one group.
     fn build_group_accel(&self, group: &Group) -> Accel {
-        let mut accel = Accel::build(&self.prim_bounds(group));
-        if let Accel::Bvh(bvh) = &mut accel {
-            bvh.cache_triangles(|prim_idx| match &group.prims[prim_idx as usize].shape {
-                Shape::Triangle(t) => Some(t.vertices(self)),
-                _ => None,
-            });
-        }
-        accel
+        Accel::build(&self.prim_bounds(group))
     }
 
     /// Bounds of the primitives of `group`, in its own space.
@@ -150,21 +236,22 @@ impl Geometry {
         group.prims.iter().map(|p| p.shape.bounds(self)).collect()
     }
 
-    /// Numbers of all trees: the root's and each group's (once, however often it is instanced).
+    /// Numbers of all trees: the root's, each group's and each mesh's (once, however often it
+    /// is instanced).
     pub fn bvh_stats(&self) -> crate::accel::BvhStats {
         let mut s = crate::accel::BvhStats::default();
-        for g in std::iter::once(&self.root).chain(&self.groups) {
-            if let Some(gs) = g.accel.bvh_stats() {
+        let groups = std::iter::once(&self.root)
+            .chain(&self.groups)
+            .map(|g| &g.accel);
+        for accel in groups.chain(&self.mesh_accels) {
+            if let Some(gs) = accel.bvh_stats() {
                 s.accumulate(&gs);
             }
         }
         s
     }
 
-    fn intersect_group(&self, group: &Group, ray: &Ray) -> Option<(Float, (u32, [Float; 2]))> {
-        if let Some(found) = group.accel.intersect_cached_triangles(ray) {
-            return found.map(|(t, prim_idx, uv)| (t, (prim_idx, uv)));
-        }
+    fn intersect_group(&self, group: &Group, ray: &Ray) -> Option<(Float, (u32, ShapeHit))> {
         let n = group.prims.len();
         // Each branch gets its own closure so that each is inlined (see `linear_intersect`).
         match &group.accel {
@@ -184,24 +271,16 @@ impl Geometry {
         prim_idx: u32,
         ray: &Ray,
         t_max: Float,
-    ) -> Option<(Float, (u32, [Float; 2]))> {
+    ) -> Option<(Float, (u32, ShapeHit))> {
         let prim = &group.prims[prim_idx as usize];
         prim.shape
             .intersect(self, ray, t_max)
-            .map(|(t, uv)| (t, (prim_idx, uv)))
+            .map(|(t, h)| (t, (prim_idx, h)))
     }
 
     /// The closest hit along `ray` in `(0, ray.t_max)`.
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let root = &self.root;
-        if let Some(found) = root.accel.intersect_cached_triangles(ray) {
-            return found.map(|(t, prim_idx, uv)| Hit {
-                t,
-                prim_idx,
-                instance_idx: Hit::NO_INSTANCE,
-                uv,
-            });
-        }
         let n = root.prims.len();
         // Each branch gets its own closure so that each is inlined (see `linear_intersect`).
         let (t, hit) = match &root.accel {
@@ -226,26 +305,28 @@ impl Geometry {
                 let mut local = inst.ray_to_object(ray);
                 local.t_max = t_max;
                 let group = &self.groups[inst.group.0 as usize];
-                self.intersect_group(group, &local).map(|(t, (inner, uv))| {
+                self.intersect_group(group, &local).map(|(t, (inner, h))| {
                     (
                         t,
                         Hit {
                             t,
                             prim_idx: inner,
                             instance_idx: prim_idx,
-                            uv,
+                            uv: h.uv,
+                            face: h.face,
                         },
                     )
                 })
             }
-            shape => shape.intersect(self, ray, t_max).map(|(t, uv)| {
+            shape => shape.intersect(self, ray, t_max).map(|(t, h)| {
                 (
                     t,
                     Hit {
                         t,
                         prim_idx,
                         instance_idx: Hit::NO_INSTANCE,
-                        uv,
+                        uv: h.uv,
+                        face: h.face,
                     },
                 )
             }),
@@ -257,9 +338,6 @@ impl Geometry {
     #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let root = &self.root;
-        if let Some(blocked) = root.accel.occluded_cached_triangles(ray) {
-            return blocked;
-        }
         let n = root.prims.len();
         match &root.accel {
             Accel::Linear => linear_occluded(n, ray, |i, ray| self.root_prim_blocks(i, ray)),
@@ -278,17 +356,11 @@ impl Geometry {
                 }
                 let local = inst.ray_to_object(ray);
                 let group = &self.groups[inst.group.0 as usize];
-                if let Some(blocked) = group.accel.occluded_cached_triangles(&local) {
-                    return blocked;
-                }
                 group.accel.occluded(group.prims.len(), &local, |i, local| {
-                    group.prims[i as usize]
-                        .shape
-                        .intersect(self, local, local.t_max)
-                        .is_some()
+                    group.prims[i as usize].shape.occludes(self, local)
                 })
             }
-            shape => shape.intersect(self, ray, ray.t_max).is_some(),
+            shape => shape.occludes(self, ray),
         }
     }
 
@@ -322,17 +394,22 @@ impl Geometry {
         want_uv: impl Fn(MaterialId) -> bool,
     ) -> SurfaceInteraction {
         let (prim, instance) = self.hit_primitive(hit);
-        let want_uv = want_uv(prim.material);
+        let material = self.hit_material(hit);
+        let want_uv = want_uv(material);
+        let shape_hit = ShapeHit {
+            uv: hit.uv,
+            face: hit.face,
+        };
         let (p, p_error, ng, ns, uv, uv_density) = match instance {
             None => {
-                let g = prim.shape.geometry(self, ray, hit.t, hit.uv, want_uv);
+                let g = prim.shape.geometry(self, ray, hit.t, shape_hit, want_uv);
                 (g.p, g.p_error, g.ng, g.ns, g.uv, g.uv_density)
             }
             Some(inst) => {
                 let local_ray = inst.ray_to_object(ray);
                 let g = prim
                     .shape
-                    .geometry(self, &local_ray, hit.t, hit.uv, want_uv);
+                    .geometry(self, &local_ray, hit.t, shape_hit, want_uv);
                 let xf = &inst.world_from_object;
                 let (p, p_error) = xf.point_with_error(g.p, g.p_error);
                 let ng = xf.normal(g.ng).normalize_or_zero();
@@ -354,7 +431,7 @@ impl Geometry {
             uv_density,
             wo,
             front_face: ng.dot(ray.dir) < 0.0,
-            material: prim.material,
+            material,
             distance: hit.t * dir_len,
         }
     }
@@ -499,6 +576,26 @@ impl Scene {
                         .is_some_and(|m| (t.index as usize) < m.indices.len());
                     if !ok {
                         return Err(SceneError::BadTriangle(t.mesh.0));
+                    }
+                }
+                Shape::Mesh(m) => {
+                    let Some(mesh) = geometry.meshes.get(m.mesh.0 as usize) else {
+                        return Err(SceneError::BadTriangle(m.mesh.0));
+                    };
+                    if m.face_materials {
+                        if mesh.face_materials.len() != mesh.indices.len() {
+                            return Err(SceneError::Invalid(format!(
+                                "mesh {} is to use per-face materials but has {} for {} triangles",
+                                m.mesh.0,
+                                mesh.face_materials.len(),
+                                mesh.indices.len()
+                            )));
+                        }
+                        if let Some(bad) = mesh.face_materials.iter().find(|f| f.0 >= n_materials) {
+                            return Err(SceneError::MissingMaterial(bad.0));
+                        }
+                        // The primitive's own material is never used.
+                        return Ok(());
                     }
                 }
                 Shape::Sphere(s) => {
@@ -675,8 +772,10 @@ impl Scene {
             materials: self.materials.len(),
             ..Default::default()
         };
+        let geometry = &self.geometry;
         let mut count = |p: &Primitive| match &p.shape {
             Shape::Triangle(_) => s.triangles += 1,
+            Shape::Mesh(m) => s.triangles += geometry.mesh(m.mesh).indices.len(),
             Shape::Instance(_) => s.instances += 1,
             _ => s.analytic_shapes += 1,
         };
@@ -684,8 +783,11 @@ impl Scene {
         for p in &self.geometry.root.prims {
             if let Shape::Instance(inst) = &p.shape {
                 for q in &self.geometry.groups[inst.group.0 as usize].prims {
-                    match q.shape {
+                    match &q.shape {
                         Shape::Triangle(_) => s.instanced_triangles += 1,
+                        Shape::Mesh(m) => {
+                            s.instanced_triangles += geometry.mesh(m.mesh).indices.len()
+                        }
                         _ => s.instanced_shapes += 1,
                     }
                 }

@@ -321,16 +321,18 @@ fn icosphere(levels: u32) -> Mesh {
     }
 }
 
-/// The icosphere as one group, placed at the root directly (`xf` = None) or through an instance.
+/// The icosphere as one mesh primitive, placed at the root directly (`xf` = None) or through an
+/// instance.
 fn closed_mesh_geometry(levels: u32, xf: Option<Transform>) -> Geometry {
     let mut g = Geometry::default();
     let mesh = g.add_mesh(icosphere(levels));
-    let prims: Vec<Primitive> = (0..g.meshes[0].indices.len() as u32)
-        .map(|index| Primitive {
-            shape: Shape::Triangle(Triangle { mesh, index }),
-            material: MaterialId(0),
-        })
-        .collect();
+    let prims = vec![Primitive {
+        shape: Shape::Mesh(MeshShape {
+            mesh,
+            face_materials: false,
+        }),
+        material: MaterialId(0),
+    }];
     match xf {
         None => g.root.prims = prims,
         Some(xf) => {
@@ -431,8 +433,9 @@ fn rays_through_every_edge_and_vertex_of_a_closed_mesh_hit_it() {
 fn scene_new_builds_bvhs() {
     let geometry = closed_mesh_geometry(2, None);
     let frame = CameraFrame::new(Vec3::new(0.0, 0.0, -5.0), Vec3::Z, Vec3::Y).unwrap();
-    let mut unbuilt = geometry.clone();
-    unbuilt.root.accel = Accel::Linear;
+    let mut unbuilt = Geometry::default();
+    unbuilt.add_mesh(geometry.meshes[0].clone());
+    unbuilt.root.prims = geometry.root.prims.clone();
     let scene = Scene::new(
         unbuilt,
         vec![Material::matte(Rgb::WHITE)],
@@ -443,7 +446,10 @@ fn scene_new_builds_bvhs() {
     )
     .unwrap();
     let stats = scene.geometry.bvh_stats();
-    assert!(matches!(scene.geometry.root.accel, Accel::Bvh(_)));
+    assert!(matches!(
+        scene.geometry.mesh_accel(MeshId(0)),
+        Accel::Bvh(_)
+    ));
     assert_eq!(stats.prims, 320);
     assert!(stats.nodes > 0 && stats.depth > 0);
 }
@@ -456,36 +462,135 @@ fn triangle_soup() -> impl Strategy<Value = Vec<PrimDesc>> {
     )
 }
 
+/// The soup as one mesh primitive (at the root, or in group 0 for instances), with the
+/// triangles in the soup's order.
+fn as_mesh(desc: &SceneDesc) -> Geometry {
+    let mut g = brute_force(desc);
+    let soup = g.meshes[0].clone();
+    let prim = Primitive {
+        shape: Shape::Mesh(MeshShape {
+            mesh: MeshId(0),
+            face_materials: false,
+        }),
+        material: MaterialId(0),
+    };
+    if desc.instances.is_empty() {
+        g.root.prims = vec![prim];
+    } else {
+        g.groups[0].prims = vec![prim];
+    }
+    g.meshes[0] = soup;
+    g.build_accel();
+    g
+}
+
+/// Asserts that the mesh's hits are the loose triangles' brute-force hits: same triangle, same
+/// instance, bit-identical `t` and barycentrics, and the same any-hit answer.
+fn check_mesh_against_loose_triangles(
+    loose: &Geometry,
+    mesh: &Geometry,
+    rays: &[RayDesc],
+) -> Result<usize, TestCaseError> {
+    let mut n_hits = 0;
+    for r in rays {
+        let Some(ray) = ray_of(r) else { continue };
+        let expected = loose
+            .intersect(&ray)
+            .map(|h| (h.t, h.prim_idx, h.instance_idx, h.uv));
+        let found = mesh.intersect(&ray).map(|h| {
+            prop_assert_eq!(h.prim_idx, 0);
+            Ok((h.t, h.face, h.instance_idx, h.uv))
+        });
+        let found = found.transpose()?;
+        prop_assert_eq!(found, expected, "closest hit of {:?}", ray);
+        n_hits += expected.is_some() as usize;
+        prop_assert_eq!(
+            mesh.occluded(&ray),
+            loose.occluded(&ray),
+            "any hit of {:?}",
+            ray
+        );
+    }
+    Ok(n_hits)
+}
+
 proptest! {
     #![proptest_config(ProptestConfig { cases: 64, ..ProptestConfig::default() })]
 
     #[test]
-    fn triangle_only_trees_use_their_vertex_cache_and_equal_brute_force(
+    fn a_mesh_primitive_and_its_own_tree_equal_brute_force_over_its_triangles(
         soup in triangle_soup(),
         rays in prop::collection::vec(ray_desc(), 200),
         rotate in -180.0f32..180.0,
     ) {
-        // Groups of triangles only take the cached-vertex path, at the root and inside an
-        // instance; it must give exactly the brute-force answers too.
+        // The reference is the soup as loose triangles, each a primitive, searched linearly; the
+        // mesh is one primitive searched by its own tree, at the root and inside two instances
+        // that share that tree.
         let at_root = SceneDesc { top: soup.clone(), plane: None, groups: vec![vec![]], instances: vec![] };
-        let reference = brute_force(&at_root);
-        let mut accelerated = reference.clone();
-        accelerated.build_accel();
-        let Accel::Bvh(bvh) = &accelerated.root.accel else { panic!("no BVH over {} triangles", soup.len()) };
-        // Nodes, one index and one 36-byte vertex triple per triangle: the cache is in use.
+        let loose = brute_force(&at_root);
+        let mesh = as_mesh(&at_root);
+        prop_assert_eq!(mesh.root.prims.len(), 1);
+        let Accel::Bvh(bvh) = mesh.mesh_accel(MeshId(0)) else { panic!("no tree over {} triangles", soup.len()) };
+        // Nodes and one index per triangle: no per-triangle primitive, no vertex copy.
         let s = bvh.stats();
-        prop_assert_eq!(s.bytes, s.nodes * 128 + soup.len() * (4 + 36));
-        check_against_brute_force(&reference, &accelerated, &rays)?;
+        prop_assert_eq!(s.bytes, s.nodes * 128 + soup.len() * 4);
+        prop_assert_eq!(mesh.bvh_stats(), s);
+        check_mesh_against_loose_triangles(&loose, &mesh, &rays)?;
 
+        let place = |translate: [f32; 3], scale| InstanceDesc { group: 0, translate, axis: [0.3, 0.0, 0.2], degrees: rotate, scale };
         let instanced = SceneDesc {
             top: vec![],
             plane: None,
             groups: vec![soup],
-            instances: vec![InstanceDesc { group: 0, translate: [1.0, 2.0, 3.0], axis: [0.3, 0.0, 0.2], degrees: rotate, scale: [1.0, 0.7, 1.4] }],
+            instances: vec![place([1.0, 2.0, 3.0], [1.0, 0.7, 1.4]), place([-2.0, 0.0, 1.0], [0.5, 0.5, 0.5])],
         };
-        let reference = brute_force(&instanced);
-        let mut accelerated = reference.clone();
-        accelerated.build_accel();
-        check_against_brute_force(&reference, &accelerated, &rays)?;
+        let loose = brute_force(&instanced);
+        let mesh = as_mesh(&instanced);
+        // The two instances share the mesh's one tree: it is counted once.
+        prop_assert_eq!(mesh.bvh_stats().prims, s.prims);
+        check_mesh_against_loose_triangles(&loose, &mesh, &rays)?;
     }
+}
+
+#[test]
+fn small_meshes_are_searched_linearly_and_per_face_materials_reach_the_hit() {
+    // Two facing triangles along z with different materials; a mesh this small has no tree.
+    let mut g = Geometry::default();
+    let mesh = g.add_mesh(Mesh {
+        positions: [
+            [-1.0, -1.0, 1.0],
+            [1.0, -1.0, 1.0],
+            [0.0, 1.0, 1.0],
+            [-1.0, -1.0, 2.0],
+            [1.0, -1.0, 2.0],
+            [0.0, 1.0, 2.0],
+        ]
+        .map(v3)
+        .to_vec(),
+        indices: vec![[3, 4, 5], [0, 1, 2]],
+        face_materials: vec![MaterialId(1), MaterialId(2)],
+        ..Default::default()
+    });
+    g.root.prims.push(Primitive {
+        shape: Shape::Mesh(MeshShape {
+            mesh,
+            face_materials: true,
+        }),
+        material: MaterialId(0),
+    });
+    g.build_accel();
+    assert!(matches!(g.mesh_accel(mesh), Accel::Linear));
+    let ray = Ray::new(Vec3::ZERO, Vec3::Z);
+    let hit = g.intersect(&ray).unwrap();
+    // The nearer triangle is the second one, at z = 1.
+    assert_eq!((hit.t, hit.face), (1.0, 1));
+    assert_eq!(g.hit_material(&hit), MaterialId(2));
+    assert_eq!(g.interaction(&ray, &hit).material, MaterialId(2));
+    // From behind the far one, it is the first triangle's material.
+    let back = Ray::new(Vec3::new(0.0, 0.0, 3.0), -Vec3::Z);
+    let hit = g.intersect(&back).unwrap();
+    assert_eq!(
+        (hit.t, hit.face, g.hit_material(&hit)),
+        (1.0, 0, MaterialId(1))
+    );
 }

@@ -50,7 +50,20 @@ fn random_scene(kind: u8, scale: f32, offset: Vec3, instanced: bool) -> Scene {
             ..Default::default()
         };
         let id = b.geometry.add_mesh(mesh);
-        b.add(Shape::Triangle(Triangle { mesh: id, index: 0 }), m);
+        if instanced {
+            // The mesh as one primitive, under the same kind of transform as the other shapes.
+            let xf = Transform::translate(c)
+                .then_after(&Transform::rotate(Vec3::new(1.0, 2.0, 0.5), 37.0).unwrap())
+                .then_after(&Transform::scale(Vec3::new(3.0, 0.5, 1.5)).unwrap())
+                .then_after(&Transform::translate(-c));
+            let mesh = Shape::Mesh(MeshShape {
+                mesh: id,
+                face_materials: false,
+            });
+            b.add_instanced(mesh, m, xf);
+        } else {
+            b.add(Shape::Triangle(Triangle { mesh: id, index: 0 }), m);
+        }
     } else if instanced {
         let xf = Transform::translate(c)
             .then_after(&Transform::rotate(Vec3::new(1.0, 2.0, 0.5), 37.0).unwrap())

@@ -684,13 +684,17 @@ impl<'a> Builder<'a> {
                     None => self.material_of(o)?,
                 };
                 let group = *self.group_cache.entry((mesh_id.0, material.0)).or_insert_with(|| {
-                    let n = self.geometry.meshes[mesh_id.0 as usize].indices.len() as u32;
-                    let prims = (0..n)
-                        .map(|index| Primitive {
-                            shape: Shape::Triangle(Triangle { mesh: mesh_id, index }),
-                            material: per_face.as_ref().map_or(material, |f| f[index as usize]),
-                        })
-                        .collect();
+                    // One primitive for the whole mesh: it is searched by the mesh's own tree,
+                    // which every group and instance of the mesh shares.
+                    let face_materials = per_face.is_some();
+                    if let Some(f) = per_face {
+                        self.geometry.meshes[mesh_id.0 as usize].face_materials = f;
+                    }
+                    let prims = vec![Primitive {
+                        shape: Shape::Mesh(MeshShape { mesh: mesh_id, face_materials }),
+                        // Unused with per-face materials.
+                        material: if face_materials { MaterialId(0) } else { material },
+                    }];
                     self.geometry.groups.push(Group { prims, accel: Accel::default() });
                     GroupId(self.geometry.groups.len() as u32 - 1)
                 });

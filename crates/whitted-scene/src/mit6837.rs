@@ -818,13 +818,13 @@ impl Builder<'_, '_> {
                 let group = match self.mesh_groups.get(&(mesh.0, material.0)) {
                     Some(&g) => g,
                     None => {
-                        let n = self.geometry.mesh(mesh).indices.len() as u32;
-                        let prims = (0..n)
-                            .map(|index| Primitive {
-                                shape: Shape::Triangle(Triangle { mesh, index }),
-                                material,
-                            })
-                            .collect();
+                        let prims = vec![Primitive {
+                            shape: Shape::Mesh(MeshShape {
+                                mesh,
+                                face_materials: false,
+                            }),
+                            material,
+                        }];
                         let g = self.geometry.add_group(Group {
                             prims,
                             accel: Accel::default(),

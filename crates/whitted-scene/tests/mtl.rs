@@ -166,9 +166,20 @@ fn obj_faces_take_their_usemtl_material_and_emission_is_seen() {
         panic!("mesh not instanced")
     };
     let prims = &g.groups[inst.group.0 as usize].prims;
-    let names: Vec<&str> = prims
+    // The mesh is one primitive whose triangles carry their own materials.
+    let [whitted_core::Primitive {
+        shape: Shape::Mesh(m),
+        ..
+    }] = prims.as_slice()
+    else {
+        panic!("not one mesh primitive: {prims:?}")
+    };
+    assert!(m.face_materials);
+    let names: Vec<&str> = g
+        .mesh(m.mesh)
+        .face_materials
         .iter()
-        .map(|p| loaded.material_names[p.material.0 as usize].as_str())
+        .map(|f| loaded.material_names[f.0 as usize].as_str())
         .collect();
     assert_eq!(names, ["m.obj:lamp", "m.obj:lamp", "m.obj:dull"]);
     // No lights and no ambient light: the centre pixel sees only the lamp's emission, Ke.

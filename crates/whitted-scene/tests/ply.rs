@@ -78,6 +78,7 @@ fn expected() -> Mesh {
         normals: vec![Vec3::Z; 5],
         uvs: POSITIONS.iter().map(|p| [p[0], p[1]]).collect(),
         indices: vec![[0, 1, 2], [0, 2, 3], [0, 1, 4]],
+        ..Default::default()
     }
 }
 

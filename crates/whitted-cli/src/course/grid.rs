@@ -149,19 +149,29 @@ impl VoxelGrid {
                 Shape::Sphere(s) => self.insert_sphere(s, prim.material),
                 Shape::Instance(inst) => {
                     let xf = inst.world_from_object;
+                    // A triangle's cells are those of its transformed vertices' box.
+                    let triangle_box = |mesh: &whitted_core::Mesh, index: usize| {
+                        mesh.indices[index].iter().fold(Aabb::EMPTY, |b, &v| {
+                            b.with_point(xf.point(mesh.positions[v as usize]))
+                        })
+                    };
                     for q in &g.groups[inst.group.0 as usize].prims {
                         let local = q.shape.bounds(g);
                         if !local.is_finite() {
                             continue;
                         }
                         let world = match &q.shape {
-                            Shape::Triangle(t) => {
-                                let mesh = g.mesh(t.mesh);
-                                mesh.indices[t.index as usize]
-                                    .iter()
-                                    .fold(Aabb::EMPTY, |b, &v| {
-                                        b.with_point(xf.point(mesh.positions[v as usize]))
-                                    })
+                            Shape::Triangle(t) => triangle_box(g.mesh(t.mesh), t.index as usize),
+                            Shape::Mesh(m) => {
+                                let mesh = g.mesh(m.mesh);
+                                for index in 0..mesh.indices.len() {
+                                    let material = match m.face_materials {
+                                        true => mesh.face_materials[index],
+                                        false => q.material,
+                                    };
+                                    self.insert_box(&triangle_box(mesh, index), material);
+                                }
+                                continue;
                             }
                             _ => local
                                 .corners()

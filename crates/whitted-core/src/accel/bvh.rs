@@ -27,6 +27,7 @@
 //! instanced group's own BVH, shared by every instance of it.
 
 mod build;
+pub mod mesh;
 mod traverse;
 
 use crate::accel::Aabb;
@@ -157,11 +158,6 @@ pub struct Bvh {
     pub(crate) root: ChildRef,
     /// Primitives whose boxes are unbounded or empty, tested on every query.
     pub(crate) unbounded: Vec<u32>,
-    /// For a tree over triangles only: their vertices in leaf order (parallel to
-    /// `prim_indices`), so that leaves test them without going through the mesh. Empty otherwise.
-    /// Stored as plain `[f32; 3]` (12 bytes), not the 16-byte aligned `Vec3`, to keep the memory
-    /// per triangle down; leaves widen them when they load them.
-    pub(crate) triangles: Vec<[[f32; 3]; 3]>,
 }
 
 /// Numbers describing a built BVH, for `whitted info` and the benchmarks.
@@ -182,7 +178,7 @@ pub struct BvhStats {
     /// SAH cost of the tree, normalised by the root's surface area:
     /// Σ_inner SA(n)/SA(root)·C_trav + Σ_leaves SA(l)/SA(root)·count·C_isect.
     pub sah_cost: f64,
-    /// Bytes of node, index and triangle-cache storage (primitives themselves not counted).
+    /// Bytes of node and index storage (primitives and mesh buffers not counted).
     pub bytes: usize,
 }
 
@@ -214,8 +210,7 @@ impl Bvh {
             nodes: self.nodes.len(),
             unbounded: self.unbounded.len(),
             bytes: self.nodes.len() * std::mem::size_of::<Node4>()
-                + (self.prim_indices.len() + self.unbounded.len()) * 4
-                + self.triangles.len() * std::mem::size_of::<[[f32; 3]; 3]>(),
+                + (self.prim_indices.len() + self.unbounded.len()) * 4,
             ..Default::default()
         };
         if self.prim_indices.is_empty() {
@@ -240,22 +235,6 @@ impl Bvh {
             }
         }
         s
-    }
-
-    /// Copies the vertices of every primitive into leaf order, when `vertices(prim_idx)` gives
-    /// them for all primitives (a group of triangles only) and none is unbounded; otherwise
-    /// leaves the tree as it is. Costs 36 bytes per triangle and makes
-    /// [`Bvh::intersect_cached_triangles`] and [`Bvh::occluded_cached_triangles`] available.
-    pub fn cache_triangles(&mut self, vertices: impl Fn(u32) -> Option<[Vec3; 3]>) {
-        if !self.unbounded.is_empty() {
-            return;
-        }
-        let cache: Option<Vec<[[f32; 3]; 3]>> = self
-            .prim_indices
-            .iter()
-            .map(|&p| vertices(p).map(|tri| tri.map(|v| v.to_array())))
-            .collect();
-        self.triangles = cache.unwrap_or_default();
     }
 
     /// The box of everything in the tree (unbounded primitives excluded).

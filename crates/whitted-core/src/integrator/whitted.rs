@@ -303,8 +303,11 @@ impl TraceCtx<'_> {
             None
         } else {
             self.scene.geometry.intersect(&ray).map(|h| {
-                let (prim, _) = self.scene.geometry.hit_primitive(&h);
-                (h.t * scale, h.prim_idx, prim.material.0)
+                (
+                    h.t * scale,
+                    h.prim_idx,
+                    self.scene.geometry.hit_material(&h).0,
+                )
             })
         };
         ShadowRay {

@@ -1,16 +1,22 @@
 //! Triangle meshes with shared vertex buffers, and their triangles.
 //!
-//! A [`Mesh`] owns positions, optional per-vertex normals and UVs, and index triples. A
-//! [`Triangle`] is a mesh index plus a triangle index, eight bytes. Intersection uses the
+//! A [`Mesh`] owns positions, optional per-vertex normals and UVs, index triples and optional
+//! per-face materials. In a scene a mesh is one primitive, a [`MeshShape`], which the scene
+//! searches with the mesh's own tree (shared by every instance of the mesh); a [`Triangle`] is a
+//! mesh index plus a triangle index, eight bytes, for the loose triangles of scene files. Intersection uses the
 //! watertight algorithm of Woop, Benthin and Wald ("Watertight Ray/Triangle Intersection", JCGT
 //! 2013), so rays through a shared edge hit one of its two triangles, never neither, and it rejects
 //! hits whose `t` is not provably positive (pbrt-v4 §6.8.7).
+
+mod intersect4;
+
+pub(crate) use intersect4::pad4;
 
 use crate::accel::Aabb;
 use crate::interaction::LocalGeometry;
 use crate::math::{gamma, is_finite3, Float, Point3, Vec3};
 use crate::ray::Ray;
-use crate::scene::{Geometry, MeshId};
+use crate::scene::{Geometry, MaterialId, MeshId};
 
 /// A triangle mesh.
 #[derive(Clone, Debug, Default)]
@@ -23,6 +29,19 @@ pub struct Mesh {
     pub uvs: Vec<[Float; 2]>,
     /// Vertex index triples, counter-clockwise seen from the outside.
     pub indices: Vec<[u32; 3]>,
+    /// One material per triangle (an OBJ file's `usemtl`), used by a [`MeshShape`] whose
+    /// `face_materials` is set; empty when the mesh has none.
+    pub face_materials: Vec<MaterialId>,
+}
+
+/// A whole mesh as one primitive of a group.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub struct MeshShape {
+    /// The mesh.
+    pub mesh: MeshId,
+    /// Whether each triangle takes its material from [`Mesh::face_materials`] instead of the
+    /// primitive's.
+    pub face_materials: bool,
 }
 
 /// Why a mesh cannot be used.
@@ -41,6 +60,13 @@ pub enum MeshError {
     NotFinite {
         /// The vertex.
         vertex: usize,
+    },
+    /// Per-face materials are present but not one per triangle.
+    FaceMaterialCount {
+        /// How many there are.
+        found: usize,
+        /// How many triangles there are.
+        n_triangles: usize,
     },
     /// Normals or UVs are present but not one per vertex.
     AttributeCount {
@@ -61,6 +87,9 @@ impl std::fmt::Display for MeshError {
                 "triangle {triangle} uses vertex index {index}, but the mesh has {n_vertices} vertices"
             ),
             MeshError::NotFinite { vertex } => write!(f, "vertex {vertex} has a NaN or infinite attribute"),
+            MeshError::FaceMaterialCount { found, n_triangles } => {
+                write!(f, "{found} face materials for {n_triangles} triangles (need one per triangle)")
+            }
             MeshError::AttributeCount { attribute, found, n_vertices } => {
                 write!(f, "{found} {attribute} for {n_vertices} vertices (need one per vertex)")
             }
@@ -82,6 +111,13 @@ impl Mesh {
                     n_vertices,
                 });
             }
+        }
+        let n_triangles = self.indices.len();
+        if !self.face_materials.is_empty() && self.face_materials.len() != n_triangles {
+            return Err(MeshError::FaceMaterialCount {
+                found: self.face_materials.len(),
+                n_triangles,
+            });
         }
         for (triangle, tri) in self.indices.iter().enumerate() {
             for &index in tri {
@@ -130,6 +166,13 @@ impl Mesh {
         self.normals = normals;
     }
 
+    /// The box of triangle `index` (which must exist).
+    #[inline]
+    pub fn triangle_bounds(&self, index: usize) -> Aabb {
+        let [a, b, c] = self.indices[index].map(|i| self.positions[i as usize]);
+        Aabb::from_points(a, b).with_point(c)
+    }
+
     /// Bounds of all vertices.
     pub fn bounds(&self) -> Aabb {
         self.positions
@@ -162,8 +205,9 @@ impl Triangle {
 
     /// Bounds.
     pub fn bounds(&self, geometry: &Geometry) -> Aabb {
-        let [a, b, c] = self.vertices(geometry);
-        Aabb::from_points(a, b).with_point(c)
+        geometry
+            .mesh(self.mesh)
+            .triangle_bounds(self.index as usize)
     }
 
     /// Watertight intersection; returns `t` and the barycentrics (b1, b2) of vertices 1 and 2.

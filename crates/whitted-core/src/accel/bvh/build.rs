@@ -65,7 +65,6 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32) -> Bvh {
         root_bounds,
         root,
         unbounded,
-        triangles: Vec::new(),
     }
 }
 

@@ -15,7 +15,6 @@ use super::{Bvh, ChildRef, Node4};
 use crate::accel::Aabb;
 use crate::math::{gamma, Float, Vec3};
 use crate::ray::Ray;
-use crate::shape::mesh::TriangleRay;
 
 /// Entries of the traversal stack kept on the machine stack. Each level of a 4-wide tree pushes
 /// at most three siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never spills
@@ -213,53 +212,10 @@ impl Bvh {
         })
     }
 
-    /// The closest hit among the tree's cached triangles, as `(t, prim_idx, (b1, b2))`, or `None`
-    /// for the outer option when the tree caches no triangles (see [`Bvh::cache_triangles`]).
-    /// Bit for bit the answer of [`Bvh::intersect`] with a closure that runs
-    /// [`crate::shape::mesh::intersect_triangle`], but the ray's shear is computed once and the
-    /// vertices are read from the leaf-ordered cache instead of through the mesh's indices.
-    #[inline]
-    pub fn intersect_cached_triangles(
-        &self,
-        ray: &Ray,
-    ) -> Option<Option<(Float, u32, [Float; 2])>> {
-        if self.triangles.is_empty() {
-            return None;
-        }
-        let tri_ray = TriangleRay::new(ray);
-        let mut closest = None;
-        self.traverse_closest(ray, ray.t_max, |leaf, t_max| {
-            for k in leaf {
-                let [p0, p1, p2] = self.triangles[k].map(Vec3::from_array);
-                if let Some((t, b1, b2)) = tri_ray.intersect(*t_max, p0, p1, p2) {
-                    *t_max = t;
-                    closest = Some((t, self.prim_indices[k], [b1, b2]));
-                }
-            }
-        });
-        Some(closest)
-    }
-
-    /// Whether a cached triangle blocks the ray, or `None` when the tree caches none.
-    #[inline]
-    pub fn occluded_cached_triangles(&self, ray: &Ray) -> Option<bool> {
-        if self.triangles.is_empty() {
-            return None;
-        }
-        let tri_ray = TriangleRay::new(ray);
-        let t_max = ray.t_max;
-        Some(self.traverse_any(ray, |leaf| {
-            self.triangles[leaf].iter().any(|tri| {
-                let [p0, p1, p2] = tri.map(Vec3::from_array);
-                tri_ray.intersect(t_max, p0, p1, p2).is_some()
-            })
-        }))
-    }
-
     /// Front-to-back traversal of the tree (not the unbounded list). `leaf(range, t_max)` tests
     /// the primitives `prim_indices[range]` and lowers `t_max` to any closer hit it finds.
     #[inline(always)]
-    fn traverse_closest(
+    pub(super) fn traverse_closest(
         &self,
         ray: &Ray,
         mut t_max: Float,
@@ -319,7 +275,7 @@ impl Bvh {
 
     /// Traversal that stops as soon as `leaf(range)` reports a blocker.
     #[inline(always)]
-    fn traverse_any(
+    pub(super) fn traverse_any(
         &self,
         ray: &Ray,
         mut leaf: impl FnMut(std::ops::Range<usize>) -> bool,

@@ -1,0 +1,113 @@
+//! Queries of a tree built over the triangles of one [`Mesh`]: the leaves hold triangle indices,
+//! and the triangles are read through the mesh's index buffer.
+//!
+//! This is how a mesh costs no more than its own buffers plus the tree (nodes and one `u32` per
+//! triangle): there is no per-triangle primitive and no copy of the vertices. The ray's shear for
+//! the watertight test ([`TriangleRay`]) is computed once per query, and a leaf's triangles are
+//! gathered and tested four at a time on SIMD lanes, bit for bit the scalar test.
+//!
+//! Both queries are bit for bit the answers of [`Bvh::intersect`] and [`Bvh::occluded`] with
+//! closures that run [`crate::shape::mesh::intersect_triangle`] on each triangle index, and so
+//! of a brute-force loop over the mesh (same triangle, same `t`; tested in `tests/bvh.rs`).
+
+use super::Bvh;
+use crate::math::{Float, Point3};
+use crate::ray::Ray;
+use crate::shape::mesh::{pad4, TriangleRay};
+use crate::shape::{Mesh, ShapeHit};
+
+/// The triangles `faces` (at most four) of `mesh`, padded to four by [`pad4`].
+#[inline(always)]
+fn gather4(mesh: &Mesh, faces: &[u32]) -> [[Point3; 3]; 4] {
+    let mut tris = [[Point3::ZERO; 3]; 4];
+    for (tri, &face) in tris.iter_mut().zip(faces) {
+        *tri = mesh.indices[face as usize].map(|i| mesh.positions[i as usize]);
+    }
+    pad4(&mut tris, faces.len());
+    tris
+}
+
+impl Bvh {
+    /// The closest hit in `(0, t_max)` among the triangles of `mesh`, which the tree must have
+    /// been built over (triangle `i` is primitive `i`). Leaves are tested four triangles at a
+    /// time ([`TriangleRay::intersect4`]).
+    #[inline]
+    pub fn intersect_mesh(
+        &self,
+        mesh: &Mesh,
+        ray: &Ray,
+        t_max: Float,
+    ) -> Option<(Float, ShapeHit)> {
+        let tri_ray = TriangleRay::new(ray);
+        let mut closest = None;
+        self.traverse_closest(ray, t_max, |leaf, t_max| {
+            for faces in self.prim_indices[leaf].chunks(4) {
+                let tris = gather4(mesh, faces);
+                let lanes = tri_ray.intersect4(*t_max, &tris);
+                if !lanes.any() {
+                    continue;
+                }
+                if let Some((k, t, b1, b2)) = lanes.closest(faces.len(), t_max, &tri_ray, &tris) {
+                    closest = Some((
+                        t,
+                        ShapeHit {
+                            uv: [b1, b2],
+                            face: faces[k],
+                        },
+                    ));
+                }
+            }
+        });
+        closest
+    }
+
+    /// Whether a triangle of `mesh` blocks `ray` in `(0, ray.t_max)`.
+    #[inline]
+    pub fn occluded_mesh(&self, mesh: &Mesh, ray: &Ray) -> bool {
+        let tri_ray = TriangleRay::new(ray);
+        let t_max = ray.t_max;
+        self.traverse_any(ray, |leaf| {
+            self.prim_indices[leaf].chunks(4).any(|faces| {
+                let tris = gather4(mesh, faces);
+                let lanes = tri_ray.intersect4(t_max, &tris);
+                lanes.any() && lanes.any_hit(faces.len(), t_max, &tri_ray, &tris)
+            })
+        })
+    }
+}
+
+/// The closest hit among all triangles of `mesh`, in order: the search of meshes too small for a
+/// tree, and the reference the tree's answers equal.
+#[inline]
+pub fn intersect_mesh_linear(
+    mesh: &Mesh,
+    ray: &Ray,
+    mut t_max: Float,
+) -> Option<(Float, ShapeHit)> {
+    let tri_ray = TriangleRay::new(ray);
+    let mut closest = None;
+    for (face, tri) in mesh.indices.iter().enumerate() {
+        let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
+        if let Some((t, b1, b2)) = tri_ray.intersect(t_max, p0, p1, p2) {
+            t_max = t;
+            closest = Some((
+                t,
+                ShapeHit {
+                    uv: [b1, b2],
+                    face: face as u32,
+                },
+            ));
+        }
+    }
+    closest
+}
+
+/// Whether any triangle of `mesh` blocks `ray`, in order.
+#[inline]
+pub fn occluded_mesh_linear(mesh: &Mesh, ray: &Ray) -> bool {
+    let tri_ray = TriangleRay::new(ray);
+    mesh.indices.iter().any(|tri| {
+        let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
+        tri_ray.intersect(ray.t_max, p0, p1, p2).is_some()
+    })
+}

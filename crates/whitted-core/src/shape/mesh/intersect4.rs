@@ -1,0 +1,296 @@
+//! The watertight test of [`TriangleRay`] against four triangles at once, on `Vec4` lanes.
+//!
+//! Every lane does exactly the scalar test's operations in the same order, with no fused
+//! multiply-adds and an exact division, so each lane's numbers are bit for bit those of
+//! [`TriangleRay::intersect`]. Two things the scalar test does per triangle are kept scalar:
+//! - a lane with an edge function of exactly zero is decided by the scalar test itself (it then
+//!   recomputes the edges in double precision, which happens for rays through edges and
+//!   vertices);
+//! - the lanes are tested against the `t_max` of the leaf's start, and [`Lanes4::closest`] then
+//!   walks them in order re-applying the two `t_max` comparisons with the `t_max` the scalar loop
+//!   would have had by then. Both comparisons only ever reject more as `t_max` falls, so the hits
+//!   found are exactly the scalar loop's.
+//!
+//! The four triangles' vertices are gathered as whole `Vec4`s and transposed in registers
+//! (`Mat4::transpose`): writing lanes one float at a time and reading them back as a vector
+//! would stall every load on a store it cannot forward.
+
+use super::TriangleRay;
+use crate::math::{gamma, Float, Point3};
+use glam::{BVec4A, Mat4, Vec4};
+
+/// The per-lane results of [`TriangleRay::intersect4`].
+pub(crate) struct Lanes4 {
+    /// Lanes that passed the whole test against the starting `t_max`.
+    hit: BVec4A,
+    /// Lanes to decide with the scalar test (an edge function was exactly zero).
+    scalar: BVec4A,
+    t: Vec4,
+    b1: Vec4,
+    b2: Vec4,
+    t_scaled: Vec4,
+    det: Vec4,
+}
+
+impl TriangleRay {
+    /// Tests the four triangles `tris[k] = [p0, p1, p2]` against `t_max`; see the module docs.
+    #[inline(always)]
+    pub(crate) fn intersect4(&self, t_max: Float, tris: &[[Point3; 3]; 4]) -> Lanes4 {
+        let o = self.origin.extend(0.0);
+        // Columns x, y, z (and an unused w) of vertex `v` of the four triangles, relative to the
+        // ray's origin.
+        let gather = |v: usize| {
+            let m = Mat4::from_cols(
+                tris[0][v].extend(0.0) - o,
+                tris[1][v].extend(0.0) - o,
+                tris[2][v].extend(0.0) - o,
+                tris[3][v].extend(0.0) - o,
+            )
+            .transpose();
+            let axes = [m.x_axis, m.y_axis, m.z_axis];
+            let [kx, ky, kz] = self.k;
+            (axes[kx], axes[ky], axes[kz])
+        };
+        let (sx, sy, sz) = (
+            Vec4::splat(self.shear.x),
+            Vec4::splat(self.shear.y),
+            Vec4::splat(self.shear.z),
+        );
+        let (mut p0x, mut p0y, mut p0z) = gather(0);
+        let (mut p1x, mut p1y, mut p1z) = gather(1);
+        let (mut p2x, mut p2y, mut p2z) = gather(2);
+        p0x += sx * p0z;
+        p0y += sy * p0z;
+        p1x += sx * p1z;
+        p1y += sy * p1z;
+        p2x += sx * p2z;
+        p2y += sy * p2z;
+
+        let e0 = p1x * p2y - p1y * p2x;
+        let e1 = p2x * p0y - p2y * p0x;
+        let e2 = p0x * p1y - p0y * p1x;
+        let zero = Vec4::ZERO;
+        let scalar = e0.cmpeq(zero) | e1.cmpeq(zero) | e2.cmpeq(zero);
+        let any_neg = e0.cmplt(zero) | e1.cmplt(zero) | e2.cmplt(zero);
+        let any_pos = e0.cmpgt(zero) | e1.cmpgt(zero) | e2.cmpgt(zero);
+        let det = e0 + e1 + e2;
+        p0z *= sz;
+        p1z *= sz;
+        p2z *= sz;
+        let t_scaled = e0 * p0z + e1 * p1z + e2 * p2z;
+        let t_max_det = Vec4::splat(t_max) * det;
+        let neg_reject = det.cmplt(zero) & (t_scaled.cmpge(zero) | t_scaled.cmplt(t_max_det));
+        let pos_reject = det.cmpgt(zero) & (t_scaled.cmple(zero) | t_scaled.cmpgt(t_max_det));
+        let inv_det = Vec4::ONE / det;
+        let (b1, b2) = (e1 * inv_det, e2 * inv_det);
+        let t = t_scaled * inv_det;
+
+        let max3 = |a: Vec4, b: Vec4, c: Vec4| a.abs().max(b.abs().max(c.abs()));
+        let max_zt = max3(p0z, p1z, p2z);
+        let delta_z = Vec4::splat(gamma(3)) * max_zt;
+        let max_xt = max3(p0x, p1x, p2x);
+        let max_yt = max3(p0y, p1y, p2y);
+        let delta_x = Vec4::splat(gamma(5)) * (max_xt + max_zt);
+        let delta_y = Vec4::splat(gamma(5)) * (max_yt + max_zt);
+        let delta_e = Vec4::splat(2.0)
+            * (Vec4::splat(gamma(2)) * max_xt * max_yt + delta_y * max_xt + delta_x * max_yt);
+        let max_e = max3(e0, e1, e2);
+        let delta_t = Vec4::splat(3.0)
+            * (Vec4::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
+            * inv_det.abs();
+        let t_reject = t.cmple(delta_t) | t.cmpge(Vec4::splat(t_max));
+        let reject = (any_neg & any_pos) | det.cmpeq(zero) | neg_reject | pos_reject | t_reject;
+        Lanes4 {
+            hit: !(reject | scalar),
+            scalar,
+            t,
+            b1,
+            b2,
+            t_scaled,
+            det,
+        }
+    }
+}
+
+impl Lanes4 {
+    /// Whether any lane might hit: false means none of the four does, without further work.
+    #[inline(always)]
+    pub(crate) fn any(&self) -> bool {
+        (self.hit | self.scalar).any()
+    }
+
+    /// The closest hit among the first `n` lanes as the scalar loop over them would find it,
+    /// lowering `t_max`: `(lane, t, b1, b2)` of the last accepted lane. `tris` and `tri_ray` are
+    /// what [`TriangleRay::intersect4`] was given, for the lanes decided by the scalar test.
+    #[inline(always)]
+    pub(crate) fn closest(
+        &self,
+        n: usize,
+        t_max: &mut Float,
+        tri_ray: &TriangleRay,
+        tris: &[[Point3; 3]; 4],
+    ) -> Option<(usize, Float, Float, Float)> {
+        let (hit, scalar) = (self.hit.bitmask(), self.scalar.bitmask());
+        let (t, b1, b2) = (self.t.to_array(), self.b1.to_array(), self.b2.to_array());
+        let (t_scaled, det) = (self.t_scaled.to_array(), self.det.to_array());
+        let mut found = None;
+        for k in 0..n {
+            let bit = 1 << k;
+            if scalar & bit != 0 {
+                let [p0, p1, p2] = tris[k];
+                if let Some((tk, b1k, b2k)) = tri_ray.intersect(*t_max, p0, p1, p2) {
+                    *t_max = tk;
+                    found = Some((k, tk, b1k, b2k));
+                }
+            } else if hit & bit != 0 {
+                // The scalar test's two comparisons with t_max, with the t_max it would see now.
+                let tmd = *t_max * det[k];
+                let in_range = if det[k] < 0.0 {
+                    t_scaled[k] >= tmd
+                } else {
+                    t_scaled[k] <= tmd
+                };
+                if in_range && t[k] < *t_max {
+                    *t_max = t[k];
+                    found = Some((k, t[k], b1[k], b2[k]));
+                }
+            }
+        }
+        found
+    }
+
+    /// Whether any of the first `n` lanes hits (against the `t_max` the lanes were tested with).
+    #[inline(always)]
+    pub(crate) fn any_hit(
+        &self,
+        n: usize,
+        t_max: Float,
+        tri_ray: &TriangleRay,
+        tris: &[[Point3; 3]; 4],
+    ) -> bool {
+        let first_n = (1u32 << n) - 1;
+        if self.hit.bitmask() & first_n != 0 {
+            return true;
+        }
+        let scalar = self.scalar.bitmask() & first_n;
+        (0..n).any(|k| {
+            scalar & (1 << k) != 0 && {
+                let [p0, p1, p2] = tris[k];
+                tri_ray.intersect(t_max, p0, p1, p2).is_some()
+            }
+        })
+    }
+}
+
+/// Unused lanes of a group of fewer than four triangles repeat the last one; callers look only
+/// at the first `n` lanes.
+#[inline(always)]
+pub(crate) fn pad4(tris: &mut [[Point3; 3]; 4], n: usize) {
+    for k in n..4 {
+        tris[k] = tris[n - 1];
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::math::Vec3;
+    use crate::ray::Ray;
+    use proptest::prelude::*;
+
+    /// The scalar loop the lanes must reproduce: every triangle in order, `t_max` shrinking.
+    fn scalar_closest(
+        tri_ray: &TriangleRay,
+        mut t_max: Float,
+        tris: &[[Point3; 3]],
+    ) -> Option<(usize, Float, Float, Float)> {
+        let mut found = None;
+        for (k, &[p0, p1, p2]) in tris.iter().enumerate() {
+            if let Some((t, b1, b2)) = tri_ray.intersect(t_max, p0, p1, p2) {
+                t_max = t;
+                found = Some((k, t, b1, b2));
+            }
+        }
+        found
+    }
+
+    fn check(ray: &Ray, tris: &[[Point3; 3]]) -> Result<bool, TestCaseError> {
+        let tri_ray = TriangleRay::new(ray);
+        let mut lanes_in = [[Point3::ZERO; 3]; 4];
+        lanes_in[..tris.len()].copy_from_slice(tris);
+        pad4(&mut lanes_in, tris.len());
+        let lanes = tri_ray.intersect4(ray.t_max, &lanes_in);
+        let expected = scalar_closest(&tri_ray, ray.t_max, tris);
+        let mut t_max = ray.t_max;
+        let found = if lanes.any() {
+            lanes.closest(tris.len(), &mut t_max, &tri_ray, &lanes_in)
+        } else {
+            None
+        };
+        // Bit for bit: compare the bits, so that -0.0 and 0.0 would count as different.
+        let bits = |h: Option<(usize, Float, Float, Float)>| {
+            h.map(|(k, t, b1, b2)| (k, t.to_bits(), b1.to_bits(), b2.to_bits()))
+        };
+        prop_assert_eq!(bits(found), bits(expected));
+        prop_assert_eq!(t_max, expected.map_or(ray.t_max, |h| h.1));
+        let any = lanes.any() && lanes.any_hit(tris.len(), ray.t_max, &tri_ray, &lanes_in);
+        prop_assert_eq!(any, expected.is_some());
+        Ok(expected.is_some())
+    }
+
+    fn p3(a: [f32; 3]) -> Point3 {
+        Vec3::from_array(a)
+    }
+
+    fn coord(r: f32) -> impl Strategy<Value = [f32; 3]> {
+        [-r..r, -r..r, -r..r]
+    }
+
+    proptest! {
+        #![proptest_config(ProptestConfig { cases: 2000, ..ProptestConfig::default() })]
+
+        #[test]
+        fn four_lanes_are_the_scalar_test_bit_for_bit(
+            verts in prop::collection::vec([coord(2.0), coord(2.0), coord(2.0)], 1..=4),
+            origin in coord(4.0),
+            aim in 0usize..4,
+            weights in [0.0f32..1.0, 0.0f32..1.0],
+            t_max in prop::option::of(0.1f32..6.0),
+        ) {
+            let tris: Vec<[Point3; 3]> = verts.iter().map(|t| t.map(p3)).collect();
+            // Aim at a vertex, an edge or inside of the first triangle (the cases where edge
+            // functions are zero and the scalar test switches to double precision), or anywhere.
+            let [a, b, c] = tris[0];
+            let target = match aim {
+                0 => a,
+                1 => a + weights[0] * (b - a),
+                2 => a + weights[0] * (b - a) + (1.0 - weights[0]) * weights[1] * (c - a),
+                _ => Vec3::new(weights[0] * 4.0 - 2.0, weights[1] * 4.0 - 2.0, 0.0),
+            };
+            let dir = target - p3(origin);
+            prop_assume!(dir.length() > 1e-3);
+            let ray = Ray { origin: p3(origin), dir, t_max: t_max.unwrap_or(Float::INFINITY) };
+            check(&ray, &tris)?;
+        }
+    }
+
+    #[test]
+    fn shared_edges_and_vertices_of_a_fan_are_hit_as_the_scalar_test_hits_them() {
+        // Four triangles around a common vertex at the origin, in the z = 1 plane; rays from the
+        // origin of space through the shared vertex and the shared edges' midpoints.
+        let ring = [[1.0, 0.0], [0.0, 1.0], [-1.0, 0.0], [0.0, -1.0]];
+        let centre = Vec3::new(0.0, 0.0, 1.0);
+        let at = |k: usize| Vec3::new(ring[k % 4][0], ring[k % 4][1], 1.0);
+        let tris: Vec<[Point3; 3]> = (0..4).map(|k| [centre, at(k), at(k + 1)]).collect();
+        let mut n_hits = 0;
+        let mut targets = vec![centre];
+        targets.extend((0..4).map(|k| 0.5 * (centre + at(k))));
+        targets.extend((0..4).map(|k| 0.5 * (at(k) + at(k + 1))));
+        for target in targets {
+            let ray = Ray::new(Vec3::new(0.0, 0.0, 0.0), target);
+            n_hits += check(&ray, &tris).unwrap() as usize;
+        }
+        // Watertight: every one of them hits.
+        assert_eq!(n_hits, 9);
+    }
+}
