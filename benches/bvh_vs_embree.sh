@@ -128,6 +128,16 @@ for t in $THREAD_LIST; do
   TABLE="$TABLE| $t | $wb | $eh / $em | $(ratio "$wb" "$eh") | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
 "
 done
+CPU_TABLE="| threads | whitted primary Mrays per CPU-s | Embree 1 / 16 | ratio to 1 / 16 | whitted shadow Mrays per CPU-s | Embree 1 / 16 | ratio to 1 / 16 |
+|---|---|---|---|---|---|---|
+"
+for t in $THREAD_LIST; do
+  W="$OUT/whitted.txt"; E="$OUT/embree.txt"
+  wp="$(best "$W" "$t" primary_cpu_mrays max)"; e1="$(best "$E" "$t" primary1_cpu_mrays max)"; e16="$(best "$E" "$t" primary16_cpu_mrays max)"
+  ws="$(best "$W" "$t" shadow_cpu_mrays max)"; s1="$(best "$E" "$t" shadow1_cpu_mrays max)"; s16="$(best "$E" "$t" shadow16_cpu_mrays max)"
+  CPU_TABLE="$CPU_TABLE| $t | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
+"
+done
 w1="$(head -1 "$OUT/whitted.txt")"; e1l="$(head -1 "$OUT/embree.txt")"
 MEM="| | bytes per triangle |
 |---|---|
@@ -149,6 +159,11 @@ Date: $(date -u +%Y-%m-%dT%H:%MZ). Host: $(hostname). Load average before / afte
 $TABLE
 Ratios above 1 mean whitted is faster (for build: below 1 means whitted builds faster).
 
+## Rays per CPU-second (best of the same runs)
+
+The same runs divided by the CPU time the process used (all its threads) instead of the wall time; steadier when other work shares the cores, since time spent waiting for a core is not counted. whitted reads it from \`/proc/self/stat\` (10 ms resolution), the harness from \`CLOCK_PROCESS_CPUTIME_ID\`.
+
+$CPU_TABLE
 $COUNTS
 
 $TREE

@@ -42,6 +42,13 @@ static double now(void) {
     return ts.tv_sec + ts.tv_nsec * 1e-9;
 }
 
+/* CPU seconds of the whole process (all threads), steadier than wall time on a shared machine. */
+static double cpu_now(void) {
+    struct timespec ts;
+    clock_gettime(CLOCK_PROCESS_CPUTIME_ID, &ts);
+    return ts.tv_sec + ts.tv_nsec * 1e-9;
+}
+
 static void *read_file(const char *dir, const char *name, size_t *size) {
     char path[4096];
     snprintf(path, sizeof path, "%s/%s", dir, name);
@@ -203,13 +210,17 @@ static long long occluded16(RTCScene s, Rays rays) {
 
 typedef long long (*TraceFn)(RTCScene, Rays);
 
-static double best(int repeat, RTCScene s, Rays rays, TraceFn f, long long *count) {
+/* Best wall seconds of `repeat` runs; *cpu gets the best CPU seconds. */
+static double best(int repeat, RTCScene s, Rays rays, TraceFn f, long long *count, double *cpu) {
     double b = INFINITY;
+    *cpu = INFINITY;
     for (int i = 0; i < repeat; i++) {
-        double t = now();
+        double t = now(), c = cpu_now();
         *count = f(s, rays);
         t = now() - t;
+        c = cpu_now() - c;
         if (t < b) b = t;
+        if (c < *cpu) *cpu = c;
     }
     return b;
 }
@@ -266,16 +277,20 @@ int main(int argc, char **argv) {
     }
 
     long long hits1, hits16, occ1, occ16;
-    double p1 = best(repeat, scene, primary, intersect1, &hits1);
-    double p16 = best(repeat, scene, primary, intersect16_coherent, &hits16);
-    double s1 = best(repeat, scene, shadow, occluded1, &occ1);
-    double s16 = best(repeat, scene, shadow, occluded16, &occ16);
+    double p1c, p16c, s1c, s16c;
+    double p1 = best(repeat, scene, primary, intersect1, &hits1, &p1c);
+    double p16 = best(repeat, scene, primary, intersect16_coherent, &hits16, &p16c);
+    double s1 = best(repeat, scene, shadow, occluded1, &occ1, &s1c);
+    double s16 = best(repeat, scene, shadow, occluded16, &occ16, &s16c);
     printf("embree threads=%d build_high_s=%.4f build_medium_s=%.4f primary1_mrays=%.3f "
            "primary16_mrays=%.3f shadow1_mrays=%.3f shadow16_mrays=%.3f primary_hits=%lld "
-           "primary_hits16=%lld shadow_occluded=%lld shadow_occluded16=%lld bytes_per_tri=%.1f\n",
+           "primary_hits16=%lld shadow_occluded=%lld shadow_occluded16=%lld bytes_per_tri=%.1f "
+           "primary1_cpu_mrays=%.3f primary16_cpu_mrays=%.3f shadow1_cpu_mrays=%.3f "
+           "shadow16_cpu_mrays=%.3f\n",
            threads, build_high, build_medium, primary.n / p1 / 1e6, primary.n / p16 / 1e6,
            shadow.n / s1 / 1e6, shadow.n / s16 / 1e6, hits1, hits16, occ1, occ16,
-           (double)bytes / nt);
+           (double)bytes / nt, primary.n / p1c / 1e6, primary.n / p16c / 1e6,
+           shadow.n / s1c / 1e6, shadow.n / s16c / 1e6);
     rtcReleaseScene(scene);
     rtcReleaseDevice(dev);
     return 0;

@@ -190,17 +190,39 @@ fn trace_shadow(geometry: &Geometry, rays: &[Ray], chunk: usize) -> usize {
         .sum()
 }
 
-/// Best wall-clock seconds of `repeat` runs of `f`, and its last result.
-fn best_of<T>(repeat: usize, mut f: impl FnMut() -> T) -> (f64, T) {
-    let mut best = f64::INFINITY;
+/// CPU seconds used so far by the whole process (all threads), from `/proc/self/stat` (Linux;
+/// 10 ms resolution), or NaN where that is not available. Steadier than wall time when other work
+/// shares the machine.
+fn cpu_seconds() -> f64 {
+    let Ok(stat) = std::fs::read_to_string("/proc/self/stat") else {
+        return f64::NAN;
+    };
+    // Fields after the parenthesised command name; utime and stime are fields 14 and 15.
+    let Some(rest) = stat.rsplit_once(')').map(|(_, r)| r) else {
+        return f64::NAN;
+    };
+    let f: Vec<&str> = rest.split_whitespace().collect();
+    let ticks = |i: usize| {
+        f.get(i)
+            .and_then(|v| v.parse::<f64>().ok())
+            .unwrap_or(f64::NAN)
+    };
+    // Fields 14 and 15 are at 11 and 12 after the state field (field 3).
+    (ticks(11) + ticks(12)) / 100.0
+}
+
+/// Best wall-clock seconds and best CPU seconds of `repeat` runs of `f`, and its last result.
+fn best_of<T>(repeat: usize, mut f: impl FnMut() -> T) -> (f64, f64, T) {
+    let (mut best, mut best_cpu) = (f64::INFINITY, f64::INFINITY);
     let mut out = None;
     for _ in 0..repeat.max(1) {
-        let t = Instant::now();
+        let (t, c) = (Instant::now(), cpu_seconds());
         let r = f();
         best = best.min(t.elapsed().as_secs_f64());
+        best_cpu = best_cpu.min(cpu_seconds() - c);
         out = Some(r);
     }
-    (best, out.unwrap())
+    (best, best_cpu, out.unwrap())
 }
 
 fn main() {
@@ -250,7 +272,7 @@ fn main() {
             let stats = built.bvh_stats();
             let chunk = 4096;
             // Timed like the Embree harness: trace and count, keeping nothing per ray.
-            let (primary_s, n_hits) = best_of(args.repeat, || trace_primary(&built, &rays, chunk));
+            let (primary_s, primary_cpu, n_hits) = best_of(args.repeat, || trace_primary(&built, &rays, chunk));
             if shadow_rays.is_empty() {
                 shadow_rays = rays
                     .par_iter()
@@ -261,7 +283,7 @@ fn main() {
                     })
                     .collect();
             }
-            let (shadow_s, n_occluded) =
+            let (shadow_s, shadow_cpu, n_occluded) =
                 best_of(args.repeat, || trace_shadow(&built, &shadow_rays, chunk));
             let mesh = &built.meshes[0];
             let mesh_bytes = std::mem::size_of_val(mesh.positions.as_slice())
@@ -272,7 +294,8 @@ fn main() {
                 "whitted threads={n_threads} build_s={build_s:.4} primary_mrays={:.3} shadow_mrays={:.3} \
                  primary_rays={} primary_hits={n_hits} shadow_rays={} shadow_occluded={n_occluded} \
                  nodes={} leaves={} depth={} sah_cost={:.2} bvh_bytes_per_tri={:.1} mesh_bytes_per_tri={:.1} \
-                 prim_bytes_per_tri={:.1} total_bytes_per_tri={:.1}",
+                 prim_bytes_per_tri={:.1} total_bytes_per_tri={:.1} primary_cpu_mrays={:.3} \
+                 shadow_cpu_mrays={:.3}",
                 rays.len() as f64 / primary_s / 1e6,
                 shadow_rays.len() as f64 / shadow_s / 1e6,
                 rays.len(),
@@ -285,6 +308,8 @@ fn main() {
                 mesh_bytes as f64 / n_tris as f64,
                 prim_bytes as f64 / n_tris as f64,
                 total_bytes as f64 / n_tris as f64,
+                rays.len() as f64 / primary_cpu / 1e6,
+                shadow_rays.len() as f64 / shadow_cpu / 1e6,
             );
         });
     }

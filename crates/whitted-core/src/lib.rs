@@ -33,7 +33,9 @@
 //! assert!(out.image.color[16 * 32 + 16].r > 0.1); // the sphere is in the middle
 //! ```
 #![warn(missing_docs)]
-#![forbid(unsafe_code)]
+// Denied, not forbidden: `accel::bvh::simd` allows it to call its AVX2 copy of the mesh queries
+// after checking that the CPU has AVX2. Nothing else may use it.
+#![deny(unsafe_code)]
 
 pub mod accel;
 pub mod camera;

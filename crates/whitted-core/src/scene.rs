@@ -102,7 +102,7 @@ impl Geometry {
     pub fn intersect_mesh(&self, id: MeshId, ray: &Ray, t_max: Float) -> Option<(Float, ShapeHit)> {
         let mesh = self.mesh(id);
         match self.mesh_accel(id) {
-            Accel::Bvh(bvh) => bvh.intersect_mesh(mesh, ray, t_max),
+            Accel::Bvh(bvh) => crate::accel::bvh::simd::intersect_mesh(bvh, mesh, ray, t_max),
             Accel::Linear => intersect_mesh_linear(mesh, ray, t_max),
         }
     }
@@ -112,7 +112,7 @@ impl Geometry {
     pub fn occluded_mesh(&self, id: MeshId, ray: &Ray) -> bool {
         let mesh = self.mesh(id);
         match self.mesh_accel(id) {
-            Accel::Bvh(bvh) => bvh.occluded_mesh(mesh, ray),
+            Accel::Bvh(bvh) => crate::accel::bvh::simd::occluded_mesh(bvh, mesh, ray),
             Accel::Linear => occluded_mesh_linear(mesh, ray),
         }
     }

@@ -6,7 +6,7 @@
 //! 4-wide tree: each 128-byte [`Node4`] holds the boxes of up to four children in
 //! structure-of-arrays order, so that one ray is tested against all four with the same few
 //! vector instructions (plain Rust over `[f32; 4]` lanes, which the compiler vectorises with the
-//! SSE2 every x86-64 has; no `unsafe`, no feature detection needed). Leaves are not nodes: a
+//! SSE2 every x86-64 has). Mesh queries also run as an AVX2 copy chosen at run time ([`simd`]). Leaves are not nodes: a
 //! child slot refers either to another node or to a run of primitive indices. Collapsing follows
 //! Wald et al., "Getting Rid of Packets" (IEEE RT 2008): a node adopts the children of its
 //! largest inner child until it has four.
@@ -28,6 +28,7 @@
 
 mod build;
 pub mod mesh;
+pub mod simd;
 mod traverse;
 
 use crate::accel::Aabb;

@@ -10,6 +10,7 @@
 //! closures that run [`crate::shape::mesh::intersect_triangle`] on each triangle index, and so
 //! of a brute-force loop over the mesh (same triangle, same `t`; tested in `tests/bvh.rs`).
 
+use super::traverse::{LeafAny, LeafClosest};
 use super::Bvh;
 use crate::math::{Float, Point3};
 use crate::ray::Ray;
@@ -31,48 +32,82 @@ impl Bvh {
     /// The closest hit in `(0, t_max)` among the triangles of `mesh`, which the tree must have
     /// been built over (triangle `i` is primitive `i`). Leaves are tested four triangles at a
     /// time ([`TriangleRay::intersect4`]).
-    #[inline]
+    #[inline(always)]
     pub fn intersect_mesh(
         &self,
         mesh: &Mesh,
         ray: &Ray,
         t_max: Float,
     ) -> Option<(Float, ShapeHit)> {
-        let tri_ray = TriangleRay::new(ray);
-        let mut closest = None;
-        self.traverse_closest(ray, t_max, |leaf, t_max| {
-            for faces in self.prim_indices[leaf].chunks(4) {
-                let tris = gather4(mesh, faces);
-                let lanes = tri_ray.intersect4(*t_max, &tris);
-                if !lanes.any() {
-                    continue;
-                }
-                if let Some((k, t, b1, b2)) = lanes.closest(faces.len(), t_max, &tri_ray, &tris) {
-                    closest = Some((
-                        t,
-                        ShapeHit {
-                            uv: [b1, b2],
-                            face: faces[k],
-                        },
-                    ));
-                }
-            }
-        });
-        closest
+        let mut leaf = MeshClosest {
+            bvh: self,
+            mesh,
+            tri_ray: TriangleRay::new(ray),
+            closest: None,
+        };
+        self.traverse_closest(ray, t_max, &mut leaf);
+        leaf.closest
     }
 
     /// Whether a triangle of `mesh` blocks `ray` in `(0, ray.t_max)`.
-    #[inline]
+    #[inline(always)]
     pub fn occluded_mesh(&self, mesh: &Mesh, ray: &Ray) -> bool {
-        let tri_ray = TriangleRay::new(ray);
-        let t_max = ray.t_max;
-        self.traverse_any(ray, |leaf| {
-            self.prim_indices[leaf].chunks(4).any(|faces| {
-                let tris = gather4(mesh, faces);
-                let lanes = tri_ray.intersect4(t_max, &tris);
-                lanes.any() && lanes.any_hit(faces.len(), t_max, &tri_ray, &tris)
-            })
-        })
+        let leaf = MeshAny {
+            bvh: self,
+            mesh,
+            tri_ray: TriangleRay::new(ray),
+            t_max: ray.t_max,
+        };
+        self.traverse_any(ray, leaf)
+    }
+}
+
+/// The leaf test of [`Bvh::intersect_mesh`]: the leaf's triangles four at a time.
+struct MeshClosest<'a> {
+    bvh: &'a Bvh,
+    mesh: &'a Mesh,
+    tri_ray: TriangleRay,
+    closest: Option<(Float, ShapeHit)>,
+}
+
+impl LeafClosest for MeshClosest<'_> {
+    // Forced inline, also into `simd`'s AVX2 copy, which then compiles it with AVX2.
+    #[inline(always)]
+    fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
+        for faces in self.bvh.prim_indices[range].chunks(4) {
+            let tris = gather4(self.mesh, faces);
+            let lanes = self.tri_ray.intersect4(*t_max, &tris);
+            if !lanes.any() {
+                continue;
+            }
+            if let Some((k, t, b1, b2)) = lanes.closest(faces.len(), t_max, &self.tri_ray, &tris) {
+                let face = faces[k];
+                self.closest = Some((t, ShapeHit { uv: [b1, b2], face }));
+            }
+        }
+    }
+}
+
+/// The leaf test of [`Bvh::occluded_mesh`].
+struct MeshAny<'a> {
+    bvh: &'a Bvh,
+    mesh: &'a Mesh,
+    tri_ray: TriangleRay,
+    t_max: Float,
+}
+
+impl LeafAny for MeshAny<'_> {
+    #[inline(always)]
+    fn test(&mut self, range: std::ops::Range<usize>) -> bool {
+        // A plain loop: `Iterator::any` was left out of line, outside the AVX2 copy.
+        for faces in self.bvh.prim_indices[range].chunks(4) {
+            let tris = gather4(self.mesh, faces);
+            let lanes = self.tri_ray.intersect4(self.t_max, &tris);
+            if lanes.any() && lanes.any_hit(faces.len(), self.t_max, &self.tri_ray, &tris) {
+                return true;
+            }
+        }
+        false
     }
 }
 

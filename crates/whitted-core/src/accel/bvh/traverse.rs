@@ -15,6 +15,7 @@ use super::{Bvh, ChildRef, Node4};
 use crate::accel::Aabb;
 use crate::math::{gamma, Float, Vec3};
 use crate::ray::Ray;
+use glam::Vec4;
 
 /// Entries of the traversal stack kept on the machine stack. Each level of a 4-wide tree pushes
 /// at most three siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never spills
@@ -64,12 +65,42 @@ impl<T: Copy + Default> TraversalStack<T> {
     }
 }
 
+/// What [`Bvh::traverse_closest`] does at a leaf: test the primitives `prim_indices[range]` and
+/// lower `t_max` to any closer hit. A trait rather than a closure so that an implementation can
+/// force its test inline (a closure is inlined or not as the compiler sees fit; the mesh queries'
+/// AVX2 copy needs theirs inlined to compile it with AVX2). Closures implement it too.
+pub(super) trait LeafClosest {
+    fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float);
+}
+
+impl<F: FnMut(std::ops::Range<usize>, &mut Float)> LeafClosest for F {
+    #[inline(always)]
+    fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
+        self(range, t_max)
+    }
+}
+
+/// What [`Bvh::traverse_any`] does at a leaf: whether one of `prim_indices[range]` blocks.
+pub(super) trait LeafAny {
+    fn test(&mut self, range: std::ops::Range<usize>) -> bool;
+}
+
+impl<F: FnMut(std::ops::Range<usize>) -> bool> LeafAny for F {
+    #[inline(always)]
+    fn test(&mut self, range: std::ops::Range<usize>) -> bool {
+        self(range)
+    }
+}
+
 /// What the box test needs of a ray, computed once per query.
 struct RayBoxes {
     origin: [Float; 3],
     inv_dir: [Float; 3],
     /// Per axis, whether the ray runs towards −axis (it then enters through the upper plane).
     neg: [usize; 3],
+    /// `origin` and `inv_dir` per axis, splat over four lanes.
+    origin4: [Vec4; 3],
+    inv_dir4: [Vec4; 3],
 }
 
 /// Factor by which slab exit distances are enlarged to absorb rounding.
@@ -109,42 +140,42 @@ impl RayBoxes {
             inv_dir[1].is_sign_negative() as usize,
             inv_dir[2].is_sign_negative() as usize,
         ];
+        let origin = ray.origin.to_array();
         RayBoxes {
-            origin: ray.origin.to_array(),
+            origin,
             inv_dir,
             neg,
+            origin4: origin.map(Vec4::splat),
+            inv_dir4: inv_dir.map(Vec4::splat),
         }
     }
 
     /// Entry distances of the ray into the node's four lanes, `INFINITY` for a miss (and for
-    /// unused lanes, whose inverted boxes every ray misses).
+    /// unused lanes, whose inverted boxes every ray misses). On `Vec4` lanes: `t.max(acc)` is
+    /// `maxps`, which returns `t` only if `t > acc`, exactly [`max_keep`]`(acc, t)` (and `min`
+    /// likewise [`min_keep`]), so the lanes are bit for bit the scalar slab test.
     #[inline(always)]
     fn children(&self, node: &Node4, t_max: Float) -> [Float; 4] {
-        let scale = exit_scale();
-        let mut entry = [0.0 as Float; 4];
-        let mut exit = [t_max; 4];
+        let scale = Vec4::splat(exit_scale());
+        let mut entry = Vec4::ZERO;
+        let mut exit = Vec4::splat(t_max);
         for axis in 0..3 {
-            let (lo, hi) = (&node.lo[axis], &node.hi[axis]);
+            let (lo, hi) = (
+                Vec4::from_array(node.lo[axis]),
+                Vec4::from_array(node.hi[axis]),
+            );
             let (near, far) = if self.neg[axis] == 1 {
                 (hi, lo)
             } else {
                 (lo, hi)
             };
-            let (o, inv) = (self.origin[axis], self.inv_dir[axis]);
-            for c in 0..4 {
-                let t_near = (near[c] - o) * inv;
-                let t_far = (far[c] - o) * inv * scale;
-                entry[c] = max_keep(entry[c], t_near);
-                exit[c] = min_keep(exit[c], t_far);
-            }
+            let (o, inv) = (self.origin4[axis], self.inv_dir4[axis]);
+            let t_near = (near - o) * inv;
+            let t_far = (far - o) * inv * scale;
+            entry = t_near.max(entry);
+            exit = t_far.min(exit);
         }
-        let mut out = [Float::INFINITY; 4];
-        for c in 0..4 {
-            if entry[c] <= exit[c] {
-                out[c] = entry[c];
-            }
-        }
-        out
+        Vec4::select(entry.cmple(exit), entry, Vec4::INFINITY).to_array()
     }
 
     /// Entry distance into one box, `INFINITY` for a miss.
@@ -187,14 +218,18 @@ impl Bvh {
                 closest = Some((t, h));
             }
         }
-        self.traverse_closest(ray, t_max, |leaf, t_max| {
-            for &prim_idx in &self.prim_indices[leaf] {
-                if let Some((t, h)) = hit_prim(prim_idx, ray, *t_max) {
-                    *t_max = t;
-                    closest = Some((t, h));
+        self.traverse_closest(
+            ray,
+            t_max,
+            &mut |leaf: std::ops::Range<usize>, t_max: &mut Float| {
+                for &prim_idx in &self.prim_indices[leaf] {
+                    if let Some((t, h)) = hit_prim(prim_idx, ray, *t_max) {
+                        *t_max = t;
+                        closest = Some((t, h));
+                    }
                 }
-            }
-        });
+            },
+        );
         closest
     }
 
@@ -205,7 +240,7 @@ impl Bvh {
         if self.unbounded.iter().any(|&prim_idx| blocks(prim_idx, ray)) {
             return true;
         }
-        self.traverse_any(ray, |leaf| {
+        self.traverse_any(ray, |leaf: std::ops::Range<usize>| {
             self.prim_indices[leaf]
                 .iter()
                 .any(|&prim_idx| blocks(prim_idx, ray))
@@ -219,7 +254,7 @@ impl Bvh {
         &self,
         ray: &Ray,
         mut t_max: Float,
-        mut leaf: impl FnMut(std::ops::Range<usize>, &mut Float),
+        leaf: &mut impl LeafClosest,
     ) {
         if self.prim_indices.is_empty() {
             return;
@@ -233,7 +268,7 @@ impl Bvh {
         loop {
             if current.is_leaf() {
                 let start = current.index as usize;
-                leaf(start..start + current.count as usize, &mut t_max);
+                leaf.test(start..start + current.count as usize, &mut t_max);
             } else {
                 let node = &self.nodes[current.index as usize];
                 let entries = rb.children(node, t_max);
@@ -275,11 +310,7 @@ impl Bvh {
 
     /// Traversal that stops as soon as `leaf(range)` reports a blocker.
     #[inline(always)]
-    pub(super) fn traverse_any(
-        &self,
-        ray: &Ray,
-        mut leaf: impl FnMut(std::ops::Range<usize>) -> bool,
-    ) -> bool {
+    pub(super) fn traverse_any(&self, ray: &Ray, mut leaf: impl LeafAny) -> bool {
         if self.prim_indices.is_empty() {
             return false;
         }
@@ -293,7 +324,7 @@ impl Bvh {
         loop {
             if current.is_leaf() {
                 let start = current.index as usize;
-                if leaf(start..start + current.count as usize) {
+                if leaf.test(start..start + current.count as usize) {
                     return true;
                 }
             } else {
