@@ -31,7 +31,7 @@ fn gather4(mesh: &Mesh, faces: &[u32]) -> [[Point3; 3]; 4] {
 impl Bvh {
     /// The closest hit in `(0, t_max)` among the triangles of `mesh`, which the tree must have
     /// been built over (triangle `i` is primitive `i`). Leaves are tested four triangles at a
-    /// time ([`TriangleRay::intersect4`]).
+    /// time (`TriangleRay::intersect4`, on SIMD lanes).
     #[inline(always)]
     pub fn intersect_mesh(
         &self,

@@ -111,7 +111,7 @@ mod tests {
                 (f * 0.414).fract() * 2.0 - 1.0,
                 (f * 0.732).fract() * 3.0 - 1.0,
             );
-            let target = Vec3::new((f * 0.318).fract(), 0.0, (f * 0.214).fract());
+            let target = Vec3::new((f * 0.377).fract(), 0.0, (f * 0.214).fract());
             let mut ray = Ray::new(origin, target - origin);
             ray.t_max = if k % 3 == 0 { 0.9 } else { Float::INFINITY };
             let bits = |h: Option<(Float, ShapeHit)>| {
