@@ -71,7 +71,9 @@ fi
 
 echo "building whitted's bench (release) ..." >&2
 cargo build --release -q -p whitted-core --example bvh_bench
-WHITTED_BENCH="$ROOT/target/release/examples/bvh_bench"
+# Cargo puts binaries under CARGO_TARGET_DIR when it is set, not under ./target.
+TARGET_DIR="${CARGO_TARGET_DIR:-$ROOT/target}"
+WHITTED_BENCH="$TARGET_DIR/release/examples/bvh_bench"
 echo "building the Embree harness ..." >&2
 gcc -O3 -march=native -fopenmp -Wall -Wextra benches/embree/bvh_embree.c -lembree3 -lm \
   -o "$OUT/bvh_embree"
@@ -99,7 +101,7 @@ if [ "$DRAGON" = 1 ]; then
   echo "building the whitted command (release) ..." >&2
   cargo build --release -q -p whitted-cli
   for t in $THREAD_LIST; do
-    line="$(target/release/whitted render scenes/dragon_glass.toml --threads "$t" \
+    line="$("$TARGET_DIR/release/whitted" render scenes/dragon_glass.toml --threads "$t" \
       -o "$OUT/dragon_glass_t$t.png" 2>&1 | grep '^rendered' || true)"
     DRAGON_LINES="$DRAGON_LINES| $t | ${line#rendered } |"$'\n'
   done
@@ -126,12 +128,23 @@ for t in $THREAD_LIST; do
   TABLE="$TABLE| $t | $wb | $eh / $em | $(ratio "$wb" "$eh") | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
 "
 done
+CPU_TABLE="| threads | whitted primary Mrays per CPU-s | Embree 1 / 16 | ratio to 1 / 16 | whitted shadow Mrays per CPU-s | Embree 1 / 16 | ratio to 1 / 16 |
+|---|---|---|---|---|---|---|
+"
+for t in $THREAD_LIST; do
+  W="$OUT/whitted.txt"; E="$OUT/embree.txt"
+  wp="$(best "$W" "$t" primary_cpu_mrays max)"; e1="$(best "$E" "$t" primary1_cpu_mrays max)"; e16="$(best "$E" "$t" primary16_cpu_mrays max)"
+  ws="$(best "$W" "$t" shadow_cpu_mrays max)"; s1="$(best "$E" "$t" shadow1_cpu_mrays max)"; s16="$(best "$E" "$t" shadow16_cpu_mrays max)"
+  CPU_TABLE="$CPU_TABLE| $t | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
+"
+done
 w1="$(head -1 "$OUT/whitted.txt")"; e1l="$(head -1 "$OUT/embree.txt")"
 MEM="| | bytes per triangle |
 |---|---|
-| whitted BVH (nodes, leaf indices, leaf-ordered vertex cache) | $(val "$w1" bvh_bytes_per_tri) |
+| whitted BVH of the mesh (nodes, leaf triangle indices) | $(val "$w1" bvh_bytes_per_tri) |
 | whitted mesh (positions + index triples) | $(val "$w1" mesh_bytes_per_tri) |
-| whitted \`Primitive\` array of the group (not BVH, not mesh) | $(val "$w1" prim_bytes_per_tri) |
+| whitted \`Primitive\` array (the mesh is one primitive) | $(val "$w1" prim_bytes_per_tri) |
+| whitted, everything above | $(val "$w1" total_bytes_per_tri) |
 | Embree, everything it allocates for the high-quality scene incl. its vertex and index buffers | $(val "$e1l" bytes_per_tri) |
 "
 COUNTS="whitted: $(val "$w1" primary_hits) of $(val "$w1" primary_rays) primary rays hit, $(val "$w1" shadow_occluded) of $(val "$w1" shadow_rays) shadow rays occluded; Embree: $(val "$e1l" primary_hits) hit (packets $(val "$e1l" primary_hits16)), $(val "$e1l" shadow_occluded) occluded (packets $(val "$e1l" shadow_occluded16))."
@@ -146,6 +159,11 @@ Date: $(date -u +%Y-%m-%dT%H:%MZ). Host: $(hostname). Load average before / afte
 $TABLE
 Ratios above 1 mean whitted is faster (for build: below 1 means whitted builds faster).
 
+## Rays per CPU-second (best of the same runs)
+
+The same runs divided by the CPU time the process used (all its threads) instead of the wall time; steadier when other work shares the cores, since time spent waiting for a core is not counted. whitted reads it from \`/proc/self/stat\` (10 ms resolution), the harness from \`CLOCK_PROCESS_CPUTIME_ID\`.
+
+$CPU_TABLE
 $COUNTS
 
 $TREE
@@ -173,7 +191,7 @@ Embree: $(dpkg-query -W -f='${Package} ${Version}' libembree-dev 2>/dev/null || 
 benches/bvh_vs_embree.sh --repeat $REPEAT --rounds $ROUNDS --threads \"$THREAD_LIST\"
 $WHITTED_BENCH --threads $THREADS_CSV --repeat $REPEAT --out DIR
 DIR/bvh_embree DIR THREADS $REPEAT   # gcc -O3 -march=native -fopenmp benches/embree/bvh_embree.c -lembree3
-target/release/whitted render scenes/dragon_glass.toml --threads N
+\$CARGO_TARGET_DIR/release/whitted render scenes/dragon_glass.toml --threads N
 \`\`\`
 "
 echo "$REPORT"

@@ -194,6 +194,27 @@ fn group_surfaces(
                     });
                 surfaces[at].triangles.push(t.vertices(geometry));
             }
+            // A whole mesh: one surface per material it shows (its own, or its faces').
+            Shape::Mesh(m) => {
+                let mesh = geometry.mesh(m.mesh);
+                for (face, tri) in mesh.indices.iter().enumerate() {
+                    let material = match mesh.face_materials.get(face) {
+                        Some(&own) if m.face_materials => own,
+                        _ => prim.material,
+                    };
+                    let at = *meshes.entry((m.mesh.0, material.0)).or_insert_with(|| {
+                        surfaces.push(Surface {
+                            material,
+                            ..surface(SurfaceKind::Mesh, Vec::new())
+                        });
+                        surfaces.len() - 1
+                    });
+                    let p = |i: u32| mesh.positions[i as usize];
+                    surfaces[at]
+                        .triangles
+                        .push([p(tri[0]), p(tri[1]), p(tri[2])]);
+                }
+            }
             Shape::Instance(_) => {}
         }
     }

@@ -96,3 +96,45 @@ fn shapes_are_placed_in_world_space_and_big_meshes_are_simplified() {
     let (lo, hi) = xs.fold((f32::MAX, f32::MIN), |(a, b), x| (a.min(x), b.max(x)));
     assert!((lo - region.min.x).abs() < 1e-4 && (hi - region.max.x).abs() < 1e-4);
 }
+
+#[test]
+fn a_mesh_primitive_draws_its_triangles_once_per_material() {
+    // The same 32 triangles as loose triangles and as one mesh primitive.
+    let tessellate_with = |as_mesh: bool, face_materials: bool| {
+        let mut b = SceneBuilder::default();
+        let white = b.material(Material::matte(Rgb::WHITE));
+        let red = b.material(Material::matte(Rgb::new(1.0, 0.0, 0.0)));
+        let mut m = grid_mesh(4);
+        m.face_materials = (0..32)
+            .map(|f| if f % 2 == 0 { white } else { red })
+            .collect();
+        let mesh = b.geometry.add_mesh(m);
+        if as_mesh {
+            b.add(
+                Shape::Mesh(MeshShape {
+                    mesh,
+                    face_materials,
+                }),
+                white,
+            );
+        } else {
+            for index in 0..32 {
+                b.add(Shape::Triangle(Triangle { mesh, index }), white);
+            }
+        }
+        tessellate(&b.build(perspective(Vec3::new(0.0, 2.0, -8.0), Vec3::ZERO, 40.0)))
+    };
+    let loose = tessellate_with(false, false);
+    let whole = tessellate_with(true, false);
+    assert_eq!(whole.surfaces.len(), 1);
+    assert_eq!(whole.surfaces[0].kind, SurfaceKind::Mesh);
+    assert_eq!(whole.surfaces[0].triangles, loose.surfaces[0].triangles);
+    // With its faces' own materials, the mesh is one surface per material, 16 triangles each.
+    let split = tessellate_with(true, true);
+    let per_material: Vec<(MaterialId, usize)> = split
+        .surfaces
+        .iter()
+        .map(|s| (s.material, s.triangles.len()))
+        .collect();
+    assert_eq!(per_material, [(MaterialId(0), 16), (MaterialId(1), 16)]);
+}

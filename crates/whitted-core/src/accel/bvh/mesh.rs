@@ -1,0 +1,148 @@
+//! Queries of a tree built over the triangles of one [`Mesh`]: the leaves hold triangle indices,
+//! and the triangles are read through the mesh's index buffer.
+//!
+//! This is how a mesh costs no more than its own buffers plus the tree (nodes and one `u32` per
+//! triangle): there is no per-triangle primitive and no copy of the vertices. The ray's shear for
+//! the watertight test ([`TriangleRay`]) is computed once per query, and a leaf's triangles are
+//! gathered and tested four at a time on SIMD lanes, bit for bit the scalar test.
+//!
+//! Both queries are bit for bit the answers of [`Bvh::intersect`] and [`Bvh::occluded`] with
+//! closures that run [`crate::shape::mesh::intersect_triangle`] on each triangle index, and so
+//! of a brute-force loop over the mesh (same triangle, same `t`; tested in `tests/bvh.rs`).
+
+use super::traverse::{LeafAny, LeafClosest};
+use super::Bvh;
+use crate::math::{Float, Point3};
+use crate::ray::Ray;
+use crate::shape::mesh::{pad4, TriangleRay};
+use crate::shape::{Mesh, ShapeHit};
+
+/// The triangles `faces` (at most four) of `mesh`, padded to four by [`pad4`].
+#[inline(always)]
+fn gather4(mesh: &Mesh, faces: &[u32]) -> [[Point3; 3]; 4] {
+    let mut tris = [[Point3::ZERO; 3]; 4];
+    for (tri, &face) in tris.iter_mut().zip(faces) {
+        *tri = mesh.indices[face as usize].map(|i| mesh.positions[i as usize]);
+    }
+    pad4(&mut tris, faces.len());
+    tris
+}
+
+impl Bvh {
+    /// The closest hit in `(0, t_max)` among the triangles of `mesh`, which the tree must have
+    /// been built over (triangle `i` is primitive `i`). Leaves are tested four triangles at a
+    /// time (`TriangleRay::intersect4`, on SIMD lanes).
+    #[inline(always)]
+    pub fn intersect_mesh(
+        &self,
+        mesh: &Mesh,
+        ray: &Ray,
+        t_max: Float,
+    ) -> Option<(Float, ShapeHit)> {
+        let mut leaf = MeshClosest {
+            bvh: self,
+            mesh,
+            tri_ray: TriangleRay::new(ray),
+            closest: None,
+        };
+        self.traverse_closest(ray, t_max, &mut leaf);
+        leaf.closest
+    }
+
+    /// Whether a triangle of `mesh` blocks `ray` in `(0, ray.t_max)`.
+    #[inline(always)]
+    pub fn occluded_mesh(&self, mesh: &Mesh, ray: &Ray) -> bool {
+        let leaf = MeshAny {
+            bvh: self,
+            mesh,
+            tri_ray: TriangleRay::new(ray),
+            t_max: ray.t_max,
+        };
+        self.traverse_any(ray, leaf)
+    }
+}
+
+/// The leaf test of [`Bvh::intersect_mesh`]: the leaf's triangles four at a time.
+struct MeshClosest<'a> {
+    bvh: &'a Bvh,
+    mesh: &'a Mesh,
+    tri_ray: TriangleRay,
+    closest: Option<(Float, ShapeHit)>,
+}
+
+impl LeafClosest for MeshClosest<'_> {
+    // Forced inline, also into `simd`'s AVX2 copy, which then compiles it with AVX2.
+    #[inline(always)]
+    fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
+        for faces in self.bvh.prim_indices[range].chunks(4) {
+            let tris = gather4(self.mesh, faces);
+            let lanes = self.tri_ray.intersect4(*t_max, &tris);
+            if !lanes.any() {
+                continue;
+            }
+            if let Some((k, t, b1, b2)) = lanes.closest(faces.len(), t_max, &self.tri_ray, &tris) {
+                let face = faces[k];
+                self.closest = Some((t, ShapeHit { uv: [b1, b2], face }));
+            }
+        }
+    }
+}
+
+/// The leaf test of [`Bvh::occluded_mesh`].
+struct MeshAny<'a> {
+    bvh: &'a Bvh,
+    mesh: &'a Mesh,
+    tri_ray: TriangleRay,
+    t_max: Float,
+}
+
+impl LeafAny for MeshAny<'_> {
+    #[inline(always)]
+    fn test(&mut self, range: std::ops::Range<usize>) -> bool {
+        // A plain loop: `Iterator::any` was left out of line, outside the AVX2 copy.
+        for faces in self.bvh.prim_indices[range].chunks(4) {
+            let tris = gather4(self.mesh, faces);
+            let lanes = self.tri_ray.intersect4(self.t_max, &tris);
+            if lanes.any() && lanes.any_hit(faces.len(), self.t_max, &self.tri_ray, &tris) {
+                return true;
+            }
+        }
+        false
+    }
+}
+
+/// The closest hit among all triangles of `mesh`, in order: the search of meshes too small for a
+/// tree, and the reference the tree's answers equal.
+#[inline]
+pub fn intersect_mesh_linear(
+    mesh: &Mesh,
+    ray: &Ray,
+    mut t_max: Float,
+) -> Option<(Float, ShapeHit)> {
+    let tri_ray = TriangleRay::new(ray);
+    let mut closest = None;
+    for (face, tri) in mesh.indices.iter().enumerate() {
+        let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
+        if let Some((t, b1, b2)) = tri_ray.intersect(t_max, p0, p1, p2) {
+            t_max = t;
+            closest = Some((
+                t,
+                ShapeHit {
+                    uv: [b1, b2],
+                    face: face as u32,
+                },
+            ));
+        }
+    }
+    closest
+}
+
+/// Whether any triangle of `mesh` blocks `ray`, in order.
+#[inline]
+pub fn occluded_mesh_linear(mesh: &Mesh, ray: &Ray) -> bool {
+    let tri_ray = TriangleRay::new(ray);
+    mesh.indices.iter().any(|tri| {
+        let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
+        tri_ray.intersect(ray.t_max, p0, p1, p2).is_some()
+    })
+}
