@@ -189,9 +189,9 @@ Embree: $(dpkg-query -W -f='${Package} ${Version}' libembree-dev 2>/dev/null || 
 
 \`\`\`
 benches/bvh_vs_embree.sh --repeat $REPEAT --rounds $ROUNDS --threads \"$THREAD_LIST\"
-$WHITTED_BENCH --threads $THREADS_CSV --repeat $REPEAT --out DIR
+\${CARGO_TARGET_DIR:-target}/release/examples/bvh_bench --threads $THREADS_CSV --repeat $REPEAT --out DIR
 DIR/bvh_embree DIR THREADS $REPEAT   # gcc -O3 -march=native -fopenmp benches/embree/bvh_embree.c -lembree3
-\$CARGO_TARGET_DIR/release/whitted render scenes/dragon_glass.toml --threads N
+\${CARGO_TARGET_DIR:-target}/release/whitted render scenes/dragon_glass.toml --threads N
 \`\`\`
 "
 echo "$REPORT"
