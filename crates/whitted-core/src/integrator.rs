@@ -140,7 +140,7 @@ impl<'a> TraceCtx<'a> {
             differentials: scene
                 .materials
                 .iter()
-                .any(|m| matches!(m.diffuse, Texture::Image(_))),
+                .any(|m| m.textures().any(|t| matches!(t, Texture::Image(_)))),
         }
     }
 }

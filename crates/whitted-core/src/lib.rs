@@ -69,7 +69,7 @@ pub use interaction::{Hit, SurfaceInteraction};
 pub use light::{
     AreaLight, AreaShape, Attenuation, DirectionalLight, Light, PointLight, SpotLight,
 };
-pub use material::{Fresnel, Material, MaterialMix, SpecularModel};
+pub use material::{ColorMaps, Fresnel, Material, MaterialMix, SpecularModel};
 pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
 pub use render::adaptive::{plan_pixel, PlannedPoint};

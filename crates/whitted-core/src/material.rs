@@ -5,6 +5,10 @@
 //! mirror ray, a transparent colour that weights the refracted ray, an index of refraction, an
 //! absorption coefficient for Beer–Lambert attenuation inside, and how Fresnel weighting applies.
 //!
+//! The diffuse colour is a [`Texture`]; the ambient, specular, reflective and transparent colours
+//! may be textures too ([`ColorMaps`]): a map replaces its constant colour at each hit, when
+//! [`crate::Scene::shading_material`] resolves the material there.
+//!
 //! ```toml
 //! [materials.glass]
 //! diffuse = [0, 0, 0]
@@ -70,6 +74,38 @@ pub struct Material {
     /// Radiance the surface emits towards every viewer (MTL `Ke`). It is seen, and reflected by
     /// other surfaces' mirror and refraction rays, but lights nothing: only lights cast light.
     pub emission: Rgb,
+    /// Textures on the colours other than the diffuse one, boxed because few materials have any.
+    /// Where a map is given, the constant field it replaces holds the map's average colour, which
+    /// is what code that sees no particular point (previews, validation) reads.
+    pub maps: Option<Box<ColorMaps>>,
+}
+
+/// Textures on a material's ambient, specular, reflective and transparent colours; `None` keeps
+/// the material's constant colour.
+#[derive(Clone, Debug, Default, PartialEq)]
+pub struct ColorMaps {
+    /// Replaces [`Material::ambient`].
+    pub ambient: Option<Texture>,
+    /// Replaces [`Material::specular`].
+    pub specular: Option<Texture>,
+    /// Replaces [`Material::reflective`].
+    pub reflective: Option<Texture>,
+    /// Replaces [`Material::transparent`].
+    pub transparent: Option<Texture>,
+}
+
+impl ColorMaps {
+    /// The maps that are given, in field order.
+    pub fn iter(&self) -> impl Iterator<Item = &Texture> {
+        [
+            &self.ambient,
+            &self.specular,
+            &self.reflective,
+            &self.transparent,
+        ]
+        .into_iter()
+        .flatten()
+    }
 }
 
 impl Default for Material {
@@ -94,6 +130,7 @@ impl Material {
             fresnel: None,
             mix: None,
             emission: Rgb::BLACK,
+            maps: None,
         }
     }
 
@@ -136,5 +173,31 @@ impl Material {
     /// Whether the refracted ray is traced.
     pub fn is_transparent(&self) -> bool {
         !self.transparent.is_black()
+    }
+
+    /// All textures of the material: the diffuse one and any maps.
+    pub fn textures(&self) -> impl Iterator<Item = &Texture> {
+        std::iter::once(&self.diffuse).chain(self.maps.iter().flat_map(|m| m.iter()))
+    }
+
+    /// This material with its maps evaluated by `lookup` (a texture's colour at the hit point)
+    /// into constant colours, and no maps left.
+    pub fn with_maps_resolved(&self, lookup: impl Fn(&Texture) -> Rgb) -> Material {
+        let mut m = self.clone();
+        if let Some(maps) = m.maps.take() {
+            if let Some(t) = &maps.ambient {
+                m.ambient = Some(lookup(t));
+            }
+            if let Some(t) = &maps.specular {
+                m.specular = lookup(t);
+            }
+            if let Some(t) = &maps.reflective {
+                m.reflective = lookup(t);
+            }
+            if let Some(t) = &maps.transparent {
+                m.transparent = lookup(t);
+            }
+        }
+        m
     }
 }

@@ -662,7 +662,10 @@ impl Scene {
                     "material {i} has a NaN, infinite or non-positive value"
                 )));
             }
-            if let Texture::Image(t) = &m.diffuse {
+            for t in m.textures().filter_map(|t| match t {
+                Texture::Image(t) => Some(t),
+                _ => None,
+            }) {
                 let ok = (t.image.0 as usize) < images.len()
                     && t.tint.is_finite()
                     && t.transform.scale.iter().all(|s| s.is_finite())
@@ -721,7 +724,7 @@ impl Scene {
     /// coordinates.
     pub fn material_needs_uv(&self, id: MaterialId) -> bool {
         let m = self.material(id);
-        m.diffuse.needs_uv()
+        m.textures().any(Texture::needs_uv)
             || m.mix
                 .as_ref()
                 .is_some_and(|mix| self.material_needs_uv(mix.a) || self.material_needs_uv(mix.b))

@@ -9,7 +9,12 @@
 //! diffuse = { checker = { even = [1, 1, 0], odd = [1, 0, 0], size = 1.0 } }             # on uv
 //! diffuse = { checker = { even = [1, 1, 1], odd = [0, 0, 0], size = 0.5, solid = true } }  # 3-D
 //! diffuse = { image = { file = "earth.png", wrap = "repeat", scale = [2, 1] } }           # on uv
+//! diffuse = { marble = { colors = [[0.9, 0.9, 0.85], [0.2, 0.2, 0.3]], octaves = 5 } }   # 3-D
+//! reflective = { noise = { colors = [0.9, 0.1], transform = [{ scale = 0.25 }] } }       # 3-D
 //! ```
+//!
+//! Any colour of a material may be a texture: [`crate::Material::diffuse`] is one, and the
+//! others are [`crate::ColorMaps`].
 
 pub mod image;
 pub mod perlin;

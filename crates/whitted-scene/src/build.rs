@@ -33,6 +33,10 @@ pub struct LoadedScene {
 /// Name of the material objects get when they name none.
 pub const DEFAULT_MATERIAL: &str = "default";
 
+/// Most octaves a noise, marble or wood texture may sum: the 16th already varies 32,768 times
+/// faster than the first, below single precision's resolution at any useful scale.
+const MAX_NOISE_OCTAVES: i64 = 16;
+
 pub(crate) struct Builder<'a> {
     path: &'a Path,
     src: &'a str,
@@ -414,36 +418,124 @@ impl<'a> Builder<'a> {
         })
     }
 
+    /// A colour or texture table as a texture.
+    fn build_texture(&mut self, c: &ColorOrTexture) -> Result<Texture, LoadError> {
+        Ok(match c {
+            ColorOrTexture::Color(c) => Texture::Constant(rgb(c)),
+            ColorOrTexture::Checker(c) => {
+                let size = match &c.size {
+                    None => 1.0,
+                    Some(s) => {
+                        let size = *s.get_ref();
+                        if !(size > 0.0 && size.is_finite() && size as f32 > 0.0) {
+                            return Err(self.err(
+                                s.span(),
+                                format!("expected a positive checker size, found {size}"),
+                            ));
+                        }
+                        size as f32
+                    }
+                };
+                Texture::Checker(Checker {
+                    even: rgb(&c.even),
+                    odd: rgb(&c.odd),
+                    size,
+                    solid: c.solid.unwrap_or(false),
+                })
+            }
+            ColorOrTexture::Image(d) => Texture::Image(self.build_image_texture(d)?),
+            ColorOrTexture::Noise(d) => self.build_solid_texture(d, "noise")?,
+            ColorOrTexture::Marble(d) => self.build_solid_texture(d, "marble")?,
+            ColorOrTexture::Wood(d) => self.build_solid_texture(d, "wood")?,
+        })
+    }
+
+    /// A `noise`, `marble` or `wood` table as a solid texture.
+    fn build_solid_texture(&self, d: &ProceduralDesc, kind: &str) -> Result<Texture, LoadError> {
+        let octaves = match &d.octaves {
+            None => 4,
+            Some(o) => {
+                let n = *o.get_ref();
+                if !(1..=MAX_NOISE_OCTAVES).contains(&n) {
+                    return Err(self.err(
+                        o.span(),
+                        format!("expected 1 to {MAX_NOISE_OCTAVES} octaves, found {n}"),
+                    ));
+                }
+                n as u32
+            }
+        };
+        let number = |v: &Option<Spanned<f64>>, default: f64, what: &str| match v {
+            None => Ok(default as Float),
+            Some(x) if x.get_ref().is_finite() && (*x.get_ref() as Float).is_finite() => {
+                Ok(*x.get_ref() as Float)
+            }
+            Some(x) => Err(self.err(
+                x.span(),
+                format!("expected a finite {what}, found {}", x.get_ref()),
+            )),
+        };
+        let frequency = number(&d.frequency, std::f64::consts::TAU, "frequency")?;
+        let amplitude = number(&d.amplitude, 2.0, "amplitude")?;
+        if kind == "noise" {
+            if let Some(x) = d.frequency.as_ref().or(d.amplitude.as_ref()) {
+                return Err(self.err(
+                    x.span(),
+                    "noise has no frequency or amplitude (those bend marble's stripes and wood's rings); scale it with `transform`",
+                ));
+            }
+        }
+        let pattern = match kind {
+            "noise" => SolidPattern::Noise { octaves },
+            "marble" => SolidPattern::Marble {
+                octaves,
+                frequency,
+                amplitude,
+            },
+            _ => SolidPattern::Wood {
+                octaves,
+                frequency,
+                amplitude,
+            },
+        };
+        let world_from_texture = self.transform_ops(d.transform.iter().flatten())?;
+        Ok(Texture::Solid(SolidTexture {
+            pattern,
+            texture_from_world: world_from_texture.inverse(),
+            a: rgb(&d.colors[0]),
+            b: rgb(&d.colors[1]),
+        }))
+    }
+
+    /// A texture on a colour other than the diffuse one: sets the constant colour (to the
+    /// texture's average when it is one) and returns the map, if any.
+    fn build_map(
+        &mut self,
+        c: &ColorOrTexture,
+        constant: &mut Rgb,
+    ) -> Result<Option<Texture>, LoadError> {
+        let tex = self.build_texture(c)?;
+        *constant = tex.average();
+        Ok(match tex {
+            Texture::Constant(_) => None,
+            other => Some(other),
+        })
+    }
+
     fn build_material(&mut self, m: &MaterialDesc) -> Result<Material, LoadError> {
         let mut mat = Material::matte(Rgb::splat(0.8));
         mat.specular_model = self.default_specular;
+        let mut maps = ColorMaps::default();
         if let Some(a) = &m.ambient {
-            mat.ambient = Some(rgb(a));
+            let mut ambient = Rgb::BLACK;
+            maps.ambient = self.build_map(a, &mut ambient)?;
+            mat.ambient = Some(ambient);
         }
-        match &m.diffuse {
-            None => {}
-            Some(ColorOrTexture::Color(c)) => mat.diffuse = Texture::Constant(rgb(c)),
-            Some(ColorOrTexture::Checker(c)) => {
-                let size = c.size.unwrap_or(1.0);
-                if !(size > 0.0 && size.is_finite()) {
-                    return Err(LoadError::file(
-                        self.path,
-                        format!("checker size must be positive, found {size}"),
-                    ));
-                }
-                mat.diffuse = Texture::Checker(Checker {
-                    even: rgb(&c.even),
-                    odd: rgb(&c.odd),
-                    size: size as f32,
-                    solid: c.solid.unwrap_or(false),
-                });
-            }
-            Some(ColorOrTexture::Image(d)) => {
-                mat.diffuse = Texture::Image(self.build_image_texture(d)?);
-            }
+        if let Some(d) = &m.diffuse {
+            mat.diffuse = self.build_texture(d)?;
         }
         if let Some(s) = &m.specular {
-            mat.specular = rgb(s);
+            maps.specular = self.build_map(s, &mut mat.specular)?;
         }
         if let Some(s) = &m.shininess {
             let n = *s.get_ref();
@@ -459,10 +551,13 @@ impl<'a> Builder<'a> {
             mat.specular_model = specular(s);
         }
         if let Some(r) = &m.reflective {
-            mat.reflective = rgb(r);
+            maps.reflective = self.build_map(r, &mut mat.reflective)?;
         }
         if let Some(t) = &m.transparent {
-            mat.transparent = rgb(t);
+            maps.transparent = self.build_map(t, &mut mat.transparent)?;
+        }
+        if maps.iter().next().is_some() {
+            mat.maps = Some(Box::new(maps));
         }
         if let Some(a) = &m.absorption {
             if a.0.iter().any(|&x| x < 0.0) {
@@ -527,8 +622,16 @@ impl<'a> Builder<'a> {
     }
 
     fn transform_of(&self, obj: &ObjectDesc) -> Result<Transform, LoadError> {
+        self.transform_ops(obj.transform.iter().flatten())
+    }
+
+    /// A list of transform steps, applied in the order written.
+    fn transform_ops<'o>(
+        &self,
+        ops: impl Iterator<Item = &'o Spanned<TransformOpDesc>>,
+    ) -> Result<Transform, LoadError> {
         let mut t = Transform::IDENTITY;
-        for op in obj.transform.iter().flatten() {
+        for op in ops {
             let step = match op.get_ref() {
                 TransformOpDesc::Translate(d) => Some(Transform::translate(v(d))),
                 TransformOpDesc::Scale(s) => Transform::scale(Vec3::from_array(s.0)),

@@ -166,20 +166,20 @@ pub struct CameraDesc {
 #[derive(Debug, Default, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct MaterialDesc {
-    /// Ambient reflectance.
-    pub ambient: Option<Color>,
+    /// Ambient reflectance, a colour or a texture.
+    pub ambient: Option<ColorOrTexture>,
     /// Diffuse colour or texture.
     pub diffuse: Option<ColorOrTexture>,
-    /// Specular colour.
-    pub specular: Option<Color>,
+    /// Specular colour or texture.
+    pub specular: Option<ColorOrTexture>,
     /// Phong exponent.
     pub shininess: Option<Spanned<f64>>,
     /// Phong or Blinn.
     pub specular_model: Option<SpecularDesc>,
-    /// Mirror weight.
-    pub reflective: Option<Color>,
-    /// Refraction weight.
-    pub transparent: Option<Color>,
+    /// Mirror weight, a colour or a texture.
+    pub reflective: Option<ColorOrTexture>,
+    /// Refraction weight, a colour or a texture.
+    pub transparent: Option<ColorOrTexture>,
     /// Index of refraction.
     pub ior: Option<Spanned<IorDesc>>,
     /// Absorption per unit distance.
@@ -269,7 +269,7 @@ pub struct ObjectDesc {
 }
 
 /// One transform step: a table with one key.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(rename_all = "lowercase", deny_unknown_fields)]
 pub enum TransformOpDesc {
     /// Move by a vector.
@@ -283,7 +283,7 @@ pub enum TransformOpDesc {
 }
 
 /// `{ rotate = { axis = [...], degrees = ... } }`.
-#[derive(Debug, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct RotateDesc {
     /// Rotation axis.
@@ -293,7 +293,7 @@ pub struct RotateDesc {
 }
 
 /// A scale: a number or three.
-#[derive(Debug, Clone, Copy)]
+#[derive(Debug, Clone, Copy, PartialEq)]
 pub struct ScaleDesc(pub [f32; 3]);
 
 /// Three finite numbers.
@@ -322,6 +322,30 @@ pub enum ColorOrTexture {
     Checker(CheckerDesc),
     /// `{ image = { file, wrap, filter, scale, offset, rotate, tint, srgb } }`.
     Image(ImageDesc),
+    /// `{ noise = { colors, octaves, transform } }`: octave Perlin noise.
+    Noise(ProceduralDesc),
+    /// `{ marble = { colors, octaves, frequency, amplitude, transform } }`: stripes along x
+    /// perturbed by noise.
+    Marble(ProceduralDesc),
+    /// `{ wood = { colors, octaves, frequency, amplitude, transform } }`: rings around the y
+    /// axis perturbed by noise.
+    Wood(ProceduralDesc),
+}
+
+/// A solid procedural texture: two colours blended by a pattern of the point in space.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct ProceduralDesc {
+    /// The colour where the pattern is 0, then the one where it is 1.
+    pub colors: [Color; 2],
+    /// Octaves of Perlin noise (default 4).
+    pub octaves: Option<Spanned<i64>>,
+    /// Angular frequency of the stripes or rings, radians per unit (default 2π: one a unit).
+    pub frequency: Option<Spanned<f64>>,
+    /// How far the noise bends them, in radians (default 2).
+    pub amplitude: Option<Spanned<f64>>,
+    /// Placement of the pattern in the world, applied in the order written, as for objects.
+    pub transform: Option<Vec<Spanned<TransformOpDesc>>>,
 }
 
 /// An image texture.
@@ -394,7 +418,7 @@ pub struct CheckerDesc {
     /// Colour of odd cells.
     pub odd: Color,
     /// Cell size (default 1).
-    pub size: Option<f64>,
+    pub size: Option<Spanned<f64>>,
     /// 3-D cells in world space instead of squares in uv.
     pub solid: Option<bool>,
 }
@@ -521,9 +545,12 @@ impl<'de> Deserialize<'de> for ColorOrTexture {
                 let tex = match key.as_str() {
                     "checker" => ColorOrTexture::Checker(map.next_value()?),
                     "image" => ColorOrTexture::Image(map.next_value()?),
+                    "noise" => ColorOrTexture::Noise(map.next_value()?),
+                    "marble" => ColorOrTexture::Marble(map.next_value()?),
+                    "wood" => ColorOrTexture::Wood(map.next_value()?),
                     other => {
                         return Err(de::Error::custom(format!(
-                            "unknown texture `{other}`, expected `checker` or `image`"
+                            "unknown texture `{other}`, expected `checker`, `image`, `noise`, `marble` or `wood`"
                         )))
                     }
                 };

@@ -190,7 +190,7 @@ fn procedural_materials_blend_earlier_materials_through_their_transform() {
     assert_eq!((mix(4).a, mix(4).b), (MaterialId(0), MaterialId(1)));
     for p in [Vec3::new(0.1, 0.2, 0.3), Vec3::new(0.7, -0.4, 1.3)] {
         let t = mix(4).pattern.eval(p);
-        let m = s.scene.shading_material(MaterialId(4), [0.0; 2], p);
+        let m = s.scene.material_at(MaterialId(4), [0.0; 2], p);
         let d = m.diffuse.eval([0.0; 2], p);
         assert!(
             (d.b - t).abs() < 1e-6 && (d.r - (1.0 - t)).abs() < 1e-6,
@@ -214,14 +214,14 @@ fn procedural_materials_blend_earlier_materials_through_their_transform() {
     // A checkerboard shades with one whole material per cell.
     let red = s
         .scene
-        .shading_material(MaterialId(2), [0.0; 2], Vec3::splat(0.25));
+        .material_at(MaterialId(2), [0.0; 2], Vec3::splat(0.25));
     assert_eq!(
         red.diffuse.eval([0.0; 2], Vec3::ZERO),
         Rgb::new(1.0, 0.0, 0.0)
     );
     let blue = s
         .scene
-        .shading_material(MaterialId(2), [0.0; 2], Vec3::new(0.75, 0.25, 0.25));
+        .material_at(MaterialId(2), [0.0; 2], Vec3::new(0.75, 0.25, 0.25));
     assert_eq!(
         blue.diffuse.eval([0.0; 2], Vec3::ZERO),
         Rgb::new(0.0, 0.0, 1.0)
@@ -235,7 +235,7 @@ fn procedural_materials_blend_earlier_materials_through_their_transform() {
         (2, Vec3::new(0.75, 0.25, 0.25)),
         (3, Vec3::new(0.3, 0.7, 0.1)),
     ] {
-        let m = s.scene.shading_material(MaterialId(id), [0.0; 2], p);
+        let m = s.scene.material_at(MaterialId(id), [0.0; 2], p);
         assert_eq!(
             (m.reflective, m.transparent),
             (Rgb::BLACK, Rgb::BLACK),

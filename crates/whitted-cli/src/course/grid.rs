@@ -337,7 +337,7 @@ pub(crate) fn render_grid(scene: &Scene, cfg: &RenderConfig, n: [u32; 3]) -> Ren
 
 /// Ambient plus, per light, diffuse and the course's Blinn highlight, without shadows.
 fn shade(scene: &Scene, id: MaterialId, p: Point3, n: Vec3, wo: Vec3) -> Rgb {
-    let m = scene.shading_material(id, [0.0; 2], p);
+    let m = scene.material_at(id, [0.0; 2], p);
     let kd = m.diffuse.eval([0.0; 2], p);
     let mut c = scene.ambient * m.ambient.unwrap_or(kd);
     for light in &scene.lights {

@@ -150,8 +150,6 @@ impl TraceCtx<'_> {
             return background * medium.absorption.beer_lambert(f32::INFINITY);
         };
         let si = scene.interaction(ray, &hit);
-        let material = scene.shading_material(si.material, si.uv, si.p);
-        let material = material.as_ref();
         let wo = si.wo;
         // Normals on the side the ray came from. Interpolated shading normals can tilt past wo;
         // then the geometric one is used, so that N·I > 0 always holds for the Snell computation.
@@ -161,14 +159,18 @@ impl TraceCtx<'_> {
             n = ng;
         }
         // The footprint of this hit for the children's differentials; the first hit's own
-        // texture lookup uses the camera's closed form instead (the same footprint, without the
+        // texture lookups use the camera's closed form instead (the same footprint, without the
         // rounding of the vector algebra).
         let sd = if DIFF {
             diff.map(|d| d.at_hit(&scene.geometry, &hit, &si, -wo, n))
         } else {
             None
         };
-        let kd = self.texture(&material.diffuse, &si, sd.as_ref().filter(|_| depth > 0));
+        let lookup_diff = sd.as_ref().filter(|_| depth > 0);
+        let material =
+            scene.shading_material(si.material, si.p, &|t| self.texture(t, &si, lookup_diff));
+        let material = material.as_ref();
+        let kd = self.texture(&material.diffuse, &si, lookup_diff);
         let diffs = if DIFF { diff.zip(sd.as_ref()) } else { None };
         if let Some(rec) = self.hook(REC) {
             let att = medium.absorption.beer_lambert(si.distance);
@@ -452,8 +454,10 @@ impl TraceCtx<'_> {
                     let Some(hit) = scene.geometry.intersect(&ray) else {
                         return tint;
                     };
-                    let blocker = scene.geometry.interaction_with(&ray, &hit, |_| false);
-                    let m = scene.material(blocker.material);
+                    // The blocker's transparent colour at the point crossed: a map or a mix
+                    // can make it vary over the surface.
+                    let blocker = scene.interaction(&ray, &hit);
+                    let m = scene.material_at(blocker.material, blocker.uv, blocker.p);
                     if !m.is_transparent() {
                         return Rgb::BLACK;
                     }

@@ -19,7 +19,7 @@ use crate::color::Rgb;
 use crate::material::Material;
 use crate::math::{Point3, Transform};
 use crate::scene::{MaterialId, Scene};
-use crate::texture::{MipMap, SolidPattern, Texture};
+use crate::texture::{SolidPattern, Texture};
 use std::borrow::Cow;
 
 /// Two materials blended by a solid pattern.
@@ -44,18 +44,10 @@ fn lerp_rgb(x: Rgb, y: Rgb, t: f32) -> Rgb {
     x * (1.0 - t) + y * t
 }
 
-/// The material `(1 − t)·a + t·b` at point `p`, field by field. For t exactly 0 or 1 (a
-/// checkerboard) this is `a` or `b` unchanged, apart from the diffuse texture, which is
-/// evaluated at `p`.
-/// Image textures are sampled from `images` at their finest level.
-pub fn blend(
-    a: &Material,
-    b: &Material,
-    t: f32,
-    uv: [f32; 2],
-    p: Point3,
-    images: &[MipMap],
-) -> Material {
+/// The material `(1 − t)·a + t·b`, field by field, with `lookup` giving the colour of a
+/// texture at the point. For t exactly 0 or 1 (a checkerboard) this is `a` or `b` unchanged.
+/// `a` and `b` are resolved already: their maps are constant colours.
+pub fn blend(a: &Material, b: &Material, t: f32, lookup: &impl Fn(&Texture) -> Rgb) -> Material {
     if t <= 0.0 {
         return a.clone();
     }
@@ -67,16 +59,12 @@ pub fn blend(
         ambient: match (a.ambient, b.ambient) {
             (None, None) => None,
             (x, y) => Some(lerp_rgb(
-                x.unwrap_or(a.diffuse.eval_in(images, uv, p, 0.0)),
-                y.unwrap_or(b.diffuse.eval_in(images, uv, p, 0.0)),
+                x.unwrap_or_else(|| lookup(&a.diffuse)),
+                y.unwrap_or_else(|| lookup(&b.diffuse)),
                 t,
             )),
         },
-        diffuse: Texture::Constant(lerp_rgb(
-            a.diffuse.eval_in(images, uv, p, 0.0),
-            b.diffuse.eval_in(images, uv, p, 0.0),
-            t,
-        )),
+        diffuse: Texture::Constant(lerp_rgb(lookup(&a.diffuse), lookup(&b.diffuse), t)),
         specular: lerp_rgb(a.specular, b.specular, t),
         shininess: lerp(a.shininess, b.shininess),
         specular_model: a.specular_model,
@@ -87,27 +75,60 @@ pub fn blend(
         fresnel: a.fresnel,
         emission: lerp_rgb(a.emission, b.emission, t),
         mix: None,
+        maps: None,
     }
 }
 
 impl Scene {
-    /// The material to shade with at point `p` (texture coordinates `uv`): material `id` itself,
-    /// or, for a [`MaterialMix`], the blend of its two materials there.
-    pub fn shading_material(&self, id: MaterialId, uv: [f32; 2], p: Point3) -> Cow<'_, Material> {
+    /// The material to shade with at world point `p`: material `id` itself when it is a plain
+    /// one; with its [`crate::material::ColorMaps`] evaluated there when it has maps; or, for a
+    /// [`MaterialMix`], the blend of its two materials there. `lookup` gives a texture's colour
+    /// at the hit (the integrator filters image textures over the ray's footprint).
+    // The test for a plain material is inlined into the integrator; the rest, which few
+    // materials need, is not, to keep the hot loop small.
+    #[inline(always)]
+    pub fn shading_material(
+        &self,
+        id: MaterialId,
+        p: Point3,
+        lookup: &impl Fn(&Texture) -> Rgb,
+    ) -> Cow<'_, Material> {
         let m = self.material(id);
+        if m.mix.is_none() && m.maps.is_none() {
+            Cow::Borrowed(m)
+        } else {
+            Cow::Owned(self.resolve_material(m, p, lookup))
+        }
+    }
+
+    /// [`Scene::shading_material`] of a material with maps or a mix.
+    #[inline(never)]
+    fn resolve_material(
+        &self,
+        m: &Material,
+        p: Point3,
+        lookup: &impl Fn(&Texture) -> Rgb,
+    ) -> Material {
         match &m.mix {
-            None => Cow::Borrowed(m),
+            None => m.with_maps_resolved(lookup),
             Some(mix) => {
                 let t = mix.pattern.eval(mix.texture_from_world.point(p));
-                let a = self.shading_material(mix.a, uv, p);
-                let b = self.shading_material(mix.b, uv, p);
-                let mut blended = blend(&a, &b, t, uv, p, &self.images);
+                let a = self.shading_material(mix.a, p, lookup);
+                let b = self.shading_material(mix.b, p, lookup);
+                let mut blended = blend(&a, &b, t, lookup);
                 if mix.shading_only {
                     blended.reflective = Rgb::BLACK;
                     blended.transparent = Rgb::BLACK;
                 }
-                Cow::Owned(blended)
+                blended
             }
         }
+    }
+
+    /// [`Scene::shading_material`] at texture coordinates `uv` and point `p`, with image
+    /// textures read at their finest level: for callers that know no ray footprint (shadow
+    /// rays through tinted glass, the course's grid view, tests).
+    pub fn material_at(&self, id: MaterialId, uv: [f32; 2], p: Point3) -> Cow<'_, Material> {
+        self.shading_material(id, p, &|t: &Texture| t.eval_in(&self.images, uv, p, 0.0))
     }
 }
