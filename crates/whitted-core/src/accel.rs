@@ -38,6 +38,16 @@ impl Accel {
         }
     }
 
+    /// The structure for the triangles of one mesh, with the given boxes: like [`Accel::build`],
+    /// but a tree's leaves are costed in blocks of four triangles ([`Bvh::build_mesh`]).
+    pub fn build_mesh(bounds: &[Aabb]) -> Accel {
+        if bounds.len() <= LINEAR_MAX_PRIMS {
+            Accel::Linear
+        } else {
+            Accel::Bvh(Bvh::build_mesh(bounds))
+        }
+    }
+
     /// The tree's numbers, if it is a tree.
     pub fn bvh_stats(&self) -> Option<BvhStats> {
         match self {

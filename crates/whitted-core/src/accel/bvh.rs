@@ -40,7 +40,7 @@ pub const SAH_TRAVERSAL_COST: Float = 1.0;
 pub const SAH_INTERSECTION_COST: Float = 1.0;
 /// Number of centroid bins per axis the SAH is evaluated over.
 pub const SAH_BINS: usize = 16;
-/// Largest number of primitives in one leaf.
+/// Largest number of primitives in one leaf of a generic tree (a mesh's tree: [`MESH_LEAF_BLOCK`]).
 pub const MAX_LEAF_PRIMS: usize = 8;
 /// Depth below which splits follow the SAH; deeper splits are at the median, which halves the
 /// primitive count at each level and so bounds the depth.
@@ -108,17 +108,23 @@ impl Node {
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
 pub struct Node4 {
-    /// Lower corners, `lo[axis][lane]`.
-    pub(crate) lo: [[Float; 4]; 3],
-    /// Upper corners, `hi[axis][lane]`.
-    pub(crate) hi: [[Float; 4]; 3],
+    /// The six slab planes per lane: `planes[axis][lane]` is the lower corner on `axis`,
+    /// `planes[3 + axis][lane]` the upper. One array rather than two so that the traversal
+    /// picks a ray's near and far plane by index (`axis + 3·negative`) instead of branching.
+    pub(crate) planes: [[Float; 4]; 6],
     pub(crate) child: [ChildRef; 4],
 }
 
 impl Node4 {
     const EMPTY: Node4 = Node4 {
-        lo: [[Float::INFINITY; 4]; 3],
-        hi: [[Float::NEG_INFINITY; 4]; 3],
+        planes: [
+            [Float::INFINITY; 4],
+            [Float::INFINITY; 4],
+            [Float::INFINITY; 4],
+            [Float::NEG_INFINITY; 4],
+            [Float::NEG_INFINITY; 4],
+            [Float::NEG_INFINITY; 4],
+        ],
         child: [ChildRef {
             index: u32::MAX,
             count: 0,
@@ -127,21 +133,22 @@ impl Node4 {
 
     /// The box of lane `c`.
     pub(crate) fn child_bounds(&self, c: usize) -> Aabb {
+        let p = &self.planes;
         Aabb {
-            min: Vec3::new(self.lo[0][c], self.lo[1][c], self.lo[2][c]),
-            max: Vec3::new(self.hi[0][c], self.hi[1][c], self.hi[2][c]),
+            min: Vec3::new(p[0][c], p[1][c], p[2][c]),
+            max: Vec3::new(p[3][c], p[4][c], p[5][c]),
         }
     }
 
     /// Whether lane `c` holds a child.
     pub(crate) fn used(&self, c: usize) -> bool {
-        self.lo[0][c] <= self.hi[0][c]
+        self.planes[0][c] <= self.planes[3][c]
     }
 
     fn set_child(&mut self, c: usize, bounds: &Aabb, child: ChildRef) {
         for axis in 0..3 {
-            self.lo[axis][c] = bounds.min[axis];
-            self.hi[axis][c] = bounds.max[axis];
+            self.planes[axis][c] = bounds.min[axis];
+            self.planes[3 + axis][c] = bounds.max[axis];
         }
         self.child[c] = child;
     }
@@ -159,7 +166,21 @@ pub struct Bvh {
     pub(crate) root: ChildRef,
     /// Primitives whose boxes are unbounded or empty, tested on every query.
     pub(crate) unbounded: Vec<u32>,
+    /// How many primitives a leaf test handles at once, which the SAH counts a leaf's cost in:
+    /// 1 for the generic queries, which test one primitive at a time, and [`MESH_LEAF_BLOCK`]
+    /// for a mesh's own tree, whose leaves are tested four triangles at a time on SIMD lanes.
+    pub(crate) leaf_block: u32,
 }
+
+/// The leaf block of a mesh's tree: [`Bvh::intersect_mesh`] tests up to four triangles in one
+/// `TriangleRay::intersect4`, which costs the same for one triangle as for four. Counting a
+/// leaf's cost in such blocks (as Embree does for its four-triangle leaves), with leaves of at
+/// most one block, makes the SAH keep leaves of three or four triangles where it used to split
+/// them into pairs: the benchmark's 1,000,000-triangle height field went from 506,430 leaves and
+/// 268,997 nodes (38.4 bytes per triangle) to 254,366 leaves and 119,799 nodes (19.3 bytes per
+/// triangle), and its traversal from 342M to 314M instructions under callgrind
+/// (benches/results/2026-12-16-vm-bvh-vs-embree-2.md).
+pub const MESH_LEAF_BLOCK: u32 = 4;
 
 /// Numbers describing a built BVH, for `whitted info` and the benchmarks.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -176,8 +197,9 @@ pub struct BvhStats {
     pub max_leaf_prims: usize,
     /// Longest path from the root to a leaf, in edges (a tree that is one leaf has depth 0).
     pub depth: u32,
-    /// SAH cost of the tree, normalised by the root's surface area:
-    /// Σ_inner SA(n)/SA(root)·C_trav + Σ_leaves SA(l)/SA(root)·count·C_isect.
+    /// SAH cost of the tree, normalised by the root's surface area, in the model the builder
+    /// used: Σ_inner SA(n)/SA(root)·C_trav + Σ_leaves SA(l)/SA(root)·⌈count/block⌉·C_isect,
+    /// where `block` is 1, or [`MESH_LEAF_BLOCK`] for a mesh's tree.
     pub sah_cost: f64,
     /// Bytes of node and index storage (primitives and mesh buffers not counted).
     pub bytes: usize,
@@ -202,7 +224,15 @@ impl Bvh {
     /// Builds the tree over primitives with the given boxes (primitive `i` has box `bounds[i]`).
     /// Large trees are built in parallel on the rayon pool.
     pub fn build(bounds: &[Aabb]) -> Bvh {
-        build::build(bounds)
+        build::build(bounds, 1)
+    }
+
+    /// Builds the tree of a mesh over its triangles' boxes (triangle `i` has box `bounds[i]`),
+    /// with the SAH counting leaves in blocks of [`MESH_LEAF_BLOCK`] triangles, for the mesh
+    /// queries ([`Bvh::intersect_mesh`], [`Bvh::occluded_mesh`]). The generic queries work on it
+    /// too, with the same answers; only the tree's shape differs.
+    pub fn build_mesh(bounds: &[Aabb]) -> Bvh {
+        build::build(bounds, MESH_LEAF_BLOCK)
     }
 
     /// Counts and costs of the tree.
@@ -226,7 +256,8 @@ impl Bvh {
                 s.prims += c.count as usize;
                 s.max_leaf_prims = s.max_leaf_prims.max(c.count as usize);
                 s.depth = s.depth.max(depth);
-                s.sah_cost += rel * c.count as f64 * SAH_INTERSECTION_COST as f64;
+                let tests = c.count.div_ceil(self.leaf_block.max(1));
+                s.sah_cost += rel * tests as f64 * SAH_INTERSECTION_COST as f64;
             } else {
                 s.sah_cost += rel * SAH_TRAVERSAL_COST as f64;
                 let node = &self.nodes[c.index as usize];
@@ -346,6 +377,32 @@ mod tests {
     }
 
     #[test]
+    fn a_mesh_tree_keeps_leaves_of_one_full_block() {
+        // The triangles of a 100×100 grid (as boxes): with leaves costed in blocks of four, the
+        // SAH keeps almost every leaf at four triangles; the generic tree splits them smaller.
+        let mut bounds = Vec::new();
+        for j in 0..100 {
+            for i in 0..100 {
+                for k in 0..2 {
+                    let p = Vec3::new(i as Float, 0.3 * k as Float, j as Float);
+                    bounds.push(Aabb {
+                        min: p,
+                        max: p + Vec3::new(1.0, 0.1, 1.0),
+                    });
+                }
+            }
+        }
+        let mesh = Bvh::build_mesh(&bounds);
+        check_structure(&mesh, &bounds);
+        let (m, g) = (mesh.stats(), Bvh::build(&bounds).stats());
+        assert_eq!(m.max_leaf_prims, MESH_LEAF_BLOCK as usize);
+        // Leaves average more than 3.5 triangles, where the generic tree's average below 3.
+        assert!(2 * m.prims > 7 * m.leaves, "{m:?}");
+        assert!(g.prims < 3 * g.leaves, "{g:?}");
+        assert!(m.nodes < g.nodes && m.bytes < g.bytes, "{m:?} {g:?}");
+    }
+
+    #[test]
     fn coincident_boxes_are_split_at_the_median() {
         // Centroids that cannot be binned must still give leaves of at most MAX_LEAF_PRIMS.
         let bounds = vec![unit_box_at(Vec3::ZERO); 1000];
@@ -374,7 +431,7 @@ mod tests {
         check_structure(&deep, &bounds);
         // About 52 peeling levels of the binary tree, three of which fold into each 4-wide node.
         assert!(deep.stats().depth >= 15, "depth {}", deep.stats().depth);
-        let limited = build::build_with_sah_depth(&bounds, 8);
+        let limited = build::build_with_sah_depth(&bounds, 8, 1);
         check_structure(&limited, &bounds);
         // 8 SAH levels peel 8 primitives; 52 remain, and halving them down to leaves of at most
         // MAX_LEAF_PRIMS takes ⌈log2(52 / 8)⌉ = 3 more levels.

@@ -10,7 +10,7 @@
 
 mod intersect4;
 
-pub(crate) use intersect4::pad4;
+pub(crate) use intersect4::pad_lane;
 
 use crate::accel::Aabb;
 use crate::interaction::LocalGeometry;

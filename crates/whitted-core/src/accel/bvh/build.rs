@@ -28,13 +28,27 @@ struct PrimRef {
     prim_idx: u32,
 }
 
-pub(super) fn build(bounds: &[Aabb]) -> Bvh {
-    build_with_sah_depth(bounds, SAH_MAX_DEPTH)
+pub(super) fn build(bounds: &[Aabb], leaf_block: u32) -> Bvh {
+    build_with_sah_depth(bounds, SAH_MAX_DEPTH, leaf_block)
 }
 
 /// Builds with SAH splits above depth `sah_max_depth` and median splits below (a parameter only
-/// so that tests can reach the median regime with few primitives).
-pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32) -> Bvh {
+/// so that tests can reach the median regime with few primitives). A leaf of `n` primitives
+/// costs ⌈n / leaf_block⌉ intersection tests (see [`Bvh::leaf_block`]).
+pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32, leaf_block: u32) -> Bvh {
+    let ctx = Ctx {
+        sah_max_depth,
+        leaf_block,
+        // A mesh's leaves are one block: a leaf of five to eight triangles would take two
+        // four-lane tests where splitting it costs one box test more, and on the benchmark's
+        // height field capping leaves at one block saved 7% of the traversal instructions
+        // against capping them at MAX_LEAF_PRIMS (313.8M against 338.3M under callgrind).
+        max_leaf: if leaf_block > 1 {
+            leaf_block as usize
+        } else {
+            MAX_LEAF_PRIMS
+        },
+    };
     let mut unbounded = Vec::new();
     let mut refs = Vec::with_capacity(bounds.len());
     for (i, b) in bounds.iter().enumerate() {
@@ -52,11 +66,12 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32) -> Bvh {
         return Bvh {
             root_bounds: Aabb::EMPTY,
             unbounded,
+            leaf_block,
             ..Default::default()
         };
     }
     let mut slots = vec![Node::EMPTY; refs.len() - 1];
-    let (root_bounds, root) = build_subtree(&mut refs, 0, &mut slots, 0, 0, sah_max_depth);
+    let (root_bounds, root) = build_subtree(&mut refs, 0, &mut slots, 0, 0, ctx);
     let (binary, root) = compact(&slots, root);
     let (nodes, root) = collapse(&binary, root);
     Bvh {
@@ -65,6 +80,25 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32) -> Bvh {
         root_bounds,
         root,
         unbounded,
+        leaf_block,
+    }
+}
+
+/// The parameters every level of the build sees.
+#[derive(Clone, Copy)]
+struct Ctx {
+    sah_max_depth: u32,
+    leaf_block: u32,
+    /// Largest number of primitives in one leaf.
+    max_leaf: usize,
+}
+
+impl Ctx {
+    /// Cost of a leaf of `n` primitives, in units of `SAH_INTERSECTION_COST`: the number of
+    /// blocks of `leaf_block` it is tested in.
+    #[inline]
+    fn leaf_tests(&self, n: u32) -> Float {
+        n.div_ceil(self.leaf_block) as Float
     }
 }
 
@@ -76,7 +110,7 @@ fn build_subtree(
     slots: &mut [Node],
     slot_base: u32,
     depth: u32,
-    sah_max_depth: u32,
+    ctx: Ctx,
 ) -> (Aabb, ChildRef) {
     let n = refs.len();
     let (bounds, centroid_bounds) = refs.iter().fold((Aabb::EMPTY, Aabb::EMPTY), |(b, c), r| {
@@ -89,7 +123,13 @@ fn build_subtree(
     if n == 1 {
         return (bounds, leaf);
     }
-    let n_left = match choose_split(refs, &bounds, &centroid_bounds, depth < sah_max_depth) {
+    let n_left = match choose_split(
+        refs,
+        &bounds,
+        &centroid_bounds,
+        depth < ctx.sah_max_depth,
+        ctx,
+    ) {
         Split::Leaf => return (bounds, leaf),
         Split::Bin { axis, bin } => {
             let binning = Binning::new(&centroid_bounds);
@@ -109,16 +149,7 @@ fn build_subtree(
     let right_first = first + n_left as u32;
     let ((lb, lc), (rb, rc)) = if n > PARALLEL_BUILD_MIN_PRIMS {
         rayon::join(
-            || {
-                build_subtree(
-                    left_refs,
-                    first,
-                    left_slots,
-                    left_base,
-                    depth + 1,
-                    sah_max_depth,
-                )
-            },
+            || build_subtree(left_refs, first, left_slots, left_base, depth + 1, ctx),
             || {
                 build_subtree(
                     right_refs,
@@ -126,27 +157,20 @@ fn build_subtree(
                     right_slots,
                     right_base,
                     depth + 1,
-                    sah_max_depth,
+                    ctx,
                 )
             },
         )
     } else {
         (
-            build_subtree(
-                left_refs,
-                first,
-                left_slots,
-                left_base,
-                depth + 1,
-                sah_max_depth,
-            ),
+            build_subtree(left_refs, first, left_slots, left_base, depth + 1, ctx),
             build_subtree(
                 right_refs,
                 right_first,
                 right_slots,
                 right_base,
                 depth + 1,
-                sah_max_depth,
+                ctx,
             ),
         )
     };
@@ -169,14 +193,20 @@ enum Split {
 }
 
 /// Where to split `refs`, or that they should stay one leaf.
-fn choose_split(refs: &[PrimRef], bounds: &Aabb, centroid_bounds: &Aabb, use_sah: bool) -> Split {
+fn choose_split(
+    refs: &[PrimRef],
+    bounds: &Aabb,
+    centroid_bounds: &Aabb,
+    use_sah: bool,
+    ctx: Ctx,
+) -> Split {
     let n = refs.len();
     let extent = centroid_bounds.max - centroid_bounds.min;
     let axis = extent.max_position();
     if extent[axis] <= 0.0 || !use_sah {
         // Coincident centroids cannot be binned, and past the SAH depth only halving keeps the
         // depth bounded; either way a small set stays a leaf.
-        return if n <= MAX_LEAF_PRIMS {
+        return if n <= ctx.max_leaf {
             Split::Leaf
         } else {
             Split::Median { axis }
@@ -217,23 +247,24 @@ fn choose_split(refs: &[PrimRef], bounds: &Aabb, centroid_bounds: &Aabb, use_sah
             }
             let cost = SAH_TRAVERSAL_COST
                 + SAH_INTERSECTION_COST
-                    * (surface_area(&b) * c as Float + right_area[bin + 1] * rc as Float)
+                    * (surface_area(&b) * ctx.leaf_tests(c)
+                        + right_area[bin + 1] * ctx.leaf_tests(rc))
                     / parent_area;
             if cost < best.0 {
                 best = (cost, axis, bin);
             }
         }
     }
-    let leaf_cost = SAH_INTERSECTION_COST * n as Float;
+    let leaf_cost = SAH_INTERSECTION_COST * ctx.leaf_tests(n as u32);
     if best.0 == Float::INFINITY {
         // All centroids fell into one bin on every axis (clustered with an outlier far away).
-        return if n <= MAX_LEAF_PRIMS {
+        return if n <= ctx.max_leaf {
             Split::Leaf
         } else {
             Split::Median { axis }
         };
     }
-    if n <= MAX_LEAF_PRIMS && leaf_cost <= best.0 {
+    if n <= ctx.max_leaf && leaf_cost <= best.0 {
         return Split::Leaf;
     }
     Split::Bin {

@@ -14,18 +14,26 @@ use super::traverse::{LeafAny, LeafClosest};
 use super::Bvh;
 use crate::math::{Float, Point3};
 use crate::ray::Ray;
-use crate::shape::mesh::{pad4, TriangleRay};
+use crate::shape::mesh::{pad_lane, TriangleRay};
 use crate::shape::{Mesh, ShapeHit};
 
-/// The triangles `faces` (at most four) of `mesh`, padded to four by [`pad4`].
+/// The triangles `faces` (one to four) of `mesh`, padded to four by [`pad_lane`]. Built lane by
+/// lane in place: filling a zeroed array and then copying the last triangle into the spare lanes
+/// made the compiler zero, write and copy the 192 bytes through memory for every leaf.
 #[inline(always)]
 fn gather4(mesh: &Mesh, faces: &[u32]) -> [[Point3; 3]; 4] {
-    let mut tris = [[Point3::ZERO; 3]; 4];
-    for (tri, &face) in tris.iter_mut().zip(faces) {
-        *tri = mesh.indices[face as usize].map(|i| mesh.positions[i as usize]);
-    }
-    pad4(&mut tris, faces.len());
-    tris
+    // An array literal rather than `std::array::from_fn`, which was left out of line (and so
+    // outside the AVX2 copy).
+    let tri = |k: usize| {
+        let face = faces[pad_lane(k, faces.len())];
+        let [a, b, c] = mesh.indices[face as usize];
+        [
+            mesh.positions[a as usize],
+            mesh.positions[b as usize],
+            mesh.positions[c as usize],
+        ]
+    };
+    [tri(0), tri(1), tri(2), tri(3)]
 }
 
 impl Bvh {

@@ -18,16 +18,21 @@ use crate::ray::Ray;
 use glam::Vec4;
 
 /// Entries of the traversal stack kept on the machine stack. Each level of a 4-wide tree pushes
-/// at most three siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never spills
-/// would need 3·MAX_DEPTH + 1 entries; zeroing that many for every ray measurably slows short
-/// rays, so the few rays of pathologically deep trees spill into a heap vector instead.
-const INLINE_STACK: usize = 64;
+/// at most three siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never
+/// spills would need 3·MAX_DEPTH + 1 entries. The array is zeroed for every ray (there is no
+/// uninitialised array without `unsafe`), and zeroing 64 entries was a `memset` call costing
+/// 2.7% of the benchmark's traversal instructions; 32 entries are zeroed with a few inline
+/// vector stores. A ray needs more only in a tree deeper than 10 levels whose siblings it hits
+/// all the way down; those entries spill to a heap vector.
+const INLINE_STACK: usize = 32;
 
 /// A LIFO stack of `INLINE_STACK` entries in place, then on the heap (which `Vec::new` does not
 /// touch until the first spill).
 struct TraversalStack<T: Copy + Default> {
     inline: [T; INLINE_STACK],
     n_inline: usize,
+    /// Entries older than all of `inline`'s: when `inline` is full, its whole content moves
+    /// here, so that `pop` looks at the heap only when `inline` is empty, not on every pop.
     spill: Vec<T>,
 }
 
@@ -43,22 +48,24 @@ impl<T: Copy + Default> TraversalStack<T> {
 
     #[inline(always)]
     fn push(&mut self, v: T) {
-        if self.n_inline < INLINE_STACK {
-            self.inline[self.n_inline] = v;
-            self.n_inline += 1;
-        } else {
-            self.spill.push(v);
+        if self.n_inline == INLINE_STACK {
+            self.spill_inline();
         }
+        self.inline[self.n_inline] = v;
+        self.n_inline += 1;
     }
 
-    /// The spilled entries were pushed after the inline ones, so they come off first.
+    #[cold]
+    #[inline(never)]
+    fn spill_inline(&mut self) {
+        self.spill.extend_from_slice(&self.inline);
+        self.n_inline = 0;
+    }
+
     #[inline(always)]
     fn pop(&mut self) -> Option<T> {
-        if let Some(v) = self.spill.pop() {
-            return Some(v);
-        }
         if self.n_inline == 0 {
-            return None;
+            return self.spill.pop();
         }
         self.n_inline -= 1;
         Some(self.inline[self.n_inline])
@@ -150,32 +157,33 @@ impl RayBoxes {
         }
     }
 
-    /// Entry distances of the ray into the node's four lanes, `INFINITY` for a miss (and for
-    /// unused lanes, whose inverted boxes every ray misses). On `Vec4` lanes: `t.max(acc)` is
-    /// `maxps`, which returns `t` only if `t > acc`, exactly [`max_keep`]`(acc, t)` (and `min`
-    /// likewise [`min_keep`]), so the lanes are bit for bit the scalar slab test.
+    /// Entry distances of the ray into the node's four lanes and the bit mask of the lanes hit
+    /// (bit `k` for lane `k`), from one `movmskps`, so that the traversal visits only the lanes
+    /// hit instead of branching on each of the four; the entries of lanes not hit are
+    /// meaningless. A lane is hit when its entry is at most its exit and finite (an infinite
+    /// entry comes from a ray parallel to a slab it lies outside of), and unused lanes, whose
+    /// inverted boxes give an exit of −∞, never are. On `Vec4` lanes: `t.max(acc)` is `maxps`,
+    /// which returns `t` only if `t > acc`, exactly [`max_keep`]`(acc, t)` (and `min` likewise
+    /// [`min_keep`]), so the lanes are bit for bit the scalar slab test.
     #[inline(always)]
-    fn children(&self, node: &Node4, t_max: Float) -> [Float; 4] {
+    fn children(&self, node: &Node4, t_max: Float) -> ([Float; 4], u32) {
         let scale = Vec4::splat(exit_scale());
         let mut entry = Vec4::ZERO;
         let mut exit = Vec4::splat(t_max);
         for axis in 0..3 {
-            let (lo, hi) = (
-                Vec4::from_array(node.lo[axis]),
-                Vec4::from_array(node.hi[axis]),
-            );
-            let (near, far) = if self.neg[axis] == 1 {
-                (hi, lo)
-            } else {
-                (lo, hi)
-            };
+            // The near plane is the upper one for a ray running towards −axis. `& 1` lets the
+            // compiler see both indices are below 6, so no bounds checks remain.
+            let neg = self.neg[axis] & 1;
+            let near = Vec4::from_array(node.planes[axis + 3 * neg]);
+            let far = Vec4::from_array(node.planes[axis + 3 - 3 * neg]);
             let (o, inv) = (self.origin4[axis], self.inv_dir4[axis]);
             let t_near = (near - o) * inv;
             let t_far = (far - o) * inv * scale;
             entry = t_near.max(entry);
             exit = t_far.min(exit);
         }
-        Vec4::select(entry.cmple(exit), entry, Vec4::INFINITY).to_array()
+        let hit = (entry.cmple(exit) & entry.cmpne(Vec4::INFINITY)).bitmask();
+        (entry.to_array(), hit)
     }
 
     /// Entry distance into one box, `INFINITY` for a miss.
@@ -271,13 +279,22 @@ impl Bvh {
                 leaf.test(start..start + current.count as usize, &mut t_max);
             } else {
                 let node = &self.nodes[current.index as usize];
-                let entries = rb.children(node, t_max);
-                // The lanes hit, sorted far to near, so the nearest is visited now and the
-                // others are pushed with the farthest deepest in the stack.
-                let mut hit = [(0.0 as Float, ChildRef::default()); 4];
-                let mut n_hit = 0;
-                for (&t_entry, &child) in entries.iter().zip(&node.child) {
-                    if t_entry != Float::INFINITY {
+                let (entries, mut mask) = rb.children(node, t_max);
+                if mask & mask.wrapping_sub(1) == 0 {
+                    if mask != 0 {
+                        // One lane hit, the commonest case: descend without sorting.
+                        current = node.child[mask.trailing_zeros() as usize];
+                        continue;
+                    }
+                } else {
+                    // The lanes hit, in lane order, sorted far to near, so the nearest is visited
+                    // now and the others are pushed with the farthest deepest in the stack.
+                    let mut hit = [(0.0 as Float, ChildRef::default()); 4];
+                    let mut n_hit = 0;
+                    while mask != 0 {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        let (t_entry, child) = (entries[lane], node.child[lane]);
                         let mut k = n_hit;
                         while k > 0 && hit[k - 1].0 < t_entry {
                             hit[k] = hit[k - 1];
@@ -286,8 +303,6 @@ impl Bvh {
                         hit[k] = (t_entry, child);
                         n_hit += 1;
                     }
-                }
-                if n_hit > 0 {
                     for &(t_entry, child) in &hit[..n_hit - 1] {
                         stack.push((child, t_entry));
                     }
@@ -329,17 +344,18 @@ impl Bvh {
                 }
             } else {
                 let node = &self.nodes[current.index as usize];
-                let entries = rb.children(node, t_max);
-                let mut next = None;
-                for (&t_entry, &child) in entries.iter().zip(&node.child) {
-                    if t_entry != Float::INFINITY {
-                        if let Some(other) = next.replace(child) {
-                            stack.push(other);
+                let (_, mut mask) = rb.children(node, t_max);
+                if mask != 0 {
+                    // Push every lane hit but the last, in lane order, and visit the last.
+                    loop {
+                        let lane = mask.trailing_zeros() as usize;
+                        mask &= mask - 1;
+                        if mask == 0 {
+                            current = node.child[lane];
+                            break;
                         }
+                        stack.push(node.child[lane]);
                     }
-                }
-                if let Some(child) = next {
-                    current = child;
                     continue;
                 }
             }
@@ -354,6 +370,82 @@ impl Bvh {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn the_four_lane_box_test_is_the_scalar_test_lane_by_lane() {
+        // Nodes of random boxes with one or two unused lanes, and rays with zero direction
+        // components and origins exactly on slab planes (the 0·∞ cases), against `single`.
+        let mut state = 987654321u32;
+        let mut rnd = move || {
+            state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+            (state >> 8) as Float / (1 << 24) as Float
+        };
+        let (mut n_hit, mut n_lanes) = (0, 0);
+        for case in 0..20000 {
+            let mut node = Node4::EMPTY;
+            let n_used = 2 + case % 3;
+            for c in 0..n_used {
+                let lo = Vec3::new(rnd(), rnd(), rnd()) * 4.0 - 2.0;
+                let size = Vec3::new(rnd(), rnd(), rnd()) * 2.0;
+                let b = Aabb {
+                    min: lo,
+                    max: lo + size,
+                };
+                node.set_child(c, &b, ChildRef::default());
+            }
+            // Aimed near one of the boxes, so that many lanes are hit.
+            let aim = node.child_bounds(case % n_used);
+            let target =
+                aim.min + (aim.max - aim.min) * (Vec3::new(rnd(), rnd(), rnd()) * 1.4 - 0.2);
+            let mut origin = Vec3::new(rnd(), rnd(), rnd()) * 8.0 - 4.0;
+            let mut dir = target - origin;
+            let axis = case % 3;
+            match case % 5 {
+                0 => dir[axis] = 0.0,
+                1 => dir[axis] = -0.0,
+                2 => {
+                    dir[axis] = 0.0;
+                    origin[axis] = node.planes[axis][0];
+                }
+                _ => {}
+            }
+            if dir == Vec3::ZERO {
+                continue;
+            }
+            let mut ray = Ray::new(origin, dir);
+            let t_max = if case % 2 == 0 {
+                Float::INFINITY
+            } else {
+                3.0 * rnd()
+            };
+            ray.t_max = t_max;
+            let rb = RayBoxes::new(&ray);
+            let (entries, mask) = rb.children(&node, t_max);
+            for c in 0..4 {
+                let expected = if node.used(c) {
+                    rb.single(&node.child_bounds(c), t_max)
+                } else {
+                    Float::INFINITY
+                };
+                let hit = mask & (1 << c) != 0;
+                assert_eq!(hit, expected != Float::INFINITY, "case {case} lane {c}");
+                if hit {
+                    assert_eq!(
+                        entries[c].to_bits(),
+                        expected.to_bits(),
+                        "case {case} lane {c}"
+                    );
+                    n_hit += 1;
+                }
+                n_lanes += node.used(c) as usize;
+            }
+        }
+        // Both outcomes are common, so the comparison means something.
+        assert!(
+            n_hit * 10 > n_lanes && n_hit * 10 < 9 * n_lanes,
+            "{n_hit} of {n_lanes}"
+        );
+    }
 
     #[test]
     fn the_stack_is_lifo_across_the_spill() {

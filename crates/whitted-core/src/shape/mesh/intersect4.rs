@@ -74,6 +74,13 @@ impl TriangleRay {
         let any_neg = e0.cmplt(zero) | e1.cmplt(zero) | e2.cmplt(zero);
         let any_pos = e0.cmpgt(zero) | e1.cmpgt(zero) | e2.cmpgt(zero);
         let det = e0 + e1 + e2;
+        // Most groups a ray reaches are missed by all four triangles' edge tests; those need
+        // nothing more (the rest of the test only rejects further), so they leave here without
+        // the depth and error-bound work below, with the same answer.
+        let edge_reject = (any_neg & any_pos) | det.cmpeq(zero);
+        if !(scalar | !edge_reject).any() {
+            return Lanes4::NONE;
+        }
         p0z *= sz;
         p1z *= sz;
         p2z *= sz;
@@ -99,7 +106,7 @@ impl TriangleRay {
             * (Vec4::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
             * inv_det.abs();
         let t_reject = t.cmple(delta_t) | t.cmpge(Vec4::splat(t_max));
-        let reject = (any_neg & any_pos) | det.cmpeq(zero) | neg_reject | pos_reject | t_reject;
+        let reject = edge_reject | neg_reject | pos_reject | t_reject;
         Lanes4 {
             hit: !(reject | scalar),
             scalar,
@@ -113,6 +120,17 @@ impl TriangleRay {
 }
 
 impl Lanes4 {
+    /// No lane hits and none is left to the scalar test.
+    const NONE: Lanes4 = Lanes4 {
+        hit: BVec4A::FALSE,
+        scalar: BVec4A::FALSE,
+        t: Vec4::ZERO,
+        b1: Vec4::ZERO,
+        b2: Vec4::ZERO,
+        t_scaled: Vec4::ZERO,
+        det: Vec4::ZERO,
+    };
+
     /// Whether any lane might hit: false means none of the four does, without further work.
     #[inline(always)]
     pub(crate) fn any(&self) -> bool {
@@ -182,13 +200,11 @@ impl Lanes4 {
     }
 }
 
-/// Unused lanes of a group of fewer than four triangles repeat the last one; callers look only
-/// at the first `n` lanes.
+/// Which of a group's `n` (1 to 4) triangles lane `k` holds: unused lanes of a group of fewer
+/// than four repeat the last one; callers look only at the first `n` lanes.
 #[inline(always)]
-pub(crate) fn pad4(tris: &mut [[Point3; 3]; 4], n: usize) {
-    for k in n..4 {
-        tris[k] = tris[n - 1];
-    }
+pub(crate) fn pad_lane(k: usize, n: usize) -> usize {
+    k.min(n - 1)
 }
 
 #[cfg(test)]
@@ -216,9 +232,7 @@ mod tests {
 
     fn check(ray: &Ray, tris: &[[Point3; 3]]) -> Result<bool, TestCaseError> {
         let tri_ray = TriangleRay::new(ray);
-        let mut lanes_in = [[Point3::ZERO; 3]; 4];
-        lanes_in[..tris.len()].copy_from_slice(tris);
-        pad4(&mut lanes_in, tris.len());
+        let lanes_in: [[Point3; 3]; 4] = std::array::from_fn(|k| tris[pad_lane(k, tris.len())]);
         let lanes = tri_ray.intersect4(ray.t_max, &lanes_in);
         let expected = scalar_closest(&tri_ray, ray.t_max, tris);
         let mut t_max = ray.t_max;
