@@ -141,14 +141,14 @@ done
 w1="$(head -1 "$OUT/whitted.txt")"; e1l="$(head -1 "$OUT/embree.txt")"
 MEM="| | bytes per triangle |
 |---|---|
-| whitted BVH of the mesh (nodes, leaf triangle indices) | $(val "$w1" bvh_bytes_per_tri) |
+| whitted BVH of the mesh (nodes, leaf face numbers, leaf-ordered vertex index triples) | $(val "$w1" bvh_bytes_per_tri) |
 | whitted mesh (positions + index triples) | $(val "$w1" mesh_bytes_per_tri) |
 | whitted \`Primitive\` array (the mesh is one primitive) | $(val "$w1" prim_bytes_per_tri) |
 | whitted, everything above | $(val "$w1" total_bytes_per_tri) |
 | Embree, everything it allocates for the high-quality scene incl. its vertex and index buffers | $(val "$e1l" bytes_per_tri) |
 "
 COUNTS="whitted: $(val "$w1" primary_hits) of $(val "$w1" primary_rays) primary rays hit, $(val "$w1" shadow_occluded) of $(val "$w1" shadow_rays) shadow rays occluded; Embree: $(val "$e1l" primary_hits) hit (packets $(val "$e1l" primary_hits16)), $(val "$e1l" shadow_occluded) occluded (packets $(val "$e1l" shadow_occluded16))."
-TREE="whitted's tree: $(val "$w1" nodes) inner nodes, $(val "$w1" leaves) leaves, depth $(val "$w1" depth), SAH cost $(val "$w1" sah_cost) (whitted's own cost model, C_trav = C_isect = 1; Embree does not expose its tree)."
+TREE="whitted's tree: $(val "$w1" nodes) inner nodes, $(val "$w1" leaves) leaves, depth $(val "$w1" depth), SAH cost $(val "$w1" sah_cost) (whitted's own cost model, C_trav = C_isect = 1, a leaf costing one test per block of four triangles; Embree does not expose its tree)."
 
 REPORT="# whitted BVH vs Embree 3: 1M-triangle height field, 1920x1080
 

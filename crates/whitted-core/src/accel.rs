@@ -38,13 +38,13 @@ impl Accel {
         }
     }
 
-    /// The structure for the triangles of one mesh, with the given boxes: like [`Accel::build`],
-    /// but a tree's leaves are costed in blocks of four triangles ([`Bvh::build_mesh`]).
-    pub fn build_mesh(bounds: &[Aabb]) -> Accel {
+    /// The structure for the triangles of one mesh, with the given boxes and vertex index
+    /// triples: like [`Accel::build`], but a tree is a mesh tree ([`Bvh::build_mesh`]).
+    pub fn build_mesh(bounds: &[Aabb], indices: &[[u32; 3]]) -> Accel {
         if bounds.len() <= LINEAR_MAX_PRIMS {
             Accel::Linear
         } else {
-            Accel::Bvh(Bvh::build_mesh(bounds))
+            Accel::Bvh(Bvh::build_mesh(bounds, indices))
         }
     }
 

@@ -194,7 +194,7 @@ impl Geometry {
                     .map(|i| mesh.triangle_bounds(i))
                     .collect();
                 let all = bounds.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
-                (Accel::build_mesh(&bounds), all)
+                (Accel::build_mesh(&bounds, &mesh.indices), all)
             })
             .collect();
         (self.mesh_accels, self.mesh_boxes) = built.into_iter().unzip();

@@ -531,9 +531,10 @@ proptest! {
         let mesh = as_mesh(&at_root);
         prop_assert_eq!(mesh.root.prims.len(), 1);
         let Accel::Bvh(bvh) = mesh.mesh_accel(MeshId(0)) else { panic!("no tree over {} triangles", soup.len()) };
-        // Nodes and one index per triangle: no per-triangle primitive, no vertex copy.
+        // Nodes, and per triangle its face number and its vertex index triple in leaf order: no
+        // per-triangle primitive, no vertex copy.
         let s = bvh.stats();
-        prop_assert_eq!(s.bytes, s.nodes * 128 + soup.len() * 4);
+        prop_assert_eq!(s.bytes, s.nodes * 128 + soup.len() * (4 + 12));
         prop_assert_eq!(mesh.bvh_stats(), s);
         check_mesh_against_loose_triangles(&loose, &mesh, &rays)?;
 

@@ -170,6 +170,12 @@ pub struct Bvh {
     /// 1 for the generic queries, which test one primitive at a time, and [`MESH_LEAF_BLOCK`]
     /// for a mesh's own tree, whose leaves are tested four triangles at a time on SIMD lanes.
     pub(crate) leaf_block: u32,
+    /// For a mesh's tree ([`Bvh::build_mesh`]): the vertex index triple of each triangle in
+    /// leaf order, `leaf_tris[i] = mesh.indices[prim_indices[i]]`, so that a leaf reads its
+    /// triangles' vertex indices from one contiguous run instead of going through
+    /// `prim_indices` to scattered entries of the mesh's index buffer; `prim_indices` is read
+    /// only for the face number of a hit. 12 bytes per triangle. Empty for other trees.
+    pub(crate) leaf_tris: Vec<[u32; 3]>,
 }
 
 /// The leaf block of a mesh's tree: [`Bvh::intersect_mesh`] tests up to four triangles in one
@@ -201,7 +207,8 @@ pub struct BvhStats {
     /// used: Σ_inner SA(n)/SA(root)·C_trav + Σ_leaves SA(l)/SA(root)·⌈count/block⌉·C_isect,
     /// where `block` is 1, or [`MESH_LEAF_BLOCK`] for a mesh's tree.
     pub sah_cost: f64,
-    /// Bytes of node and index storage (primitives and mesh buffers not counted).
+    /// Bytes of node and index storage, including a mesh tree's leaf-ordered vertex index
+    /// triples (primitives and the mesh's own buffers not counted).
     pub bytes: usize,
 }
 
@@ -227,12 +234,20 @@ impl Bvh {
         build::build(bounds, 1)
     }
 
-    /// Builds the tree of a mesh over its triangles' boxes (triangle `i` has box `bounds[i]`),
-    /// with the SAH counting leaves in blocks of [`MESH_LEAF_BLOCK`] triangles, for the mesh
-    /// queries ([`Bvh::intersect_mesh`], [`Bvh::occluded_mesh`]). The generic queries work on it
+    /// Builds the tree of a mesh over its triangles' boxes and vertex index triples (triangle
+    /// `i` has box `bounds[i]` and vertices `indices[i]`), with the SAH counting leaves in
+    /// blocks of [`MESH_LEAF_BLOCK`] triangles, for the mesh queries ([`Bvh::intersect_mesh`],
+    /// [`Bvh::occluded_mesh`]), which need a tree built this way. The generic queries work on it
     /// too, with the same answers; only the tree's shape differs.
-    pub fn build_mesh(bounds: &[Aabb]) -> Bvh {
-        build::build(bounds, MESH_LEAF_BLOCK)
+    pub fn build_mesh(bounds: &[Aabb], indices: &[[u32; 3]]) -> Bvh {
+        assert_eq!(bounds.len(), indices.len(), "one box per triangle");
+        let mut bvh = build::build(bounds, MESH_LEAF_BLOCK);
+        bvh.leaf_tris = bvh
+            .prim_indices
+            .iter()
+            .map(|&face| indices[face as usize])
+            .collect();
+        bvh
     }
 
     /// Counts and costs of the tree.
@@ -241,7 +256,8 @@ impl Bvh {
             nodes: self.nodes.len(),
             unbounded: self.unbounded.len(),
             bytes: self.nodes.len() * std::mem::size_of::<Node4>()
-                + (self.prim_indices.len() + self.unbounded.len()) * 4,
+                + (self.prim_indices.len() + self.unbounded.len()) * 4
+                + std::mem::size_of_val(self.leaf_tris.as_slice()),
             ..Default::default()
         };
         if self.prim_indices.is_empty() {
@@ -392,8 +408,16 @@ mod tests {
                 }
             }
         }
-        let mesh = Bvh::build_mesh(&bounds);
+        // Any triples will do for the tree's shape; these say which face each one belongs to.
+        let indices: Vec<[u32; 3]> = (0..bounds.len() as u32)
+            .map(|i| [i, i + 1, i + 2])
+            .collect();
+        let mesh = Bvh::build_mesh(&bounds, &indices);
         check_structure(&mesh, &bounds);
+        for (tri, &face) in mesh.leaf_tris.iter().zip(&mesh.prim_indices) {
+            assert_eq!(*tri, indices[face as usize]);
+        }
+        assert_eq!(mesh.leaf_tris.len(), bounds.len());
         let (m, g) = (mesh.stats(), Bvh::build(&bounds).stats());
         assert_eq!(m.max_leaf_prims, MESH_LEAF_BLOCK as usize);
         // Leaves average more than 3.5 triangles, where the generic tree's average below 3.

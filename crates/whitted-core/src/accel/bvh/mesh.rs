@@ -1,10 +1,13 @@
-//! Queries of a tree built over the triangles of one [`Mesh`]: the leaves hold triangle indices,
-//! and the triangles are read through the mesh's index buffer.
+//! Queries of a tree built over the triangles of one [`Mesh`] ([`Bvh::build_mesh`]): the leaves
+//! hold triangle indices, and the triangles' vertices are read from the mesh's positions.
 //!
-//! This is how a mesh costs no more than its own buffers plus the tree (nodes and one `u32` per
-//! triangle): there is no per-triangle primitive and no copy of the vertices. The ray's shear for
-//! the watertight test ([`TriangleRay`]) is computed once per query, and a leaf's triangles are
-//! gathered and tested four at a time on SIMD lanes, bit for bit the scalar test.
+//! This is how a mesh costs little more than its own buffers plus the tree: there is no
+//! per-triangle primitive and no copy of the vertices. Per triangle the tree holds its face
+//! number (`prim_indices`, read only for a hit) and its vertex index triple in leaf order
+//! (`leaf_tris`, so that a leaf's triangles are one contiguous run; 16 bytes per triangle in
+//! all). The ray's shear for the watertight test ([`TriangleRay`]) is computed once per query,
+//! and a leaf's triangles are gathered and tested four at a time on SIMD lanes, bit for bit the
+//! scalar test.
 //!
 //! Both queries are bit for bit the answers of [`Bvh::intersect`] and [`Bvh::occluded`] with
 //! closures that run [`crate::shape::mesh::intersect_triangle`] on each triangle index, and so
@@ -17,16 +20,16 @@ use crate::ray::Ray;
 use crate::shape::mesh::{pad_lane, TriangleRay};
 use crate::shape::{Mesh, ShapeHit};
 
-/// The triangles `faces` (one to four) of `mesh`, padded to four by [`pad_lane`]. Built lane by
-/// lane in place: filling a zeroed array and then copying the last triangle into the spare lanes
-/// made the compiler zero, write and copy the 192 bytes through memory for every leaf.
+/// The triangles with vertex index triples `tris` (one to four) of `mesh`, padded to four by
+/// [`pad_lane`]. Built lane by lane in place: filling a zeroed array and then copying the last
+/// triangle into the spare lanes made the compiler zero, write and copy the 192 bytes through
+/// memory for every leaf.
 #[inline(always)]
-fn gather4(mesh: &Mesh, faces: &[u32]) -> [[Point3; 3]; 4] {
+fn gather4(mesh: &Mesh, tris: &[[u32; 3]]) -> [[Point3; 3]; 4] {
     // An array literal rather than `std::array::from_fn`, which was left out of line (and so
     // outside the AVX2 copy).
     let tri = |k: usize| {
-        let face = faces[pad_lane(k, faces.len())];
-        let [a, b, c] = mesh.indices[face as usize];
+        let [a, b, c] = tris[pad_lane(k, tris.len())];
         [
             mesh.positions[a as usize],
             mesh.positions[b as usize],
@@ -37,8 +40,8 @@ fn gather4(mesh: &Mesh, faces: &[u32]) -> [[Point3; 3]; 4] {
 }
 
 impl Bvh {
-    /// The closest hit in `(0, t_max)` among the triangles of `mesh`, which the tree must have
-    /// been built over (triangle `i` is primitive `i`). Leaves are tested four triangles at a
+    /// The closest hit in `(0, t_max)` among the triangles of `mesh`, whose tree this must be
+    /// ([`Bvh::build_mesh`] over the mesh's triangles). Leaves are tested four triangles at a
     /// time (`TriangleRay::intersect4`, on SIMD lanes).
     #[inline(always)]
     pub fn intersect_mesh(
@@ -82,14 +85,15 @@ impl LeafClosest for MeshClosest<'_> {
     // Forced inline, also into `simd`'s AVX2 copy, which then compiles it with AVX2.
     #[inline(always)]
     fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
-        for faces in self.bvh.prim_indices[range].chunks(4) {
-            let tris = gather4(self.mesh, faces);
-            let lanes = self.tri_ray.intersect4(*t_max, &tris);
+        let start = range.start;
+        for (chunk, tris) in self.bvh.leaf_tris[range].chunks(4).enumerate() {
+            let verts = gather4(self.mesh, tris);
+            let lanes = self.tri_ray.intersect4(*t_max, &verts);
             if !lanes.any() {
                 continue;
             }
-            if let Some((k, t, b1, b2)) = lanes.closest(faces.len(), t_max, &self.tri_ray, &tris) {
-                let face = faces[k];
+            if let Some((k, t, b1, b2)) = lanes.closest(tris.len(), t_max, &self.tri_ray, &verts) {
+                let face = self.bvh.prim_indices[start + 4 * chunk + k];
                 self.closest = Some((t, ShapeHit { uv: [b1, b2], face }));
             }
         }
@@ -108,10 +112,10 @@ impl LeafAny for MeshAny<'_> {
     #[inline(always)]
     fn test(&mut self, range: std::ops::Range<usize>) -> bool {
         // A plain loop: `Iterator::any` was left out of line, outside the AVX2 copy.
-        for faces in self.bvh.prim_indices[range].chunks(4) {
-            let tris = gather4(self.mesh, faces);
-            let lanes = self.tri_ray.intersect4(self.t_max, &tris);
-            if lanes.any() && lanes.any_hit(faces.len(), self.t_max, &self.tri_ray, &tris) {
+        for tris in self.bvh.leaf_tris[range].chunks(4) {
+            let verts = gather4(self.mesh, tris);
+            let lanes = self.tri_ray.intersect4(self.t_max, &verts);
+            if lanes.any() && lanes.any_hit(tris.len(), self.t_max, &self.tri_ray, &verts) {
                 return true;
             }
         }

@@ -102,7 +102,7 @@ mod tests {
         let bounds: Vec<Aabb> = (0..mesh.indices.len())
             .map(|i| mesh.triangle_bounds(i))
             .collect();
-        let bvh = Bvh::build_mesh(&bounds);
+        let bvh = Bvh::build_mesh(&bounds, &mesh.indices);
         let (mut n_hits, mut n_rays) = (0, 0);
         for k in 0..4000u32 {
             let f = k as Float;
