@@ -198,6 +198,12 @@ echo "$REPORT"
 if [ "$RECORD" = 1 ]; then
   mkdir -p benches/results
   F="benches/results/$(date -u +%Y-%m-%d)-$(hostname)-bvh-vs-embree.md"
+  # A second run on the same day gets -2, -3, ... rather than overwriting the first record.
+  n=2
+  while [ -e "$F" ]; do
+    F="benches/results/$(date -u +%Y-%m-%d)-$(hostname)-bvh-vs-embree-$n.md"
+    n=$((n + 1))
+  done
   echo "$REPORT" > "$F"
   echo "recorded $F" >&2
 fi

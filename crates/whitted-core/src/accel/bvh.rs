@@ -7,7 +7,10 @@
 //! structure-of-arrays order, so that one ray is tested against all four with the same few
 //! vector instructions (plain Rust over `[f32; 4]` lanes, which the compiler vectorises with the
 //! SSE2 every x86-64 has). Mesh queries also run as an AVX2 copy chosen at run time ([`simd`]). Leaves are not nodes: a
-//! child slot refers either to another node or to a run of primitive indices. Collapsing follows
+//! child slot refers either to another node or to a run of primitive indices. A mesh's own tree
+//! ([`Bvh::build_mesh`], searched by [`mesh`]) costs its leaves in blocks of
+//! [`MESH_LEAF_BLOCK`] triangles, the four its SIMD leaf test takes at once, and keeps each
+//! leaf's vertex index triples in leaf order. Collapsing follows
 //! Wald et al., "Getting Rid of Packets" (IEEE RT 2008): a node adopts the children of its
 //! largest inner child until it has four.
 //!
@@ -183,9 +186,9 @@ pub struct Bvh {
 /// leaf's cost in such blocks (as Embree does for its four-triangle leaves), with leaves of at
 /// most one block, makes the SAH keep leaves of three or four triangles where it used to split
 /// them into pairs: the benchmark's 1,000,000-triangle height field went from 506,430 leaves and
-/// 268,997 nodes (38.4 bytes per triangle) to 254,366 leaves and 119,799 nodes (19.3 bytes per
-/// triangle), and its traversal from 342M to 314M instructions under callgrind
-/// (benches/results/2026-12-16-vm-bvh-vs-embree-2.md).
+/// 268,997 nodes (38.4 bytes per triangle for nodes and face numbers) to 254,366 leaves and
+/// 119,799 nodes (19.3 bytes per triangle), and its traversal from 342M to 314M instructions
+/// under callgrind (benches/results/2026-12-16-vm-bvh-vs-embree-2.md).
 pub const MESH_LEAF_BLOCK: u32 = 4;
 
 /// Numbers describing a built BVH, for `whitted info` and the benchmarks.

@@ -421,7 +421,7 @@ mod tests {
             ray.t_max = t_max;
             let rb = RayBoxes::new(&ray);
             let (entries, mask) = rb.children(&node, t_max);
-            for c in 0..4 {
+            for (c, entry) in entries.iter().enumerate() {
                 let expected = if node.used(c) {
                     rb.single(&node.child_bounds(c), t_max)
                 } else {
@@ -430,11 +430,7 @@ mod tests {
                 let hit = mask & (1 << c) != 0;
                 assert_eq!(hit, expected != Float::INFINITY, "case {case} lane {c}");
                 if hit {
-                    assert_eq!(
-                        entries[c].to_bits(),
-                        expected.to_bits(),
-                        "case {case} lane {c}"
-                    );
+                    assert_eq!(entry.to_bits(), expected.to_bits(), "case {case} lane {c}");
                     n_hit += 1;
                 }
                 n_lanes += node.used(c) as usize;
