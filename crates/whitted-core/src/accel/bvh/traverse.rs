@@ -286,6 +286,21 @@ impl Bvh {
                         current = node.child[mask.trailing_zeros() as usize];
                         continue;
                     }
+                } else if (mask & (mask - 1)) & ((mask & (mask - 1)) - 1) == 0 {
+                    // Two lanes hit, the next commonest: the order the sort below gives them
+                    // (the later lane goes first when their entries are equal), without it.
+                    // (Two bits tested by clearing the lowest twice: `count_ones` is no single
+                    // instruction on baseline x86-64, which has no `popcnt`.)
+                    let a = mask.trailing_zeros() as usize;
+                    let b = (mask & (mask - 1)).trailing_zeros() as usize;
+                    let (near, far) = if entries[a] < entries[b] {
+                        (a, b)
+                    } else {
+                        (b, a)
+                    };
+                    stack.push((node.child[far], entries[far]));
+                    current = node.child[near];
+                    continue;
                 } else {
                     // The lanes hit, in lane order, sorted far to near, so the nearest is visited
                     // now and the others are pushed with the farthest deepest in the stack.
