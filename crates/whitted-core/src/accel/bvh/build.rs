@@ -73,7 +73,11 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32, leaf_blo
     let mut slots = vec![Node::EMPTY; refs.len() - 1];
     let (root_bounds, root) = build_subtree(&mut refs, 0, &mut slots, 0, 0, ctx);
     let (binary, root) = compact(&slots, root);
-    let (nodes, root) = collapse(&binary, root);
+    let (mut nodes, root) = collapse(&binary, root);
+    // `collapse` reserves for half the binary nodes; a mesh tree needs fewer (119,799 of 127,183
+    // on the benchmark's height field), and `BvhStats::bytes` counts the nodes in use, so the
+    // spare capacity is given back to keep that count the memory held.
+    nodes.shrink_to_fit();
     Bvh {
         nodes,
         prim_indices: refs.iter().map(|r| r.prim_idx).collect(),
