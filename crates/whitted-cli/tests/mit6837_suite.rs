@@ -10,7 +10,7 @@
 //! The suite lives outside the repository, in `../shared/suites/mit6837` next to the checkout, or
 //! wherever `WHITTED_MIT6837_SUITE` points. The test writes a report, one HTML page per
 //! assignment with ours, the reference and their difference side by side, to
-//! `target/mit6837-report/index.html` (or `WHITTED_MIT6837_REPORT`):
+//! `target/mit6837-report/index.html` (in `CARGO_TARGET_DIR` when set, or `WHITTED_MIT6837_REPORT`):
 //!
 //! ```text
 //! cargo test -p whitted-cli --test mit6837_suite -- --nocapture
@@ -58,7 +58,12 @@ fn report_dir() -> PathBuf {
     if let Ok(p) = std::env::var("WHITTED_MIT6837_REPORT") {
         return PathBuf::from(p);
     }
-    Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target/mit6837-report")
+    // In the build's target directory, wherever the user put it.
+    let target = std::env::var_os("CARGO_TARGET_DIR").map_or_else(
+        || Path::new(env!("CARGO_MANIFEST_DIR")).join("../../target"),
+        PathBuf::from,
+    );
+    target.join("mit6837-report")
 }
 
 fn read_cases(suite: &Path) -> Vec<Case> {
