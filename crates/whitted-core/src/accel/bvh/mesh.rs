@@ -50,26 +50,31 @@ impl Bvh {
         ray: &Ray,
         t_max: Float,
     ) -> Option<(Float, ShapeHit)> {
+        // The shear is set up only for rays that reach the tree's box.
+        let rb = self.enter(ray, t_max)?;
         let mut leaf = MeshClosest {
             bvh: self,
             mesh,
             tri_ray: TriangleRay::new(ray),
             closest: None,
         };
-        self.traverse_closest(ray, t_max, &mut leaf);
+        self.traverse_closest(&rb, t_max, &mut leaf);
         leaf.closest
     }
 
     /// Whether a triangle of `mesh` blocks `ray` in `(0, ray.t_max)`.
     #[inline(always)]
     pub fn occluded_mesh(&self, mesh: &Mesh, ray: &Ray) -> bool {
+        let Some(rb) = self.enter(ray, ray.t_max) else {
+            return false;
+        };
         let leaf = MeshAny {
             bvh: self,
             mesh,
             tri_ray: TriangleRay::new(ray),
             t_max: ray.t_max,
         };
-        self.traverse_any(ray, leaf)
+        self.traverse_any(&rb, ray.t_max, leaf)
     }
 }
 
@@ -124,8 +129,10 @@ impl LeafAny for MeshAny<'_> {
 }
 
 /// The closest hit among all triangles of `mesh`, in order: the search of meshes too small for a
-/// tree, and the reference the tree's answers equal.
-#[inline]
+/// tree, and the reference the tree's answers equal. Out of line, like [`occluded_mesh_linear`]:
+/// inlined into `Geometry::intersect_mesh`, its loop made that function save six registers on
+/// every query, also those that take the tree.
+#[inline(never)]
 pub fn intersect_mesh_linear(
     mesh: &Mesh,
     ray: &Ray,
@@ -150,7 +157,7 @@ pub fn intersect_mesh_linear(
 }
 
 /// Whether any triangle of `mesh` blocks `ray`, in order.
-#[inline]
+#[inline(never)]
 pub fn occluded_mesh_linear(mesh: &Mesh, ray: &Ray) -> bool {
     let tri_ray = TriangleRay::new(ray);
     mesh.indices.iter().any(|tri| {

@@ -4,8 +4,10 @@
 //! machine. The mesh queries ([`Bvh::intersect_mesh`], [`Bvh::occluded_mesh`]) are compiled a
 //! second time inside functions with `#[target_feature(enable = "avx2,fma")]`, where the same
 //! `Vec4` code gets VEX-encoded three-operand instructions; [`intersect_mesh`] and
-//! [`occluded_mesh`] call that copy when the CPU has both features (`is_x86_feature_detected!`,
-//! which caches its answer) and the baseline copy otherwise, and on other architectures.
+//! [`occluded_mesh`] call that copy when the CPU has both features (asked once with
+//! `is_x86_feature_detected!`, the answer kept in a byte) and the baseline copy otherwise, and on
+//! other architectures. Both the copies are out of line and reached by tail calls, so that the
+//! dispatch costs a handful of instructions per query.
 //!
 //! Both copies give bit-identical answers: Rust never contracts a multiply and an add into a
 //! fused multiply-add on its own, so enabling FMA changes no result (tested below).
@@ -23,6 +25,7 @@ use crate::shape::{Mesh, ShapeHit};
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::*;
+    use std::sync::atomic::{AtomicU8, Ordering};
 
     #[target_feature(enable = "avx2,fma")]
     pub(super) fn intersect_mesh(
@@ -39,10 +42,28 @@ mod avx2 {
         bvh.occluded_mesh(mesh, ray)
     }
 
-    /// Whether the CPU runs the functions above.
-    #[inline]
-    pub(super) fn available() -> bool {
-        std::arch::is_x86_feature_detected!("avx2") && std::arch::is_x86_feature_detected!("fma")
+    /// [`detect`]'s answer: 0 before it has run, 1 when the CPU lacks AVX2 or FMA, 2 when it
+    /// has both. One byte read per query instead of the two lookups of
+    /// `is_x86_feature_detected!`, whose first-use call made every caller keep its arguments in
+    /// saved registers (a six-register prologue and epilogue on every query).
+    static STATE: AtomicU8 = AtomicU8::new(0);
+
+    /// Whether the CPU runs the functions above, or `None` before [`detect`] has run.
+    #[inline(always)]
+    pub(super) fn known() -> Option<bool> {
+        match STATE.load(Ordering::Relaxed) {
+            0 => None,
+            state => Some(state == 2),
+        }
+    }
+
+    /// Asks the CPU, once (a race only repeats the same answer).
+    #[cold]
+    #[inline(never)]
+    pub(super) fn detect() {
+        let yes = std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma");
+        STATE.store(1 + yes as u8, Ordering::Relaxed);
     }
 }
 
@@ -55,22 +76,76 @@ pub fn intersect_mesh(
     t_max: Float,
 ) -> Option<(Float, ShapeHit)> {
     #[cfg(target_arch = "x86_64")]
-    if avx2::available() {
-        // SAFETY: the CPU has AVX2 and FMA, checked just above.
-        return unsafe { avx2::intersect_mesh(bvh, mesh, ray, t_max) };
+    match avx2::known() {
+        // SAFETY: the CPU has AVX2 and FMA, as `detect` found.
+        Some(true) => return unsafe { avx2::intersect_mesh(bvh, mesh, ray, t_max) },
+        Some(false) => {}
+        None => return first::intersect_mesh(bvh, mesh, ray, t_max),
     }
-    bvh.intersect_mesh(mesh, ray, t_max)
+    baseline::intersect_mesh(bvh, mesh, ray, t_max)
 }
 
 /// [`Bvh::occluded_mesh`], in its AVX2 copy when the CPU has AVX2 and FMA.
 #[inline]
 pub fn occluded_mesh(bvh: &Bvh, mesh: &Mesh, ray: &Ray) -> bool {
     #[cfg(target_arch = "x86_64")]
-    if avx2::available() {
-        // SAFETY: the CPU has AVX2 and FMA, checked just above.
-        return unsafe { avx2::occluded_mesh(bvh, mesh, ray) };
+    match avx2::known() {
+        // SAFETY: the CPU has AVX2 and FMA, as `detect` found.
+        Some(true) => return unsafe { avx2::occluded_mesh(bvh, mesh, ray) },
+        Some(false) => {}
+        None => return first::occluded_mesh(bvh, mesh, ray),
     }
-    bvh.occluded_mesh(mesh, ray)
+    baseline::occluded_mesh(bvh, mesh, ray)
+}
+
+/// The first query of the process: asks the CPU, then dispatches as every later query does.
+/// Out of line and reached by a tail call, so that the dispatch above needs no saved registers.
+#[cfg(target_arch = "x86_64")]
+mod first {
+    use super::*;
+
+    #[cold]
+    #[inline(never)]
+    pub(super) fn intersect_mesh(
+        bvh: &Bvh,
+        mesh: &Mesh,
+        ray: &Ray,
+        t_max: Float,
+    ) -> Option<(Float, ShapeHit)> {
+        avx2::detect();
+        super::intersect_mesh(bvh, mesh, ray, t_max)
+    }
+
+    #[cold]
+    #[inline(never)]
+    pub(super) fn occluded_mesh(bvh: &Bvh, mesh: &Mesh, ray: &Ray) -> bool {
+        avx2::detect();
+        super::occluded_mesh(bvh, mesh, ray)
+    }
+}
+
+/// The baseline copy. On x86-64 it is kept out of line: inlined into the callers of the
+/// functions above (`Geometry::intersect_mesh`), its register pressure gave them a large frame
+/// and saved registers on every query, although the AVX2 path is a plain tail call.
+mod baseline {
+    use super::*;
+
+    #[cfg_attr(target_arch = "x86_64", inline(never))]
+    #[cfg_attr(not(target_arch = "x86_64"), inline)]
+    pub(super) fn intersect_mesh(
+        bvh: &Bvh,
+        mesh: &Mesh,
+        ray: &Ray,
+        t_max: Float,
+    ) -> Option<(Float, ShapeHit)> {
+        bvh.intersect_mesh(mesh, ray, t_max)
+    }
+
+    #[cfg_attr(target_arch = "x86_64", inline(never))]
+    #[cfg_attr(not(target_arch = "x86_64"), inline)]
+    pub(super) fn occluded_mesh(bvh: &Bvh, mesh: &Mesh, ray: &Ray) -> bool {
+        bvh.occluded_mesh(mesh, ray)
+    }
 }
 
 #[cfg(test)]
@@ -130,5 +205,30 @@ mod tests {
             n_rays += 1;
         }
         assert!(n_hits * 2 > n_rays, "{n_hits} of {n_rays} hit");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn a_query_leaves_the_cpus_answer_recorded() {
+        // Whichever query of the process came first, after one the byte holds what the CPU
+        // says, so later queries take the copy it allows.
+        let mut mesh = Mesh::default();
+        mesh.positions = vec![
+            Vec3::new(0.0, 0.0, 0.0),
+            Vec3::new(1.0, 0.0, 0.0),
+            Vec3::new(0.0, 1.0, 0.0),
+        ];
+        for _ in 0..8 {
+            mesh.indices.push([0, 1, 2]);
+        }
+        let bounds: Vec<Aabb> = (0..8).map(|i| mesh.triangle_bounds(i)).collect();
+        let bvh = Bvh::build_mesh(&bounds, &mesh.indices);
+        let ray = Ray::new(Vec3::new(0.25, 0.25, -1.0), Vec3::Z);
+        let hit = intersect_mesh(&bvh, &mesh, &ray, Float::INFINITY);
+        assert_eq!(hit.map(|(t, _)| t), Some(1.0));
+        assert!(occluded_mesh(&bvh, &mesh, &ray));
+        let cpu = std::arch::is_x86_feature_detected!("avx2")
+            && std::arch::is_x86_feature_detected!("fma");
+        assert_eq!(avx2::known(), Some(cpu));
     }
 }

@@ -99,8 +99,8 @@ impl<F: FnMut(std::ops::Range<usize>) -> bool> LeafAny for F {
     }
 }
 
-/// What the box test needs of a ray, computed once per query.
-struct RayBoxes {
+/// What the box test needs of a ray, computed once per query ([`Bvh::enter`]).
+pub(super) struct RayBoxes {
     origin: [Float; 3],
     inv_dir: [Float; 3],
     /// Per axis, whether the ray runs towards −axis (it then enters through the upper plane).
@@ -226,8 +226,11 @@ impl Bvh {
                 closest = Some((t, h));
             }
         }
+        let Some(rb) = self.enter(ray, t_max) else {
+            return closest;
+        };
         self.traverse_closest(
-            ray,
+            &rb,
             t_max,
             &mut |leaf: std::ops::Range<usize>, t_max: &mut Float| {
                 for &prim_idx in &self.prim_indices[leaf] {
@@ -248,29 +251,44 @@ impl Bvh {
         if self.unbounded.iter().any(|&prim_idx| blocks(prim_idx, ray)) {
             return true;
         }
-        self.traverse_any(ray, |leaf: std::ops::Range<usize>| {
+        let Some(rb) = self.enter(ray, ray.t_max) else {
+            return false;
+        };
+        self.traverse_any(&rb, ray.t_max, |leaf: std::ops::Range<usize>| {
             self.prim_indices[leaf]
                 .iter()
                 .any(|&prim_idx| blocks(prim_idx, ray))
         })
     }
 
-    /// Front-to-back traversal of the tree (not the unbounded list). `leaf(range, t_max)` tests
-    /// the primitives `prim_indices[range]` and lowers `t_max` to any closer hit it finds.
+    /// What the traversal needs of `ray` if it enters the tree's box within `(0, t_max)`, and
+    /// `None` if the tree is empty or the ray misses its box (then no primitive can be hit, the
+    /// box test being conservative). Separate from [`Bvh::traverse_closest`] and
+    /// [`Bvh::traverse_any`] so that a caller can leave its own per-query setup (the mesh
+    /// queries' triangle shear) until the ray is known to reach the tree: a quarter of the
+    /// benchmark's primary rays miss it.
     #[inline(always)]
-    pub(super) fn traverse_closest(
-        &self,
-        ray: &Ray,
-        mut t_max: Float,
-        leaf: &mut impl LeafClosest,
-    ) {
+    pub(super) fn enter(&self, ray: &Ray, t_max: Float) -> Option<RayBoxes> {
         if self.prim_indices.is_empty() {
-            return;
+            return None;
         }
         let rb = RayBoxes::new(ray);
         if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
-            return;
+            return None;
         }
+        Some(rb)
+    }
+
+    /// Front-to-back traversal of the tree (not the unbounded list) by a ray that enters it
+    /// (`rb` from [`Bvh::enter`] with the same `t_max`). `leaf(range, t_max)` tests the
+    /// primitives `prim_indices[range]` and lowers `t_max` to any closer hit it finds.
+    #[inline(always)]
+    pub(super) fn traverse_closest(
+        &self,
+        rb: &RayBoxes,
+        mut t_max: Float,
+        leaf: &mut impl LeafClosest,
+    ) {
         let mut stack = TraversalStack::<(ChildRef, Float)>::new();
         let mut current = self.root;
         loop {
@@ -338,17 +356,10 @@ impl Bvh {
         }
     }
 
-    /// Traversal that stops as soon as `leaf(range)` reports a blocker.
+    /// Traversal that stops as soon as `leaf(range)` reports a blocker, by a ray that enters
+    /// the tree (`rb` from [`Bvh::enter`] with the same `t_max`).
     #[inline(always)]
-    pub(super) fn traverse_any(&self, ray: &Ray, mut leaf: impl LeafAny) -> bool {
-        if self.prim_indices.is_empty() {
-            return false;
-        }
-        let rb = RayBoxes::new(ray);
-        let t_max = ray.t_max;
-        if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
-            return false;
-        }
+    pub(super) fn traverse_any(&self, rb: &RayBoxes, t_max: Float, mut leaf: impl LeafAny) -> bool {
         let mut stack = TraversalStack::<ChildRef>::new();
         let mut current = self.root;
         loop {
