@@ -298,26 +298,7 @@ impl Geometry {
     fn root_prim_hit(&self, prim_idx: u32, ray: &Ray, t_max: Float) -> Option<(Float, Hit)> {
         let root = &self.root;
         match &root.prims[prim_idx as usize].shape {
-            Shape::Instance(inst) => {
-                if !inst.may_hit(ray, t_max) {
-                    return None;
-                }
-                let mut local = inst.ray_to_object(ray);
-                local.t_max = t_max;
-                let group = &self.groups[inst.group.0 as usize];
-                self.intersect_group(group, &local).map(|(t, (inner, h))| {
-                    (
-                        t,
-                        Hit {
-                            t,
-                            prim_idx: inner,
-                            instance_idx: prim_idx,
-                            uv: h.uv,
-                            face: h.face,
-                        },
-                    )
-                })
-            }
+            Shape::Instance(inst) => self.instance_hit(prim_idx, inst, ray, t_max),
             shape => shape.intersect(self, ray, t_max).map(|(t, h)| {
                 (
                     t,
@@ -331,6 +312,38 @@ impl Geometry {
                 )
             }),
         }
+    }
+
+    /// The closest hit in `(0, t_max)` inside instance `inst`, top-level primitive `prim_idx`.
+    // Out of line: inlined into `Geometry::intersect`, the loop-invariant parts of its box test
+    // and ray transform (three divisions, six splats) were hoisted in front of the loop over
+    // the top-level primitives and so paid by every ray of scenes that have no instance at all.
+    #[inline(never)]
+    fn instance_hit(
+        &self,
+        prim_idx: u32,
+        inst: &Instance,
+        ray: &Ray,
+        t_max: Float,
+    ) -> Option<(Float, Hit)> {
+        if !inst.may_hit(ray, t_max) {
+            return None;
+        }
+        let mut local = inst.ray_to_object(ray);
+        local.t_max = t_max;
+        let group = &self.groups[inst.group.0 as usize];
+        self.intersect_group(group, &local).map(|(t, (inner, h))| {
+            (
+                t,
+                Hit {
+                    t,
+                    prim_idx: inner,
+                    instance_idx: prim_idx,
+                    uv: h.uv,
+                    face: h.face,
+                },
+            )
+        })
     }
 
     /// Whether anything blocks `ray` in `(0, ray.t_max)`.
@@ -350,18 +363,23 @@ impl Geometry {
     fn root_prim_blocks(&self, prim_idx: u32, ray: &Ray) -> bool {
         let root = &self.root;
         match &root.prims[prim_idx as usize].shape {
-            Shape::Instance(inst) => {
-                if !inst.may_hit(ray, ray.t_max) {
-                    return false;
-                }
-                let local = inst.ray_to_object(ray);
-                let group = &self.groups[inst.group.0 as usize];
-                group.accel.occluded(group.prims.len(), &local, |i, local| {
-                    group.prims[i as usize].shape.occludes(self, local)
-                })
-            }
+            Shape::Instance(inst) => self.instance_blocks(inst, ray),
             shape => shape.occludes(self, ray),
         }
+    }
+
+    /// Whether instance `inst` blocks `ray`. Out of line for the reason given at
+    /// [`Geometry::instance_hit`].
+    #[inline(never)]
+    fn instance_blocks(&self, inst: &Instance, ray: &Ray) -> bool {
+        if !inst.may_hit(ray, ray.t_max) {
+            return false;
+        }
+        let local = inst.ray_to_object(ray);
+        let group = &self.groups[inst.group.0 as usize];
+        group.accel.occluded(group.prims.len(), &local, |i, local| {
+            group.prims[i as usize].shape.occludes(self, local)
+        })
     }
 
     /// The primitive a hit refers to (inside its instance's group if any), and the instance.
