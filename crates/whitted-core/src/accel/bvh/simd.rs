@@ -22,25 +22,33 @@ use crate::math::Float;
 use crate::ray::Ray;
 use crate::shape::{Mesh, ShapeHit};
 
+/// `intersect_mesh` and `occluded_mesh`, one copy of [`Bvh::intersect_mesh`] and
+/// [`Bvh::occluded_mesh`] compiled with the given attributes.
+macro_rules! mesh_query_copy {
+    ($(#[$attr:meta])*) => {
+        $(#[$attr])*
+        pub(super) fn intersect_mesh(
+            bvh: &Bvh,
+            mesh: &Mesh,
+            ray: &Ray,
+            t_max: Float,
+        ) -> Option<(Float, ShapeHit)> {
+            bvh.intersect_mesh(mesh, ray, t_max)
+        }
+
+        $(#[$attr])*
+        pub(super) fn occluded_mesh(bvh: &Bvh, mesh: &Mesh, ray: &Ray) -> bool {
+            bvh.occluded_mesh(mesh, ray)
+        }
+    };
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::*;
     use std::sync::atomic::{AtomicU8, Ordering};
 
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn intersect_mesh(
-        bvh: &Bvh,
-        mesh: &Mesh,
-        ray: &Ray,
-        t_max: Float,
-    ) -> Option<(Float, ShapeHit)> {
-        bvh.intersect_mesh(mesh, ray, t_max)
-    }
-
-    #[target_feature(enable = "avx2,fma")]
-    pub(super) fn occluded_mesh(bvh: &Bvh, mesh: &Mesh, ray: &Ray) -> bool {
-        bvh.occluded_mesh(mesh, ray)
-    }
+    mesh_query_copy!(#[target_feature(enable = "avx2,fma")]);
 
     /// [`detect`]'s answer: 0 before it has run, 1 when the CPU lacks AVX2 or FMA, 2 when it
     /// has both. One byte read per query instead of the two lookups of
@@ -130,22 +138,10 @@ mod first {
 mod baseline {
     use super::*;
 
-    #[cfg_attr(target_arch = "x86_64", inline(never))]
-    #[cfg_attr(not(target_arch = "x86_64"), inline)]
-    pub(super) fn intersect_mesh(
-        bvh: &Bvh,
-        mesh: &Mesh,
-        ray: &Ray,
-        t_max: Float,
-    ) -> Option<(Float, ShapeHit)> {
-        bvh.intersect_mesh(mesh, ray, t_max)
-    }
-
-    #[cfg_attr(target_arch = "x86_64", inline(never))]
-    #[cfg_attr(not(target_arch = "x86_64"), inline)]
-    pub(super) fn occluded_mesh(bvh: &Bvh, mesh: &Mesh, ray: &Ray) -> bool {
-        bvh.occluded_mesh(mesh, ray)
-    }
+    mesh_query_copy!(
+        #[cfg_attr(target_arch = "x86_64", inline(never))]
+        #[cfg_attr(not(target_arch = "x86_64"), inline)]
+    );
 }
 
 #[cfg(test)]
@@ -212,15 +208,15 @@ mod tests {
     fn a_query_leaves_the_cpus_answer_recorded() {
         // Whichever query of the process came first, after one the byte holds what the CPU
         // says, so later queries take the copy it allows.
-        let mut mesh = Mesh::default();
-        mesh.positions = vec![
-            Vec3::new(0.0, 0.0, 0.0),
-            Vec3::new(1.0, 0.0, 0.0),
-            Vec3::new(0.0, 1.0, 0.0),
-        ];
-        for _ in 0..8 {
-            mesh.indices.push([0, 1, 2]);
-        }
+        let mesh = Mesh {
+            positions: vec![
+                Vec3::new(0.0, 0.0, 0.0),
+                Vec3::new(1.0, 0.0, 0.0),
+                Vec3::new(0.0, 1.0, 0.0),
+            ],
+            indices: vec![[0, 1, 2]; 8],
+            ..Mesh::default()
+        };
         let bounds: Vec<Aabb> = (0..8).map(|i| mesh.triangle_bounds(i)).collect();
         let bvh = Bvh::build_mesh(&bounds, &mesh.indices);
         let ray = Ray::new(Vec3::new(0.25, 0.25, -1.0), Vec3::Z);
