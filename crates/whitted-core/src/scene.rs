@@ -121,7 +121,13 @@ impl Geometry {
     /// with per-face materials.
     #[inline]
     pub fn hit_material(&self, hit: &Hit) -> MaterialId {
-        let (prim, _) = self.hit_primitive(hit);
+        self.prim_material(self.hit_primitive(hit).0, hit)
+    }
+
+    /// [`Geometry::hit_material`] for the primitive `prim` that `hit` is on, for callers that
+    /// have looked it up already.
+    #[inline]
+    fn prim_material(&self, prim: &Primitive, hit: &Hit) -> MaterialId {
         match &prim.shape {
             Shape::Mesh(m) if m.face_materials => self
                 .mesh(m.mesh)
@@ -412,7 +418,7 @@ impl Geometry {
         want_uv: impl Fn(MaterialId) -> bool,
     ) -> SurfaceInteraction {
         let (prim, instance) = self.hit_primitive(hit);
-        let material = self.hit_material(hit);
+        let material = self.prim_material(prim, hit);
         let want_uv = want_uv(material);
         let shape_hit = ShapeHit {
             uv: hit.uv,
