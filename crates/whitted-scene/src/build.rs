@@ -33,6 +33,14 @@ pub struct LoadedScene {
 /// Name of the material objects get when they name none.
 pub const DEFAULT_MATERIAL: &str = "default";
 
+/// Which solid procedural texture a table asks for.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Procedural {
+    Noise,
+    Marble,
+    Wood,
+}
+
 /// Most octaves a noise, marble or wood texture may sum: the 16th already varies 32,768 times
 /// faster than the first, below single precision's resolution at any useful scale.
 const MAX_NOISE_OCTAVES: i64 = 16;
@@ -444,14 +452,18 @@ impl<'a> Builder<'a> {
                 })
             }
             ColorOrTexture::Image(d) => Texture::Image(self.build_image_texture(d)?),
-            ColorOrTexture::Noise(d) => self.build_solid_texture(d, "noise")?,
-            ColorOrTexture::Marble(d) => self.build_solid_texture(d, "marble")?,
-            ColorOrTexture::Wood(d) => self.build_solid_texture(d, "wood")?,
+            ColorOrTexture::Noise(d) => self.build_solid_texture(d, Procedural::Noise)?,
+            ColorOrTexture::Marble(d) => self.build_solid_texture(d, Procedural::Marble)?,
+            ColorOrTexture::Wood(d) => self.build_solid_texture(d, Procedural::Wood)?,
         })
     }
 
     /// A `noise`, `marble` or `wood` table as a solid texture.
-    fn build_solid_texture(&self, d: &ProceduralDesc, kind: &str) -> Result<Texture, LoadError> {
+    fn build_solid_texture(
+        &self,
+        d: &ProceduralDesc,
+        kind: Procedural,
+    ) -> Result<Texture, LoadError> {
         let octaves = match &d.octaves {
             None => 4,
             Some(o) => {
@@ -477,7 +489,7 @@ impl<'a> Builder<'a> {
         };
         let frequency = number(&d.frequency, std::f64::consts::TAU, "frequency")?;
         let amplitude = number(&d.amplitude, 2.0, "amplitude")?;
-        if kind == "noise" {
+        if kind == Procedural::Noise {
             if let Some(x) = d.frequency.as_ref().or(d.amplitude.as_ref()) {
                 return Err(self.err(
                     x.span(),
@@ -486,13 +498,13 @@ impl<'a> Builder<'a> {
             }
         }
         let pattern = match kind {
-            "noise" => SolidPattern::Noise { octaves },
-            "marble" => SolidPattern::Marble {
+            Procedural::Noise => SolidPattern::Noise { octaves },
+            Procedural::Marble => SolidPattern::Marble {
                 octaves,
                 frequency,
                 amplitude,
             },
-            _ => SolidPattern::Wood {
+            Procedural::Wood => SolidPattern::Wood {
                 octaves,
                 frequency,
                 amplitude,
