@@ -6,13 +6,13 @@
 //! 4-wide tree: each 128-byte [`Node4`] holds the boxes of up to four children in
 //! structure-of-arrays order, so that one ray is tested against all four with the same few
 //! vector instructions (plain Rust over `[f32; 4]` lanes, which the compiler vectorises with the
-//! SSE2 every x86-64 has). Mesh queries also run as an AVX2 copy chosen at run time ([`simd`]). Leaves are not nodes: a
-//! child slot refers either to another node or to a run of primitive indices. A mesh's own tree
-//! ([`Bvh::build_mesh`], searched by [`mesh`]) costs its leaves in blocks of
-//! [`MESH_LEAF_BLOCK`] triangles, the four its SIMD leaf test takes at once, and keeps each
-//! leaf's vertex index triples in leaf order. Collapsing follows
-//! Wald et al., "Getting Rid of Packets" (IEEE RT 2008): a node adopts the children of its
-//! largest inner child until it has four.
+//! SSE2 every x86-64 has). Mesh queries also run as an AVX2 copy chosen at run time
+//! ([`simd`]). Leaves are not nodes: a child slot refers either to another node or to a run of
+//! primitive indices. A mesh's own tree ([`Bvh::build_mesh`], searched by [`mesh`]) costs its
+//! leaves in blocks of [`MESH_LEAF_BLOCK`] triangles, the four its SIMD leaf test takes at once,
+//! and keeps each leaf's vertex index triples in leaf order. Collapsing follows Wald et al.,
+//! "Getting Rid of Packets" (IEEE RT 2008): a node adopts the children of its largest inner child
+//! until it has four.
 //!
 //! Traversal ([`Bvh::intersect`]) visits the nearer child first and skips any subtree whose entry
 //! distance lies beyond the closest hit so far; [`Bvh::occluded`] stops at the first blocker.

@@ -3,8 +3,8 @@
 //! A [`Mesh`] owns positions, optional per-vertex normals and UVs, index triples and optional
 //! per-face materials. In a scene a mesh is one primitive, a [`MeshShape`], which the scene
 //! searches with the mesh's own tree (shared by every instance of the mesh); a [`Triangle`] is a
-//! mesh index plus a triangle index, eight bytes, for the loose triangles of scene files. Intersection uses the
-//! watertight algorithm of Woop, Benthin and Wald ("Watertight Ray/Triangle Intersection", JCGT
+//! mesh index plus a triangle index, eight bytes, for the loose triangles of scene files.
+//! Intersection uses the watertight algorithm of Woop, Benthin and Wald ("Watertight Ray/Triangle Intersection", JCGT
 //! 2013), so rays through a shared edge hit one of its two triangles, never neither, and it rejects
 //! hits whose `t` is not provably positive (pbrt-v4 §6.8.7).
 
