@@ -353,7 +353,8 @@ impl Geometry {
     }
 
     /// Whether anything blocks `ray` in `(0, ray.t_max)`.
-    // Always inlined into both copies of `li` (with and without the ray-tree hooks).
+    // Always inlined into every copy of `li` (with and without the ray-tree hooks and the
+    // differentials).
     #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let root = &self.root;
@@ -737,7 +738,8 @@ impl Scene {
 
     /// The surface interaction of a hit, with texture coordinates only where the hit's material
     /// uses them.
-    // Always inlined into both copies of `li` (with and without the ray-tree hooks).
+    // Always inlined into every copy of `li` (with and without the ray-tree hooks and the
+    // differentials).
     #[inline(always)]
     pub fn interaction(&self, ray: &Ray, hit: &Hit) -> SurfaceInteraction {
         self.geometry

@@ -245,8 +245,8 @@ impl RayTree {
     }
 
     // Hooks called by the integrator, all through `if let Some(rec) = …` so that they cost
-    // nothing when no tree is recorded: `li` is compiled twice, and the copy that ordinary
-    // renders run has no hooks at all.
+    // nothing when no tree is recorded: `li` is compiled with and without them, and the
+    // copies that ordinary renders run have no hooks at all.
 
     pub(crate) fn begin_camera(&mut self, ray: &Ray) {
         self.nodes.clear();

@@ -424,8 +424,8 @@ impl TraceCtx<'_> {
 
     /// How much of a light's sample reaches the shading point: 0 or 1 with opaque shadows, the
     /// product of the transparent colours crossed with tinted shadows, 1 without shadow rays.
-    // Always inlined: `li` has two copies (with and without the ray-tree hooks), and the extra
-    // caller would otherwise make LLVM call this out of line from the hot one.
+    // Always inlined: `li` has several copies (with and without the ray-tree hooks and the
+    // differentials), and the extra callers would otherwise make LLVM call this out of line.
     #[inline(always)]
     fn visibility(&mut self, si: &SurfaceInteraction, ls: &LightSample) -> Rgb {
         if self.cfg.shadows == ShadowMode::None {
