@@ -534,7 +534,8 @@ proptest! {
         // Nodes, and per triangle its face number and its vertex index triple in leaf order: no
         // per-triangle primitive, no vertex copy.
         let s = bvh.stats();
-        prop_assert_eq!(s.bytes, s.nodes * 128 + soup.len() * (4 + 12));
+        let node_bytes = std::mem::size_of::<whitted_core::accel::bvh::WideNode>();
+        prop_assert_eq!(s.bytes, s.nodes * node_bytes + soup.len() * (4 + 12));
         prop_assert_eq!(mesh.bvh_stats(), s);
         check_mesh_against_loose_triangles(&loose, &mesh, &rays)?;
 

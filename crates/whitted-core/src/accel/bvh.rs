@@ -2,17 +2,17 @@
 //!
 //! [`Bvh`] is a binary tree of axis-aligned boxes built with the surface area heuristic over
 //! binned centroids (Wald, "On fast Construction of SAH-based Bounding Volume Hierarchies", IEEE
-//! RT 2007; Tungsten's `BinnedSahSplitter`) as a binary tree, which is then collapsed into a
-//! 4-wide tree: each 128-byte [`Node4`] holds the boxes of up to four children in
-//! structure-of-arrays order, so that one ray is tested against all four with the same few
-//! vector instructions (plain Rust over `[f32; 4]` lanes, which the compiler vectorises with the
-//! SSE2 every x86-64 has). Mesh queries also run as an AVX2 copy chosen at run time
-//! ([`simd`]). Leaves are not nodes: a child slot refers either to another node or to a run of
+//! RT 2007; Tungsten's `BinnedSahSplitter`) as a binary tree, which is then collapsed into an
+//! 8-wide tree ([`BVH_WIDTH`]): each 256-byte [`WideNode`] holds the boxes of up to eight
+//! children in structure-of-arrays order, so that one ray is tested against all eight with the
+//! same few vector instructions (glam's `Vec4` on the SSE2 every x86-64 has, two halves per
+//! plane). Mesh queries also run as an AVX2 copy chosen at run time ([`simd`]), whose box test
+//! takes the eight lanes in one 256-bit vector. Leaves are not nodes: a child slot refers either to another node or to a run of
 //! primitive indices. A mesh's own tree ([`Bvh::build_mesh`], searched by [`mesh`]) costs its
 //! leaves in blocks of [`MESH_LEAF_BLOCK`] triangles, the four its SIMD leaf test takes at once,
 //! and keeps each leaf's vertex index triples in leaf order. Collapsing follows Wald et al.,
 //! "Getting Rid of Packets" (IEEE RT 2008): a node adopts the children of its largest inner child
-//! until it has four.
+//! until it has eight.
 //!
 //! Traversal ([`Bvh::intersect`]) visits the nearer child first and skips any subtree whose entry
 //! distance lies beyond the closest hit so far; [`Bvh::occluded`] stops at the first blocker.
@@ -105,33 +105,43 @@ impl Node {
     };
 }
 
-/// An inner node of the traversed tree: up to four children's boxes, per axis and lane, and what
-/// the children are. Unused lanes hold an inverted box (lo = +∞, hi = −∞), which every ray
-/// misses. 128 bytes, two cache lines.
+/// Children per inner node of the traversed tree. Eight, as Embree uses on AVX2 machines: the
+/// box test of one node is one pass over eight lanes (one 256-bit vector per slab plane in the
+/// AVX2 copy of the mesh queries, two 128-bit halves in baseline code), and a ray reaches a leaf
+/// through fewer nodes than in a 4-wide tree (the benchmark's tree is 7 levels deep instead of
+/// 11). On its 1,000,000-triangle height field, against the 4-wide tree, on one thread: 265.9M →
+/// 232.2M traversal instructions under callgrind, primary rays 16% and shadow rays 24% faster,
+/// at 2.4 more bytes per triangle (benches/results/2026-12-18-vm-bvh-vs-embree.md). Eight lanes
+/// as two 128-bit halves alone, without the AVX2 box test, were slower than four (269.9M).
+pub const BVH_WIDTH: usize = 8;
+
+/// An inner node of the traversed tree: up to [`BVH_WIDTH`] children's boxes, per axis and
+/// lane, and what the children are. Unused lanes hold an inverted box (lo = +∞, hi = −∞), which
+/// every ray misses. 256 bytes, four cache lines.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
-pub struct Node4 {
+pub struct WideNode {
     /// The six slab planes per lane: `planes[axis][lane]` is the lower corner on `axis`,
     /// `planes[3 + axis][lane]` the upper. One array rather than two so that the traversal
     /// picks a ray's near and far plane by index (`axis + 3·negative`) instead of branching.
-    pub(crate) planes: [[Float; 4]; 6],
-    pub(crate) child: [ChildRef; 4],
+    pub(crate) planes: [[Float; BVH_WIDTH]; 6],
+    pub(crate) child: [ChildRef; BVH_WIDTH],
 }
 
-impl Node4 {
-    const EMPTY: Node4 = Node4 {
+impl WideNode {
+    pub(crate) const EMPTY: WideNode = WideNode {
         planes: [
-            [Float::INFINITY; 4],
-            [Float::INFINITY; 4],
-            [Float::INFINITY; 4],
-            [Float::NEG_INFINITY; 4],
-            [Float::NEG_INFINITY; 4],
-            [Float::NEG_INFINITY; 4],
+            [Float::INFINITY; BVH_WIDTH],
+            [Float::INFINITY; BVH_WIDTH],
+            [Float::INFINITY; BVH_WIDTH],
+            [Float::NEG_INFINITY; BVH_WIDTH],
+            [Float::NEG_INFINITY; BVH_WIDTH],
+            [Float::NEG_INFINITY; BVH_WIDTH],
         ],
         child: [ChildRef {
             index: u32::MAX,
             count: 0,
-        }; 4],
+        }; BVH_WIDTH],
     };
 
     /// The box of lane `c`.
@@ -148,7 +158,7 @@ impl Node4 {
         self.planes[0][c] <= self.planes[3][c]
     }
 
-    fn set_child(&mut self, c: usize, bounds: &Aabb, child: ChildRef) {
+    pub(crate) fn set_child(&mut self, c: usize, bounds: &Aabb, child: ChildRef) {
         for axis in 0..3 {
             self.planes[axis][c] = bounds.min[axis];
             self.planes[3 + axis][c] = bounds.max[axis];
@@ -161,7 +171,7 @@ impl Node4 {
 #[derive(Clone, Debug, Default)]
 pub struct Bvh {
     /// The inner nodes, root first, each subtree contiguous in depth-first order.
-    pub(crate) nodes: Vec<Node4>,
+    pub(crate) nodes: Vec<WideNode>,
     /// Primitive indices in leaf order.
     pub(crate) prim_indices: Vec<u32>,
     /// The box of everything in the tree and what the root is (a node, or a single leaf).
@@ -258,7 +268,7 @@ impl Bvh {
         let mut s = BvhStats {
             nodes: self.nodes.len(),
             unbounded: self.unbounded.len(),
-            bytes: self.nodes.len() * std::mem::size_of::<Node4>()
+            bytes: self.nodes.len() * std::mem::size_of::<WideNode>()
                 + (self.prim_indices.len() + self.unbounded.len()) * 4
                 + std::mem::size_of_val(self.leaf_tris.as_slice()),
             ..Default::default()
@@ -280,7 +290,7 @@ impl Bvh {
             } else {
                 s.sah_cost += rel * SAH_TRAVERSAL_COST as f64;
                 let node = &self.nodes[c.index as usize];
-                for k in (0..4).filter(|&k| node.used(k)) {
+                for k in (0..BVH_WIDTH).filter(|&k| node.used(k)) {
                     stack.push((node.child[k], node.child_bounds(k), depth + 1));
                 }
             }
@@ -340,9 +350,9 @@ mod tests {
                 }
             } else {
                 let node = &bvh.nodes[c.index as usize];
-                let n_used = (0..4).filter(|&k| node.used(k)).count();
+                let n_used = (0..BVH_WIDTH).filter(|&k| node.used(k)).count();
                 assert!(n_used >= 2, "an inner node with {n_used} children");
-                for k in (0..4).filter(|&k| node.used(k)) {
+                for k in (0..BVH_WIDTH).filter(|&k| node.used(k)) {
                     let cb = node.child_bounds(k);
                     assert!(b.min.cmple(cb.min).all() && b.max.cmpge(cb.max).all());
                     stack.push((node.child[k], cb, depth + 1));
@@ -355,8 +365,9 @@ mod tests {
     #[test]
     fn nodes_are_whole_cache_lines() {
         assert_eq!(std::mem::size_of::<Node>(), 64);
-        assert_eq!(std::mem::size_of::<Node4>(), 128);
-        assert_eq!(std::mem::align_of::<Node4>(), 64);
+        assert_eq!(std::mem::size_of::<WideNode>(), 32 * BVH_WIDTH);
+        assert_eq!(std::mem::size_of::<WideNode>() % 64, 0);
+        assert_eq!(std::mem::align_of::<WideNode>(), 64);
     }
 
     #[test]
@@ -387,10 +398,15 @@ mod tests {
         let s = bvh.stats();
         assert_eq!(s.prims + s.unbounded, bounds.len());
         assert_eq!(s.unbounded, 2);
-        // A tree whose inner nodes have 2 to 4 children: between (L − 1)/3 and L − 1 of them.
-        assert!(3 * s.nodes + 1 >= s.leaves && s.nodes < s.leaves, "{s:?}");
-        // Collapsing fills nodes: most have four children, so far fewer than L − 1.
-        assert!(2 * s.nodes < s.leaves, "{s:?}");
+        // A tree whose inner nodes have 2 to BVH_WIDTH children: between (L − 1)/(BVH_WIDTH − 1)
+        // and L − 1 of them.
+        assert!(
+            (BVH_WIDTH - 1) * s.nodes + 1 >= s.leaves && s.nodes < s.leaves,
+            "{s:?}"
+        );
+        // Collapsing fills nodes: on average more than half their lanes hold a child (there are
+        // N + L − 1 children in all).
+        assert!(2 * (s.nodes + s.leaves - 1) > BVH_WIDTH * s.nodes, "{s:?}");
         // Balanced-ish: far below the SAH depth limit for a uniform grid.
         assert!(s.depth < 30, "depth {}", s.depth);
     }
@@ -456,16 +472,20 @@ mod tests {
             .collect();
         let deep = Bvh::build(&bounds);
         check_structure(&deep, &bounds);
-        // About 52 peeling levels of the binary tree, three of which fold into each 4-wide node.
-        assert!(deep.stats().depth >= 15, "depth {}", deep.stats().depth);
+        // About 52 peeling levels of the binary tree (a leaf and an inner child each), of which
+        // a wide node folds BVH_WIDTH − 1 into one: its lanes hold that many leaves and one
+        // inner child.
+        let deep_depth = deep.stats().depth as usize;
+        assert!(deep_depth * (BVH_WIDTH - 1) >= 45, "depth {deep_depth}");
         let limited = build::build_with_sah_depth(&bounds, 8, 1);
         check_structure(&limited, &bounds);
-        // 8 SAH levels peel 8 primitives; 52 remain, and halving them down to leaves of at most
-        // MAX_LEAF_PRIMS takes ⌈log2(52 / 8)⌉ = 3 more levels.
+        // 8 SAH levels peel 8 primitives, which fold into ⌈8 / (BVH_WIDTH − 1)⌉ wide levels; 52
+        // remain, and halving them down to leaves of at most MAX_LEAF_PRIMS takes
+        // ⌈log2(52 / 8)⌉ = 3 more binary levels, at most 3 wide ones.
+        let limited_depth = limited.stats().depth as usize;
         assert!(
-            limited.stats().depth <= 8 + 3,
-            "depth {}",
-            limited.stats().depth
+            limited_depth <= 8usize.div_ceil(BVH_WIDTH - 1) + 3 && limited_depth < deep_depth,
+            "depth {limited_depth}"
         );
         assert!(limited.stats().max_leaf_prims <= MAX_LEAF_PRIMS);
     }

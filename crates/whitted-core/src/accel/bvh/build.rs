@@ -9,8 +9,8 @@
 //! array in preorder, so a node's first child usually sits in the next cache line.
 
 use super::{
-    surface_area, Bvh, ChildRef, Node, Node4, MAX_LEAF_PRIMS, SAH_BINS, SAH_INTERSECTION_COST,
-    SAH_MAX_DEPTH, SAH_TRAVERSAL_COST,
+    surface_area, Bvh, ChildRef, Node, WideNode, BVH_WIDTH, MAX_LEAF_PRIMS, SAH_BINS,
+    SAH_INTERSECTION_COST, SAH_MAX_DEPTH, SAH_TRAVERSAL_COST,
 };
 use crate::accel::Aabb;
 use crate::math::{Float, Vec3};
@@ -384,23 +384,23 @@ fn compact(slots: &[Node], root: ChildRef) -> (Vec<Node>, ChildRef) {
     (nodes, ChildRef { index: 0, count: 0 })
 }
 
-/// Turns the binary tree into a 4-wide one: each node takes its two children, then repeatedly
-/// replaces its inner child of largest surface area by that child's two children, until it has
-/// four or only leaves. Nodes come out in preorder. A 4-wide node spans at least one binary
-/// level, so the depth does not grow.
-fn collapse(binary: &[Node], root: ChildRef) -> (Vec<Node4>, ChildRef) {
+/// Turns the binary tree into a [`BVH_WIDTH`]-wide one: each node takes its two children, then
+/// repeatedly replaces its inner child of largest surface area by that child's two children,
+/// until it has `BVH_WIDTH` or only leaves. Nodes come out in preorder. A wide node spans at least
+/// one binary level, so the depth does not grow.
+fn collapse(binary: &[Node], root: ChildRef) -> (Vec<WideNode>, ChildRef) {
     if root.is_leaf() {
         return (Vec::new(), root);
     }
-    let mut nodes: Vec<Node4> = Vec::with_capacity(binary.len() / 2 + 1);
+    let mut nodes: Vec<WideNode> = Vec::with_capacity(binary.len() / 2 + 1);
     let mut todo = vec![(root.index, None::<(usize, usize)>)];
     while let Some((old, parent)) = todo.pop() {
         let node = &binary[old as usize];
-        let mut kids = [(Aabb::EMPTY, ChildRef::default()); 4];
+        let mut kids = [(Aabb::EMPTY, ChildRef::default()); BVH_WIDTH];
         kids[0] = (node.child_bounds(0), node.child[0]);
         kids[1] = (node.child_bounds(1), node.child[1]);
         let mut n_kids = 2;
-        while n_kids < 4 {
+        while n_kids < BVH_WIDTH {
             let widest = (0..n_kids)
                 .filter(|&k| !kids[k].1.is_leaf())
                 .max_by(|&a, &b| surface_area(&kids[a].0).total_cmp(&surface_area(&kids[b].0)));
@@ -411,7 +411,7 @@ fn collapse(binary: &[Node], root: ChildRef) -> (Vec<Node4>, ChildRef) {
             n_kids += 1;
         }
         let new = nodes.len();
-        let mut out = Node4::EMPTY;
+        let mut out = WideNode::EMPTY;
         for (c, (b, child)) in kids[..n_kids].iter().enumerate() {
             out.set_child(c, b, *child);
         }

@@ -13,7 +13,7 @@
 //! closures that run [`crate::shape::mesh::intersect_triangle`] on each triangle index, and so
 //! of a brute-force loop over the mesh (same triangle, same `t`; tested in `tests/bvh.rs`).
 
-use super::traverse::{LeafAny, LeafClosest};
+use super::traverse::{BoxTest, LeafAny, LeafClosest, Vec4Boxes};
 use super::Bvh;
 use crate::math::{Float, Point3};
 use crate::ray::Ray;
@@ -50,6 +50,23 @@ impl Bvh {
         ray: &Ray,
         t_max: Float,
     ) -> Option<(Float, ShapeHit)> {
+        self.intersect_mesh_with::<Vec4Boxes>(mesh, ray, t_max)
+    }
+
+    /// Whether a triangle of `mesh` blocks `ray` in `(0, ray.t_max)`.
+    #[inline(always)]
+    pub fn occluded_mesh(&self, mesh: &Mesh, ray: &Ray) -> bool {
+        self.occluded_mesh_with::<Vec4Boxes>(mesh, ray)
+    }
+
+    /// [`Bvh::intersect_mesh`] with the box test `B`.
+    #[inline(always)]
+    pub(super) fn intersect_mesh_with<B: BoxTest>(
+        &self,
+        mesh: &Mesh,
+        ray: &Ray,
+        t_max: Float,
+    ) -> Option<(Float, ShapeHit)> {
         // The shear is set up only for rays that reach the tree's box.
         let rb = self.enter(ray, t_max)?;
         let mut leaf = MeshClosest {
@@ -58,13 +75,13 @@ impl Bvh {
             tri_ray: TriangleRay::new(ray),
             closest: None,
         };
-        self.traverse_closest(&rb, t_max, &mut leaf);
+        self.traverse_closest::<B>(&rb, t_max, &mut leaf);
         leaf.closest
     }
 
-    /// Whether a triangle of `mesh` blocks `ray` in `(0, ray.t_max)`.
+    /// [`Bvh::occluded_mesh`] with the box test `B`.
     #[inline(always)]
-    pub fn occluded_mesh(&self, mesh: &Mesh, ray: &Ray) -> bool {
+    pub(super) fn occluded_mesh_with<B: BoxTest>(&self, mesh: &Mesh, ray: &Ray) -> bool {
         let Some(rb) = self.enter(ray, ray.t_max) else {
             return false;
         };
@@ -74,7 +91,7 @@ impl Bvh {
             tri_ray: TriangleRay::new(ray),
             t_max: ray.t_max,
         };
-        self.traverse_any(&rb, ray.t_max, leaf)
+        self.traverse_any::<B>(&rb, ray.t_max, leaf)
     }
 }
 

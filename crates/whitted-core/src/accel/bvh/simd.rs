@@ -23,9 +23,9 @@ use crate::ray::Ray;
 use crate::shape::{Mesh, ShapeHit};
 
 /// `intersect_mesh` and `occluded_mesh`, one copy of [`Bvh::intersect_mesh`] and
-/// [`Bvh::occluded_mesh`] compiled with the given attributes.
+/// [`Bvh::occluded_mesh`] with the box test `$boxes`, compiled with the given attributes.
 macro_rules! mesh_query_copy {
-    ($(#[$attr:meta])*) => {
+    ($boxes:ty, $(#[$attr:meta])*) => {
         $(#[$attr])*
         pub(super) fn intersect_mesh(
             bvh: &Bvh,
@@ -33,12 +33,12 @@ macro_rules! mesh_query_copy {
             ray: &Ray,
             t_max: Float,
         ) -> Option<(Float, ShapeHit)> {
-            bvh.intersect_mesh(mesh, ray, t_max)
+            bvh.intersect_mesh_with::<$boxes>(mesh, ray, t_max)
         }
 
         $(#[$attr])*
         pub(super) fn occluded_mesh(bvh: &Bvh, mesh: &Mesh, ray: &Ray) -> bool {
-            bvh.occluded_mesh(mesh, ray)
+            bvh.occluded_mesh_with::<$boxes>(mesh, ray)
         }
     };
 }
@@ -46,9 +46,62 @@ macro_rules! mesh_query_copy {
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::*;
+    use crate::accel::bvh::traverse::{exit_scale, BoxTest, RayBoxes};
+    use crate::accel::bvh::{WideNode, BVH_WIDTH};
+    use std::arch::x86_64::*;
     use std::sync::atomic::{AtomicU8, Ordering};
 
-    mesh_query_copy!(#[target_feature(enable = "avx2,fma")]);
+    mesh_query_copy!(Avx2Boxes, #[target_feature(enable = "avx2,fma")]);
+
+    /// The box test on one 256-bit vector per slab plane, eight lanes at once. Private to this
+    /// module, whose only users of it are the functions above, which run only on a CPU with
+    /// AVX2.
+    pub(super) struct Avx2Boxes;
+
+    const _: () = assert!(BVH_WIDTH == 8, "one 256-bit vector holds eight lanes");
+
+    impl BoxTest for Avx2Boxes {
+        #[inline(always)]
+        fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
+            // SAFETY: called only from the functions above, which run only on a CPU with AVX2.
+            unsafe { children(rb, node, t_max) }
+        }
+    }
+
+    /// [`RayBoxes::children`] lane for lane: the same subtractions and multiplications in the
+    /// same order (no fused multiply-add), `maxps`/`minps` with the running value second (the
+    /// value kept against a NaN), and the same two comparisons for the mask.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    unsafe fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; 8], u32) {
+        let scale = _mm256_set1_ps(exit_scale());
+        let mut entry = _mm256_setzero_ps();
+        let mut exit = _mm256_set1_ps(t_max);
+        for axis in 0..3 {
+            let neg = rb.neg[axis] & 1;
+            // SAFETY: each plane is eight contiguous floats.
+            let (near, far) = unsafe {
+                (
+                    _mm256_loadu_ps(node.planes[axis + 3 * neg].as_ptr()),
+                    _mm256_loadu_ps(node.planes[axis + 3 - 3 * neg].as_ptr()),
+                )
+            };
+            let o = _mm256_set1_ps(rb.origin[axis]);
+            let inv = _mm256_set1_ps(rb.inv_dir[axis]);
+            let t_near = _mm256_mul_ps(_mm256_sub_ps(near, o), inv);
+            let t_far = _mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(far, o), inv), scale);
+            entry = _mm256_max_ps(t_near, entry);
+            exit = _mm256_min_ps(t_far, exit);
+        }
+        let hit = _mm256_and_ps(
+            _mm256_cmp_ps::<_CMP_LE_OS>(entry, exit),
+            _mm256_cmp_ps::<_CMP_NEQ_UQ>(entry, _mm256_set1_ps(Float::INFINITY)),
+        );
+        let mut entries = [0.0; 8];
+        // SAFETY: `entries` is eight floats.
+        unsafe { _mm256_storeu_ps(entries.as_mut_ptr(), entry) };
+        (entries, _mm256_movemask_ps(hit) as u32)
+    }
 
     /// [`detect`]'s answer: 0 before it has run, 1 when the CPU lacks AVX2 or FMA, 2 when it
     /// has both. One byte read per query instead of the two lookups of
@@ -138,7 +191,10 @@ mod first {
 mod baseline {
     use super::*;
 
+    use crate::accel::bvh::traverse::Vec4Boxes;
+
     mesh_query_copy!(
+        Vec4Boxes,
         #[cfg_attr(target_arch = "x86_64", inline(never))]
         #[cfg_attr(not(target_arch = "x86_64"), inline)]
     );
@@ -201,6 +257,70 @@ mod tests {
             n_rays += 1;
         }
         assert!(n_hits * 2 > n_rays, "{n_hits} of {n_rays} hit");
+    }
+
+    #[cfg(target_arch = "x86_64")]
+    #[test]
+    fn the_avx2_box_test_is_the_baseline_test_bit_for_bit() {
+        use crate::accel::bvh::traverse::{BoxTest, RayBoxes, Vec4Boxes};
+        use crate::accel::bvh::{ChildRef, WideNode, BVH_WIDTH};
+        if !std::arch::is_x86_feature_detected!("avx2") {
+            return;
+        }
+        // Random nodes with two to eight used lanes and rays from anywhere towards them, with
+        // zero direction components and origins on slab planes (the 0·∞ NaN cases) mixed in.
+        let mut state = 24681357u32;
+        let mut rnd = move || {
+            state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+            (state >> 8) as Float / (1 << 24) as Float
+        };
+        let (mut n_hit, mut n_lanes) = (0u32, 0u32);
+        for case in 0..20000usize {
+            let mut node = WideNode::EMPTY;
+            let n_used = 2 + case % (BVH_WIDTH - 1);
+            for c in 0..n_used {
+                let lo = Vec3::new(rnd(), rnd(), rnd()) * 4.0 - 2.0;
+                let b = Aabb {
+                    min: lo,
+                    max: lo + Vec3::new(rnd(), rnd(), rnd()) * 2.0,
+                };
+                node.set_child(c, &b, ChildRef::default());
+            }
+            let aim = node.child_bounds(case % n_used);
+            let target = aim.min + (aim.max - aim.min) * Vec3::new(rnd(), rnd(), rnd());
+            let mut origin = Vec3::new(rnd(), rnd(), rnd()) * 8.0 - 4.0;
+            let mut dir = target - origin;
+            match case % 4 {
+                0 => dir[case % 3] = 0.0,
+                1 => {
+                    dir[case % 3] = -0.0;
+                    origin[case % 3] = node.planes[3 + case % 3][0];
+                }
+                _ => {}
+            }
+            if dir == Vec3::ZERO {
+                continue;
+            }
+            let t_max = if case % 2 == 0 {
+                Float::INFINITY
+            } else {
+                4.0 * rnd()
+            };
+            let rb = RayBoxes::new(&Ray::new(origin, dir));
+            let (entries, mask) = avx2::Avx2Boxes::children(&rb, &node, t_max);
+            let (expected, expected_mask) = Vec4Boxes::children(&rb, &node, t_max);
+            assert_eq!(mask, expected_mask, "case {case}");
+            for k in (0..BVH_WIDTH).filter(|k| mask & (1 << k) != 0) {
+                assert_eq!(entries[k].to_bits(), expected[k].to_bits(), "case {case}");
+            }
+            n_hit += mask.count_ones();
+            n_lanes += n_used as u32;
+        }
+        // Both outcomes are common, so the comparison means something.
+        assert!(
+            n_hit * 10 > n_lanes && n_hit * 10 < 9 * n_lanes,
+            "{n_hit} of {n_lanes}"
+        );
     }
 
     #[cfg(target_arch = "x86_64")]

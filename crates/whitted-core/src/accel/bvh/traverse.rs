@@ -1,7 +1,7 @@
 //! Closest-hit and any-hit traversal.
 //!
 //! Both queries walk the tree with a fixed-size stack (no allocation per ray). At an inner node
-//! the ray is tested against all four children's boxes at once; the closest-hit query descends
+//! the ray is tested against all its children's boxes at once; the closest-hit query descends
 //! into the nearest child hit and pushes the others with their entry distances, dropping any
 //! unvisited whose entry lies beyond a hit found by the time it is popped.
 //!
@@ -11,19 +11,19 @@
 //! a 0·∞ NaN (origin exactly on a slab plane) is ignored by the running `min`/`max`, which counts
 //! the ray as inside that slab, again the conservative answer.
 
-use super::{Bvh, ChildRef, Node4};
+use super::{Bvh, ChildRef, WideNode, BVH_WIDTH};
 use crate::accel::Aabb;
 use crate::math::{gamma, Float, Vec3};
 use crate::ray::Ray;
 use glam::Vec4;
 
-/// Entries of the traversal stack kept on the machine stack. Each level of a 4-wide tree pushes
-/// at most three siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never
-/// spills would need 3·MAX_DEPTH + 1 entries. The array is zeroed for every ray (there is no
+/// Entries of the traversal stack kept on the machine stack. Each level of an 8-wide tree pushes
+/// at most seven siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never
+/// spills would need 7·MAX_DEPTH + 1 entries. The array is zeroed for every ray (there is no
 /// uninitialised array without `unsafe`), and zeroing 64 entries was a `memset` call costing
 /// 2.7% of the benchmark's traversal instructions; 32 entries are zeroed with a few inline
-/// vector stores. A ray needs more only in a tree deeper than 10 levels whose siblings it hits
-/// all the way down; those entries spill to a heap vector.
+/// vector stores. A ray needs more only where it hits most siblings of five or more levels on
+/// its way down; those entries spill to a heap vector.
 const INLINE_STACK: usize = 32;
 
 /// A LIFO stack of `INLINE_STACK` entries in place, then on the heap (which `Vec::new` does not
@@ -101,18 +101,37 @@ impl<F: FnMut(std::ops::Range<usize>) -> bool> LeafAny for F {
 
 /// What the box test needs of a ray, computed once per query ([`Bvh::enter`]).
 pub(super) struct RayBoxes {
-    origin: [Float; 3],
-    inv_dir: [Float; 3],
+    pub(super) origin: [Float; 3],
+    pub(super) inv_dir: [Float; 3],
     /// Per axis, whether the ray runs towards −axis (it then enters through the upper plane).
-    neg: [usize; 3],
+    pub(super) neg: [usize; 3],
     /// `origin` and `inv_dir` per axis, splat over four lanes.
     origin4: [Vec4; 3],
     inv_dir4: [Vec4; 3],
 }
 
+/// The box test of one node, [`RayBoxes::children`]: a trait so that the mesh queries' AVX2 copy
+/// can put its own, on 256-bit vectors, in the traversal ([`super::simd`]), whose answers are
+/// bit for bit the same.
+pub(super) trait BoxTest {
+    /// Entry distances of the ray into the node's lanes and the bit mask of the lanes hit (bit
+    /// `k` for lane `k`); the entries of lanes not hit are meaningless.
+    fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32);
+}
+
+/// [`RayBoxes::children`], on the SSE2 every x86-64 has (and portable code elsewhere).
+pub(super) struct Vec4Boxes;
+
+impl BoxTest for Vec4Boxes {
+    #[inline(always)]
+    fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
+        rb.children(node, t_max)
+    }
+}
+
 /// Factor by which slab exit distances are enlarged to absorb rounding.
 #[inline]
-fn exit_scale() -> Float {
+pub(super) fn exit_scale() -> Float {
     1.0 + 2.0 * gamma(3)
 }
 
@@ -139,7 +158,7 @@ fn min_keep(acc: Float, t: Float) -> Float {
 
 impl RayBoxes {
     #[inline]
-    fn new(ray: &Ray) -> RayBoxes {
+    pub(super) fn new(ray: &Ray) -> RayBoxes {
         let inv = Vec3::ONE / ray.dir;
         let inv_dir = inv.to_array();
         let neg = [
@@ -157,33 +176,44 @@ impl RayBoxes {
         }
     }
 
-    /// Entry distances of the ray into the node's four lanes and the bit mask of the lanes hit
-    /// (bit `k` for lane `k`), from one `movmskps`, so that the traversal visits only the lanes
-    /// hit instead of branching on each of the four; the entries of lanes not hit are
+    /// Entry distances of the ray into the node's lanes and the bit mask of the lanes hit (bit
+    /// `k` for lane `k`), from one `movmskps` per four lanes, so that the traversal visits only
+    /// the lanes hit instead of branching on each; the entries of lanes not hit are
     /// meaningless. A lane is hit when its entry is at most its exit and finite (an infinite
     /// entry comes from a ray parallel to a slab it lies outside of), and unused lanes, whose
-    /// inverted boxes give an exit of −∞, never are. On `Vec4` lanes: `t.max(acc)` is `maxps`,
-    /// which returns `t` only if `t > acc`, exactly [`max_keep`]`(acc, t)` (and `min` likewise
-    /// [`min_keep`]), so the lanes are bit for bit the scalar slab test.
+    /// inverted boxes give an exit of −∞, never are. On `Vec4` lanes, four at a time:
+    /// `t.max(acc)` is `maxps`, which returns `t` only if `t > acc`, exactly
+    /// [`max_keep`]`(acc, t)` (and `min` likewise [`min_keep`]), so the lanes are bit for bit
+    /// the scalar slab test. (Loops over plain arrays, left to the compiler to vectorise, came
+    /// out as a jumble of scalar and vector code.)
     #[inline(always)]
-    fn children(&self, node: &Node4, t_max: Float) -> ([Float; 4], u32) {
+    fn children(&self, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
+        const QUADS: usize = BVH_WIDTH / 4;
         let scale = Vec4::splat(exit_scale());
-        let mut entry = Vec4::ZERO;
-        let mut exit = Vec4::splat(t_max);
+        let mut entry = [Vec4::ZERO; QUADS];
+        let mut exit = [Vec4::splat(t_max); QUADS];
         for axis in 0..3 {
             // The near plane is the upper one for a ray running towards −axis. `& 1` lets the
             // compiler see both indices are below 6, so no bounds checks remain.
             let neg = self.neg[axis] & 1;
-            let near = Vec4::from_array(node.planes[axis + 3 * neg]);
-            let far = Vec4::from_array(node.planes[axis + 3 - 3 * neg]);
+            let near = &node.planes[axis + 3 * neg];
+            let far = &node.planes[axis + 3 - 3 * neg];
             let (o, inv) = (self.origin4[axis], self.inv_dir4[axis]);
-            let t_near = (near - o) * inv;
-            let t_far = (far - o) * inv * scale;
-            entry = t_near.max(entry);
-            exit = t_far.min(exit);
+            for q in 0..QUADS {
+                let t_near = (Vec4::from_slice(&near[4 * q..4 * q + 4]) - o) * inv;
+                let t_far = (Vec4::from_slice(&far[4 * q..4 * q + 4]) - o) * inv * scale;
+                entry[q] = t_near.max(entry[q]);
+                exit[q] = t_far.min(exit[q]);
+            }
         }
-        let hit = (entry.cmple(exit) & entry.cmpne(Vec4::INFINITY)).bitmask();
-        (entry.to_array(), hit)
+        let mut hit = 0;
+        let mut entries = [0.0; BVH_WIDTH];
+        for q in 0..QUADS {
+            let lanes = entry[q].cmple(exit[q]) & entry[q].cmpne(Vec4::INFINITY);
+            hit |= lanes.bitmask() << (4 * q);
+            entry[q].write_to_slice(&mut entries[4 * q..4 * q + 4]);
+        }
+        (entries, hit)
     }
 
     /// Entry distance into one box, `INFINITY` for a miss.
@@ -229,7 +259,7 @@ impl Bvh {
         let Some(rb) = self.enter(ray, t_max) else {
             return closest;
         };
-        self.traverse_closest(
+        self.traverse_closest::<Vec4Boxes>(
             &rb,
             t_max,
             &mut |leaf: std::ops::Range<usize>, t_max: &mut Float| {
@@ -254,7 +284,7 @@ impl Bvh {
         let Some(rb) = self.enter(ray, ray.t_max) else {
             return false;
         };
-        self.traverse_any(&rb, ray.t_max, |leaf: std::ops::Range<usize>| {
+        self.traverse_any::<Vec4Boxes>(&rb, ray.t_max, |leaf: std::ops::Range<usize>| {
             self.prim_indices[leaf]
                 .iter()
                 .any(|&prim_idx| blocks(prim_idx, ray))
@@ -283,7 +313,7 @@ impl Bvh {
     /// (`rb` from [`Bvh::enter`] with the same `t_max`). `leaf(range, t_max)` tests the
     /// primitives `prim_indices[range]` and lowers `t_max` to any closer hit it finds.
     #[inline(always)]
-    pub(super) fn traverse_closest(
+    pub(super) fn traverse_closest<B: BoxTest>(
         &self,
         rb: &RayBoxes,
         mut t_max: Float,
@@ -297,7 +327,7 @@ impl Bvh {
                 leaf.test(start..start + current.count as usize, &mut t_max);
             } else {
                 let node = &self.nodes[current.index as usize];
-                let (entries, mut mask) = rb.children(node, t_max);
+                let (entries, mut mask) = B::children(rb, node, t_max);
                 if mask & mask.wrapping_sub(1) == 0 {
                     if mask != 0 {
                         // One lane hit, the commonest case: descend without sorting.
@@ -322,7 +352,7 @@ impl Bvh {
                 } else {
                     // The lanes hit, in lane order, sorted far to near, so the nearest is visited
                     // now and the others are pushed with the farthest deepest in the stack.
-                    let mut hit = [(0.0 as Float, ChildRef::default()); 4];
+                    let mut hit = [(0.0 as Float, ChildRef::default()); BVH_WIDTH];
                     let mut n_hit = 0;
                     while mask != 0 {
                         let lane = mask.trailing_zeros() as usize;
@@ -359,7 +389,12 @@ impl Bvh {
     /// Traversal that stops as soon as `leaf(range)` reports a blocker, by a ray that enters
     /// the tree (`rb` from [`Bvh::enter`] with the same `t_max`).
     #[inline(always)]
-    pub(super) fn traverse_any(&self, rb: &RayBoxes, t_max: Float, mut leaf: impl LeafAny) -> bool {
+    pub(super) fn traverse_any<B: BoxTest>(
+        &self,
+        rb: &RayBoxes,
+        t_max: Float,
+        mut leaf: impl LeafAny,
+    ) -> bool {
         let mut stack = TraversalStack::<ChildRef>::new();
         let mut current = self.root;
         loop {
@@ -370,7 +405,7 @@ impl Bvh {
                 }
             } else {
                 let node = &self.nodes[current.index as usize];
-                let (_, mut mask) = rb.children(node, t_max);
+                let (_, mut mask) = B::children(rb, node, t_max);
                 if mask != 0 {
                     // Push every lane hit but the last, in lane order, and visit the last.
                     loop {
@@ -398,7 +433,7 @@ mod tests {
     use super::*;
 
     #[test]
-    fn the_four_lane_box_test_is_the_scalar_test_lane_by_lane() {
+    fn the_wide_box_test_is_the_scalar_test_lane_by_lane() {
         // Nodes of random boxes with one or two unused lanes, and rays with zero direction
         // components and origins exactly on slab planes (the 0·∞ cases), against `single`.
         let mut state = 987654321u32;
@@ -408,8 +443,8 @@ mod tests {
         };
         let (mut n_hit, mut n_lanes) = (0, 0);
         for case in 0..20000 {
-            let mut node = Node4::EMPTY;
-            let n_used = 2 + case % 3;
+            let mut node = WideNode::EMPTY;
+            let n_used = 2 + case % (BVH_WIDTH - 1);
             for c in 0..n_used {
                 let lo = Vec3::new(rnd(), rnd(), rnd()) * 4.0 - 2.0;
                 let size = Vec3::new(rnd(), rnd(), rnd()) * 2.0;
