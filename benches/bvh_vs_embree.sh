@@ -138,6 +138,16 @@ for t in $THREAD_LIST; do
   CPU_TABLE="$CPU_TABLE| $t | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
 "
 done
+ROBUST_TABLE="| threads | whitted primary Mrays/s | Embree robust 1 / 16 | ratio to 1 / 16 | whitted shadow Mrays/s | Embree robust 1 / 16 | ratio to 1 / 16 |
+|---|---|---|---|---|---|---|
+"
+for t in $THREAD_LIST; do
+  W="$OUT/whitted.txt"; E="$OUT/embree.txt"
+  wp="$(best "$W" "$t" primary_mrays max)"; e1="$(best "$E" "$t" robust_primary1_mrays max)"; e16="$(best "$E" "$t" robust_primary16_mrays max)"
+  ws="$(best "$W" "$t" shadow_mrays max)"; s1="$(best "$E" "$t" robust_shadow1_mrays max)"; s16="$(best "$E" "$t" robust_shadow16_mrays max)"
+  ROBUST_TABLE="$ROBUST_TABLE| $t | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
+"
+done
 w1="$(head -1 "$OUT/whitted.txt")"; e1l="$(head -1 "$OUT/embree.txt")"
 MEM="| | bytes per triangle |
 |---|---|
@@ -166,6 +176,11 @@ The same runs divided by the CPU time the process used (all its threads) instead
 $CPU_TABLE
 $COUNTS
 
+## Against Embree's watertight mode (same runs)
+
+whitted's triangle test is always watertight (Woop, Benthin and Wald's, with pbrt-v4's conservative error bounds); Embree's is only with \`RTC_SCENE_FLAG_ROBUST\`: by default a ray through a shared edge or vertex can miss both triangles (compare the hit counts). The targets are stated against Embree's default, in the tables above; this is the like-for-like comparison, with the rays per wall-clock second, in a second high-quality scene built with the flag. Embree robust: $(val "$e1l" robust_primary_hits) primary rays hit, $(val "$e1l" robust_shadow_occluded) shadow rays occluded.
+
+$ROBUST_TABLE
 $TREE
 
 ## Memory

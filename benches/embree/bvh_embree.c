@@ -8,7 +8,11 @@
  * Prints one line of key=value pairs. Build times are for a scene of one triangle geometry at
  * RTC_BUILD_QUALITY_HIGH (Embree's SAH builder with spatial splits) and at the default
  * RTC_BUILD_QUALITY_MEDIUM; memory is what Embree allocates for the high-quality scene, counted
- * by the device memory monitor, per triangle, with the vertex and index buffers included. */
+ * by the device memory monitor, per triangle, with the vertex and index buffers included.
+ *
+ * The rays are traced twice: in the high-quality scene as Embree builds it by default, and in a
+ * second high-quality scene with RTC_SCENE_FLAG_ROBUST, Embree's watertight mode (the keys with
+ * robust_), which is what whitted's triangle test always is. */
 
 #include <embree3/rtcore.h>
 #include <math.h>
@@ -89,8 +93,10 @@ static Rays read_rays(const char *dir, const char *name) {
 }
 
 static RTCScene build(RTCDevice dev, const float *pos, uint32_t nv, const uint32_t *idx,
-                      uint32_t nt, enum RTCBuildQuality q, double *seconds) {
+                      uint32_t nt, enum RTCBuildQuality q, enum RTCSceneFlags flags,
+                      double *seconds) {
     RTCScene scene = rtcNewScene(dev);
+    rtcSetSceneFlags(scene, flags);
     rtcSetSceneBuildQuality(scene, q);
     RTCGeometry g = rtcNewGeometry(dev, RTC_GEOMETRY_TYPE_TRIANGLE);
     rtcSetGeometryBuildQuality(g, q);
@@ -262,7 +268,7 @@ int main(int argc, char **argv) {
 
     double build_medium = INFINITY, build_high = INFINITY, t;
     for (int i = 0; i < repeat; i++) {
-        RTCScene s = build(dev, pos, nv, idx, nt, RTC_BUILD_QUALITY_MEDIUM, &t);
+        RTCScene s = build(dev, pos, nv, idx, nt, RTC_BUILD_QUALITY_MEDIUM, RTC_SCENE_FLAG_NONE, &t);
         if (t < build_medium) build_medium = t;
         rtcReleaseScene(s);
     }
@@ -271,7 +277,7 @@ int main(int argc, char **argv) {
     for (int i = 0; i < repeat; i++) {
         if (scene) rtcReleaseScene(scene);
         long long before = atomic_load(&g_bytes);
-        scene = build(dev, pos, nv, idx, nt, RTC_BUILD_QUALITY_HIGH, &t);
+        scene = build(dev, pos, nv, idx, nt, RTC_BUILD_QUALITY_HIGH, RTC_SCENE_FLAG_NONE, &t);
         bytes = atomic_load(&g_bytes) - before;
         if (t < build_high) build_high = t;
     }
@@ -282,15 +288,30 @@ int main(int argc, char **argv) {
     double p16 = best(repeat, scene, primary, intersect16_coherent, &hits16, &p16c);
     double s1 = best(repeat, scene, shadow, occluded1, &occ1, &s1c);
     double s16 = best(repeat, scene, shadow, occluded16, &occ16, &s16c);
+    RTCScene robust = build(dev, pos, nv, idx, nt, RTC_BUILD_QUALITY_HIGH, RTC_SCENE_FLAG_ROBUST, &t);
+    long long rhits1, rocc1, unused;
+    double rp1c, rp16c, rs1c, rs16c;
+    double rp1 = best(repeat, robust, primary, intersect1, &rhits1, &rp1c);
+    double rp16 = best(repeat, robust, primary, intersect16_coherent, &unused, &rp16c);
+    double rs1 = best(repeat, robust, shadow, occluded1, &rocc1, &rs1c);
+    double rs16 = best(repeat, robust, shadow, occluded16, &unused, &rs16c);
+    rtcReleaseScene(robust);
     printf("embree threads=%d build_high_s=%.4f build_medium_s=%.4f primary1_mrays=%.3f "
            "primary16_mrays=%.3f shadow1_mrays=%.3f shadow16_mrays=%.3f primary_hits=%lld "
            "primary_hits16=%lld shadow_occluded=%lld shadow_occluded16=%lld bytes_per_tri=%.1f "
            "primary1_cpu_mrays=%.3f primary16_cpu_mrays=%.3f shadow1_cpu_mrays=%.3f "
-           "shadow16_cpu_mrays=%.3f\n",
+           "shadow16_cpu_mrays=%.3f robust_primary1_mrays=%.3f robust_primary16_mrays=%.3f "
+           "robust_shadow1_mrays=%.3f robust_shadow16_mrays=%.3f robust_primary_hits=%lld "
+           "robust_shadow_occluded=%lld robust_primary1_cpu_mrays=%.3f "
+           "robust_primary16_cpu_mrays=%.3f robust_shadow1_cpu_mrays=%.3f "
+           "robust_shadow16_cpu_mrays=%.3f\n",
            threads, build_high, build_medium, primary.n / p1 / 1e6, primary.n / p16 / 1e6,
            shadow.n / s1 / 1e6, shadow.n / s16 / 1e6, hits1, hits16, occ1, occ16,
            (double)bytes / nt, primary.n / p1c / 1e6, primary.n / p16c / 1e6,
-           shadow.n / s1c / 1e6, shadow.n / s16c / 1e6);
+           shadow.n / s1c / 1e6, shadow.n / s16c / 1e6, primary.n / rp1 / 1e6,
+           primary.n / rp16 / 1e6, shadow.n / rs1 / 1e6, shadow.n / rs16 / 1e6, rhits1, rocc1,
+           primary.n / rp1c / 1e6, primary.n / rp16c / 1e6, shadow.n / rs1c / 1e6,
+           shadow.n / rs16c / 1e6);
     rtcReleaseScene(scene);
     rtcReleaseDevice(dev);
     return 0;
