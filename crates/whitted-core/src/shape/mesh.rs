@@ -302,6 +302,12 @@ pub struct TriangleRay {
 }
 
 impl TriangleRay {
+    /// The axis of the ray's largest direction component, which the test makes z.
+    #[inline(always)]
+    pub(crate) fn kz(&self) -> usize {
+        self.k[2]
+    }
+
     /// The permutation and shear for `ray`.
     #[inline]
     pub fn new(ray: &Ray) -> TriangleRay {

@@ -13,7 +13,7 @@
 //! closures that run [`crate::shape::mesh::intersect_triangle`] on each triangle index, and so
 //! of a brute-force loop over the mesh (same triangle, same `t`; tested in `tests/bvh.rs`).
 
-use super::traverse::{BoxTest, LeafAny, LeafClosest, Vec4Boxes};
+use super::traverse::{BoxTest, LeafAny, LeafClosest, RayBoxes, Vec4Boxes};
 use super::Bvh;
 use crate::math::{Float, Point3};
 use crate::ray::Ray;
@@ -28,15 +28,18 @@ use crate::shape::{Mesh, ShapeHit};
 fn gather4(mesh: &Mesh, tris: &[[u32; 3]]) -> [[Point3; 3]; 4] {
     // An array literal rather than `std::array::from_fn`, which was left out of line (and so
     // outside the AVX2 copy).
-    let tri = |k: usize| {
-        let [a, b, c] = tris[pad_lane(k, tris.len())];
-        [
-            mesh.positions[a as usize],
-            mesh.positions[b as usize],
-            mesh.positions[c as usize],
-        ]
-    };
+    let tri = |k: usize| gather1(mesh, tris[pad_lane(k, tris.len())]);
     [tri(0), tri(1), tri(2), tri(3)]
+}
+
+/// The vertices of the triangle with vertex index triple `tri`.
+#[inline(always)]
+fn gather1(mesh: &Mesh, [a, b, c]: [u32; 3]) -> [Point3; 3] {
+    [
+        mesh.positions[a as usize],
+        mesh.positions[b as usize],
+        mesh.positions[c as usize],
+    ]
 }
 
 impl Bvh {
@@ -67,15 +70,32 @@ impl Bvh {
         ray: &Ray,
         t_max: Float,
     ) -> Option<(Float, ShapeHit)> {
-        // The shear is set up only for rays that reach the tree's box.
+        // The shear is set up only for rays that reach the tree's box. The traversal is
+        // compiled once for each axis the shear can make z (see `TriangleRay::intersect4_kz`).
         let rb = self.enter(ray, t_max)?;
-        let mut leaf = MeshClosest {
+        let tri_ray = TriangleRay::new(ray);
+        match tri_ray.kz() {
+            0 => self.closest_kz::<B, 0>(&rb, mesh, tri_ray, t_max),
+            1 => self.closest_kz::<B, 1>(&rb, mesh, tri_ray, t_max),
+            _ => self.closest_kz::<B, 2>(&rb, mesh, tri_ray, t_max),
+        }
+    }
+
+    #[inline(always)]
+    fn closest_kz<B: BoxTest, const KZ: usize>(
+        &self,
+        rb: &RayBoxes,
+        mesh: &Mesh,
+        tri_ray: TriangleRay,
+        t_max: Float,
+    ) -> Option<(Float, ShapeHit)> {
+        let mut leaf = MeshClosest::<KZ> {
             bvh: self,
             mesh,
-            tri_ray: TriangleRay::new(ray),
+            tri_ray,
             closest: None,
         };
-        self.traverse_closest::<B>(&rb, t_max, &mut leaf);
+        self.traverse_closest::<B>(rb, t_max, &mut leaf);
         leaf.closest
     }
 
@@ -85,36 +105,55 @@ impl Bvh {
         let Some(rb) = self.enter(ray, ray.t_max) else {
             return false;
         };
-        let leaf = MeshAny {
+        let tri_ray = TriangleRay::new(ray);
+        match tri_ray.kz() {
+            0 => self.any_kz::<B, 0>(&rb, mesh, tri_ray, ray.t_max),
+            1 => self.any_kz::<B, 1>(&rb, mesh, tri_ray, ray.t_max),
+            _ => self.any_kz::<B, 2>(&rb, mesh, tri_ray, ray.t_max),
+        }
+    }
+
+    #[inline(always)]
+    fn any_kz<B: BoxTest, const KZ: usize>(
+        &self,
+        rb: &RayBoxes,
+        mesh: &Mesh,
+        tri_ray: TriangleRay,
+        t_max: Float,
+    ) -> bool {
+        let leaf = MeshAny::<KZ> {
             bvh: self,
             mesh,
-            tri_ray: TriangleRay::new(ray),
-            t_max: ray.t_max,
+            tri_ray,
+            t_max,
         };
-        self.traverse_any::<B>(&rb, ray.t_max, leaf)
+        self.traverse_any::<B>(rb, t_max, leaf)
     }
 }
 
-/// The leaf test of [`Bvh::intersect_mesh`]: the leaf's triangles four at a time.
-struct MeshClosest<'a> {
+/// The leaf test of [`Bvh::intersect_mesh`]: the leaf's triangles four at a time, for a ray
+/// whose shear makes axis `KZ` its z.
+struct MeshClosest<'a, const KZ: usize> {
     bvh: &'a Bvh,
     mesh: &'a Mesh,
     tri_ray: TriangleRay,
     closest: Option<(Float, ShapeHit)>,
 }
 
-impl LeafClosest for MeshClosest<'_> {
+impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
     // Forced inline, also into `simd`'s AVX2 copy, which then compiles it with AVX2.
     #[inline(always)]
     fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
         let start = range.start;
         for (chunk, tris) in self.bvh.leaf_tris[range].chunks(4).enumerate() {
-            let verts = gather4(self.mesh, tris);
-            let lanes = self.tri_ray.intersect4(*t_max, &verts);
+            let lanes = self
+                .tri_ray
+                .intersect4_kz::<KZ>(*t_max, &gather4(self.mesh, tris));
             if !lanes.any() {
                 continue;
             }
-            if let Some((k, t, b1, b2)) = lanes.closest(tris.len(), t_max, &self.tri_ray, &verts) {
+            let tri = |k: usize| gather1(self.mesh, tris[k]);
+            if let Some((k, t, b1, b2)) = lanes.closest(tris.len(), t_max, &self.tri_ray, tri) {
                 let face = self.bvh.prim_indices[start + 4 * chunk + k];
                 self.closest = Some((t, ShapeHit { uv: [b1, b2], face }));
             }
@@ -123,21 +162,23 @@ impl LeafClosest for MeshClosest<'_> {
 }
 
 /// The leaf test of [`Bvh::occluded_mesh`].
-struct MeshAny<'a> {
+struct MeshAny<'a, const KZ: usize> {
     bvh: &'a Bvh,
     mesh: &'a Mesh,
     tri_ray: TriangleRay,
     t_max: Float,
 }
 
-impl LeafAny for MeshAny<'_> {
+impl<const KZ: usize> LeafAny for MeshAny<'_, KZ> {
     #[inline(always)]
     fn test(&mut self, range: std::ops::Range<usize>) -> bool {
         // A plain loop: `Iterator::any` was left out of line, outside the AVX2 copy.
         for tris in self.bvh.leaf_tris[range].chunks(4) {
-            let verts = gather4(self.mesh, tris);
-            let lanes = self.tri_ray.intersect4(self.t_max, &verts);
-            if lanes.any() && lanes.any_hit(tris.len(), self.t_max, &self.tri_ray, &verts) {
+            let lanes = self
+                .tri_ray
+                .intersect4_kz::<KZ>(self.t_max, &gather4(self.mesh, tris));
+            let tri = |k: usize| gather1(self.mesh, tris[k]);
+            if lanes.any() && lanes.any_hit(tris.len(), self.t_max, &self.tri_ray, tri) {
                 return true;
             }
         }

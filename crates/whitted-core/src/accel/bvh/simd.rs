@@ -46,7 +46,7 @@ macro_rules! mesh_query_copy {
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::*;
-    use crate::accel::bvh::traverse::{exit_scale, BoxTest, RayBoxes};
+    use crate::accel::bvh::traverse::{BoxTest, RayBoxes};
     use crate::accel::bvh::{WideNode, BVH_WIDTH};
     use std::arch::x86_64::*;
     use std::sync::atomic::{AtomicU8, Ordering};
@@ -74,7 +74,6 @@ mod avx2 {
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     unsafe fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; 8], u32) {
-        let scale = _mm256_set1_ps(exit_scale());
         let mut entry = _mm256_setzero_ps();
         let mut exit = _mm256_set1_ps(t_max);
         for axis in 0..3 {
@@ -88,8 +87,9 @@ mod avx2 {
             };
             let o = _mm256_set1_ps(rb.origin[axis]);
             let inv = _mm256_set1_ps(rb.inv_dir[axis]);
+            let inv_far = _mm256_set1_ps(rb.inv_dir_far[axis]);
             let t_near = _mm256_mul_ps(_mm256_sub_ps(near, o), inv);
-            let t_far = _mm256_mul_ps(_mm256_mul_ps(_mm256_sub_ps(far, o), inv), scale);
+            let t_far = _mm256_mul_ps(_mm256_sub_ps(far, o), inv_far);
             entry = _mm256_max_ps(t_near, entry);
             exit = _mm256_min_ps(t_far, exit);
         }

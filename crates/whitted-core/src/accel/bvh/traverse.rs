@@ -7,7 +7,10 @@
 //!
 //! The box test is the slab test with the exit distance enlarged by 1 + 2γ(3), which makes it
 //! conservative under rounding (pbrt-v4 §6.8.2): a primitive the ray hits is never culled because
-//! its box test rounded the wrong way. A zero direction component gives an infinite reciprocal;
+//! its box test rounded the wrong way. The factor is folded into the reciprocal direction the
+//! exits are computed with, once per ray, rather than multiplied into every exit: the exit
+//! `(far − o)·(inv·s)` goes through the same four roundings as pbrt's `((far − o)·inv)·s` (the
+//! reciprocal, the difference, two products), so the same bound covers it. A zero direction component gives an infinite reciprocal;
 //! a 0·∞ NaN (origin exactly on a slab plane) is ignored by the running `min`/`max`, which counts
 //! the ray as inside that slab, again the conservative answer.
 
@@ -105,9 +108,12 @@ pub(super) struct RayBoxes {
     pub(super) inv_dir: [Float; 3],
     /// Per axis, whether the ray runs towards −axis (it then enters through the upper plane).
     pub(super) neg: [usize; 3],
-    /// `origin` and `inv_dir` per axis, splat over four lanes.
+    /// `inv_dir` times [`exit_scale`], for the exit distances.
+    pub(super) inv_dir_far: [Float; 3],
+    /// `origin`, `inv_dir` and `inv_dir_far` per axis, splat over four lanes.
     origin4: [Vec4; 3],
     inv_dir4: [Vec4; 3],
+    inv_dir_far4: [Vec4; 3],
 }
 
 /// The box test of one node, [`RayBoxes::children`]: a trait so that the mesh queries' AVX2 copy
@@ -131,7 +137,7 @@ impl BoxTest for Vec4Boxes {
 
 /// Factor by which slab exit distances are enlarged to absorb rounding.
 #[inline]
-pub(super) fn exit_scale() -> Float {
+fn exit_scale() -> Float {
     1.0 + 2.0 * gamma(3)
 }
 
@@ -167,12 +173,15 @@ impl RayBoxes {
             inv_dir[2].is_sign_negative() as usize,
         ];
         let origin = ray.origin.to_array();
+        let inv_dir_far = inv_dir.map(|inv| inv * exit_scale());
         RayBoxes {
             origin,
             inv_dir,
             neg,
             origin4: origin.map(Vec4::splat),
             inv_dir4: inv_dir.map(Vec4::splat),
+            inv_dir_far4: inv_dir_far.map(Vec4::splat),
+            inv_dir_far,
         }
     }
 
@@ -189,7 +198,6 @@ impl RayBoxes {
     #[inline(always)]
     fn children(&self, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
         const QUADS: usize = BVH_WIDTH / 4;
-        let scale = Vec4::splat(exit_scale());
         let mut entry = [Vec4::ZERO; QUADS];
         let mut exit = [Vec4::splat(t_max); QUADS];
         for axis in 0..3 {
@@ -198,10 +206,14 @@ impl RayBoxes {
             let neg = self.neg[axis] & 1;
             let near = &node.planes[axis + 3 * neg];
             let far = &node.planes[axis + 3 - 3 * neg];
-            let (o, inv) = (self.origin4[axis], self.inv_dir4[axis]);
+            let (o, inv, inv_far) = (
+                self.origin4[axis],
+                self.inv_dir4[axis],
+                self.inv_dir_far4[axis],
+            );
             for q in 0..QUADS {
                 let t_near = (Vec4::from_slice(&near[4 * q..4 * q + 4]) - o) * inv;
-                let t_far = (Vec4::from_slice(&far[4 * q..4 * q + 4]) - o) * inv * scale;
+                let t_far = (Vec4::from_slice(&far[4 * q..4 * q + 4]) - o) * inv_far;
                 entry[q] = t_near.max(entry[q]);
                 exit[q] = t_far.min(exit[q]);
             }
@@ -219,7 +231,6 @@ impl RayBoxes {
     /// Entry distance into one box, `INFINITY` for a miss.
     #[inline]
     fn single(&self, b: &Aabb, t_max: Float) -> Float {
-        let scale = exit_scale();
         let (mut entry, mut exit) = (0.0 as Float, t_max);
         for axis in 0..3 {
             let (near, far) = if self.neg[axis] == 1 {
@@ -228,7 +239,7 @@ impl RayBoxes {
                 (b.min[axis], b.max[axis])
             };
             entry = max_keep(entry, (near - self.origin[axis]) * self.inv_dir[axis]);
-            exit = min_keep(exit, (far - self.origin[axis]) * self.inv_dir[axis] * scale);
+            exit = min_keep(exit, (far - self.origin[axis]) * self.inv_dir_far[axis]);
         }
         if entry <= exit {
             entry

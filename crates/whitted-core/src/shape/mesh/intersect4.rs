@@ -36,6 +36,24 @@ impl TriangleRay {
     /// Tests the four triangles `tris[k] = [p0, p1, p2]` against `t_max`; see the module docs.
     #[inline(always)]
     pub(crate) fn intersect4(&self, t_max: Float, tris: &[[Point3; 3]; 4]) -> Lanes4 {
+        match self.kz() {
+            0 => self.intersect4_kz::<0>(t_max, tris),
+            1 => self.intersect4_kz::<1>(t_max, tris),
+            _ => self.intersect4_kz::<2>(t_max, tris),
+        }
+    }
+
+    /// [`TriangleRay::intersect4`] for a ray whose largest direction component is on axis `KZ`
+    /// (`self.kz() == KZ`): with the permutation known when compiling, the transposed vertex
+    /// columns are picked in registers instead of through memory by run-time indices. The mesh
+    /// queries choose among the three copies once per ray.
+    #[inline(always)]
+    pub(crate) fn intersect4_kz<const KZ: usize>(
+        &self,
+        t_max: Float,
+        tris: &[[Point3; 3]; 4],
+    ) -> Lanes4 {
+        debug_assert_eq!(self.kz(), KZ);
         let o = self.origin.extend(0.0);
         // Columns x, y, z (and an unused w) of vertex `v` of the four triangles, relative to the
         // ray's origin.
@@ -48,8 +66,8 @@ impl TriangleRay {
             )
             .transpose();
             let axes = [m.x_axis, m.y_axis, m.z_axis];
-            let [kx, ky, kz] = self.k;
-            (axes[kx], axes[ky], axes[kz])
+            // kx and ky follow kz cyclically, as `TriangleRay::new` chooses them.
+            (axes[(KZ + 1) % 3], axes[(KZ + 2) % 3], axes[KZ])
         };
         let (sx, sy, sz) = (
             Vec4::splat(self.shear.x),
@@ -138,15 +156,17 @@ impl Lanes4 {
     }
 
     /// The closest hit among the first `n` lanes as the scalar loop over them would find it,
-    /// lowering `t_max`: `(lane, t, b1, b2)` of the last accepted lane. `tris` and `tri_ray` are
-    /// what [`TriangleRay::intersect4`] was given, for the lanes decided by the scalar test.
+    /// lowering `t_max`: `(lane, t, b1, b2)` of the last accepted lane. `tri_ray` is the ray
+    /// [`TriangleRay::intersect4`] was given and `tri(k)` its triangle `k`, which is asked for
+    /// only for the lanes decided by the scalar test (so that a caller can read it again from
+    /// the mesh instead of keeping the four triangles in memory).
     #[inline(always)]
     pub(crate) fn closest(
         &self,
         n: usize,
         t_max: &mut Float,
         tri_ray: &TriangleRay,
-        tris: &[[Point3; 3]; 4],
+        tri: impl Fn(usize) -> [Point3; 3],
     ) -> Option<(usize, Float, Float, Float)> {
         let (hit, scalar) = (self.hit.bitmask(), self.scalar.bitmask());
         let (t, b1, b2) = (self.t.to_array(), self.b1.to_array(), self.b2.to_array());
@@ -155,7 +175,7 @@ impl Lanes4 {
         for k in 0..n {
             let bit = 1 << k;
             if scalar & bit != 0 {
-                let [p0, p1, p2] = tris[k];
+                let [p0, p1, p2] = tri(k);
                 if let Some((tk, b1k, b2k)) = tri_ray.intersect(*t_max, p0, p1, p2) {
                     *t_max = tk;
                     found = Some((k, tk, b1k, b2k));
@@ -177,14 +197,15 @@ impl Lanes4 {
         found
     }
 
-    /// Whether any of the first `n` lanes hits (against the `t_max` the lanes were tested with).
+    /// Whether any of the first `n` lanes hits (against the `t_max` the lanes were tested with);
+    /// `tri(k)` as for [`Lanes4::closest`].
     #[inline(always)]
     pub(crate) fn any_hit(
         &self,
         n: usize,
         t_max: Float,
         tri_ray: &TriangleRay,
-        tris: &[[Point3; 3]; 4],
+        tri: impl Fn(usize) -> [Point3; 3],
     ) -> bool {
         let first_n = (1u32 << n) - 1;
         if self.hit.bitmask() & first_n != 0 {
@@ -193,7 +214,7 @@ impl Lanes4 {
         let scalar = self.scalar.bitmask() & first_n;
         (0..n).any(|k| {
             scalar & (1 << k) != 0 && {
-                let [p0, p1, p2] = tris[k];
+                let [p0, p1, p2] = tri(k);
                 tri_ray.intersect(t_max, p0, p1, p2).is_some()
             }
         })
@@ -237,7 +258,7 @@ mod tests {
         let expected = scalar_closest(&tri_ray, ray.t_max, tris);
         let mut t_max = ray.t_max;
         let found = if lanes.any() {
-            lanes.closest(tris.len(), &mut t_max, &tri_ray, &lanes_in)
+            lanes.closest(tris.len(), &mut t_max, &tri_ray, |k| lanes_in[k])
         } else {
             None
         };
@@ -247,7 +268,7 @@ mod tests {
         };
         prop_assert_eq!(bits(found), bits(expected));
         prop_assert_eq!(t_max, expected.map_or(ray.t_max, |h| h.1));
-        let any = lanes.any() && lanes.any_hit(tris.len(), ray.t_max, &tri_ray, &lanes_in);
+        let any = lanes.any() && lanes.any_hit(tris.len(), ray.t_max, &tri_ray, |k| lanes_in[k]);
         prop_assert_eq!(any, expected.is_some());
         Ok(expected.is_some())
     }
