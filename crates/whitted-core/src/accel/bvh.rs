@@ -192,7 +192,7 @@ pub struct Bvh {
 }
 
 /// The leaf block of a mesh's tree: [`Bvh::intersect_mesh`] tests up to four triangles in one
-/// `TriangleRay::intersect4`, which costs the same for one triangle as for four. Counting a
+/// `TriangleRay::intersect4_kz`, which costs the same for one triangle as for four. Counting a
 /// leaf's cost in such blocks (as Embree does for its four-triangle leaves), with leaves of at
 /// most one block, makes the SAH keep leaves of three or four triangles where it used to split
 /// them into pairs: the benchmark's 1,000,000-triangle height field went from 506,430 leaves and

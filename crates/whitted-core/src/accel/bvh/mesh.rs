@@ -45,7 +45,7 @@ fn gather1(mesh: &Mesh, [a, b, c]: [u32; 3]) -> [Point3; 3] {
 impl Bvh {
     /// The closest hit in `(0, t_max)` among the triangles of `mesh`, whose tree this must be
     /// ([`Bvh::build_mesh`] over the mesh's triangles). Leaves are tested four triangles at a
-    /// time (`TriangleRay::intersect4`, on SIMD lanes).
+    /// time (`TriangleRay::intersect4_kz`, on SIMD lanes).
     #[inline(always)]
     pub fn intersect_mesh(
         &self,

@@ -34,7 +34,9 @@ pub(crate) struct Lanes4 {
 
 impl TriangleRay {
     /// Tests the four triangles `tris[k] = [p0, p1, p2]` against `t_max`; see the module docs.
-    #[inline(always)]
+    /// (The mesh queries call [`TriangleRay::intersect4_kz`] directly; this picks its copy for
+    /// the tests.)
+    #[cfg(test)]
     pub(crate) fn intersect4(&self, t_max: Float, tris: &[[Point3; 3]; 4]) -> Lanes4 {
         match self.kz() {
             0 => self.intersect4_kz::<0>(t_max, tris),
