@@ -28,6 +28,7 @@ use glam::Vec4;
 /// vector stores. A ray needs more only where it hits most siblings of five or more levels on
 /// its way down; those entries spill to a heap vector.
 const INLINE_STACK: usize = 32;
+const _: () = assert!(INLINE_STACK.is_power_of_two());
 
 /// A LIFO stack of `INLINE_STACK` entries in place, then on the heap (which `Vec::new` does not
 /// touch until the first spill).
@@ -54,7 +55,9 @@ impl<T: Copy + Default> TraversalStack<T> {
         if self.n_inline == INLINE_STACK {
             self.spill_inline();
         }
-        self.inline[self.n_inline] = v;
+        // `n_inline < INLINE_STACK` here, a power of two: the mask states it to the compiler,
+        // which cannot see it through the out-of-line spill, and drops the bounds check.
+        self.inline[self.n_inline & (INLINE_STACK - 1)] = v;
         self.n_inline += 1;
     }
 
@@ -71,7 +74,7 @@ impl<T: Copy + Default> TraversalStack<T> {
             return self.spill.pop();
         }
         self.n_inline -= 1;
-        Some(self.inline[self.n_inline])
+        Some(self.inline[self.n_inline & (INLINE_STACK - 1)])
     }
 }
 
