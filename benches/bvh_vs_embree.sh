@@ -128,26 +128,28 @@ for t in $THREAD_LIST; do
   TABLE="$TABLE| $t | $wb | $eh / $em | $(ratio "$wb" "$eh") | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
 "
 done
-CPU_TABLE="| threads | whitted primary Mrays per CPU-s | Embree 1 / 16 | ratio to 1 / 16 | whitted shadow Mrays per CPU-s | Embree 1 / 16 | ratio to 1 / 16 |
-|---|---|---|---|---|---|---|
+# A table of primary and shadow rays per second, whitted against Embree's single rays and
+# 16-ray packets: rays_table UNIT EMBREE_NAME WHITTED_KEY_INFIX EMBREE_KEY_PREFIX EMBREE_KEY_INFIX
+# (whitted's keys are primary<infix>_mrays, Embree's <prefix>primary1<infix>_mrays).
+rays_table() {
+  local unit="$1" name="$2" wi="$3" ep="$4" ei="$5"
+  echo "| threads | whitted primary $unit | $name 1 / 16 | ratio to 1 / 16 | whitted shadow $unit | $name 1 / 16 | ratio to 1 / 16 |"
+  echo "|---|---|---|---|---|---|---|"
+  local t wp e1 e16 ws s1 s16
+  for t in $THREAD_LIST; do
+    wp="$(best "$OUT/whitted.txt" "$t" "primary${wi}_mrays" max)"
+    e1="$(best "$OUT/embree.txt" "$t" "${ep}primary1${ei}_mrays" max)"
+    e16="$(best "$OUT/embree.txt" "$t" "${ep}primary16${ei}_mrays" max)"
+    ws="$(best "$OUT/whitted.txt" "$t" "shadow${wi}_mrays" max)"
+    s1="$(best "$OUT/embree.txt" "$t" "${ep}shadow1${ei}_mrays" max)"
+    s16="$(best "$OUT/embree.txt" "$t" "${ep}shadow16${ei}_mrays" max)"
+    echo "| $t | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |"
+  done
+}
+CPU_TABLE="$(rays_table "Mrays per CPU-s" Embree _cpu "" _cpu)
 "
-for t in $THREAD_LIST; do
-  W="$OUT/whitted.txt"; E="$OUT/embree.txt"
-  wp="$(best "$W" "$t" primary_cpu_mrays max)"; e1="$(best "$E" "$t" primary1_cpu_mrays max)"; e16="$(best "$E" "$t" primary16_cpu_mrays max)"
-  ws="$(best "$W" "$t" shadow_cpu_mrays max)"; s1="$(best "$E" "$t" shadow1_cpu_mrays max)"; s16="$(best "$E" "$t" shadow16_cpu_mrays max)"
-  CPU_TABLE="$CPU_TABLE| $t | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
+ROBUST_TABLE="$(rays_table Mrays/s "Embree robust" "" robust_ "")
 "
-done
-ROBUST_TABLE="| threads | whitted primary Mrays/s | Embree robust 1 / 16 | ratio to 1 / 16 | whitted shadow Mrays/s | Embree robust 1 / 16 | ratio to 1 / 16 |
-|---|---|---|---|---|---|---|
-"
-for t in $THREAD_LIST; do
-  W="$OUT/whitted.txt"; E="$OUT/embree.txt"
-  wp="$(best "$W" "$t" primary_mrays max)"; e1="$(best "$E" "$t" robust_primary1_mrays max)"; e16="$(best "$E" "$t" robust_primary16_mrays max)"
-  ws="$(best "$W" "$t" shadow_mrays max)"; s1="$(best "$E" "$t" robust_shadow1_mrays max)"; s16="$(best "$E" "$t" robust_shadow16_mrays max)"
-  ROBUST_TABLE="$ROBUST_TABLE| $t | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
-"
-done
 w1="$(head -1 "$OUT/whitted.txt")"; e1l="$(head -1 "$OUT/embree.txt")"
 MEM="| | bytes per triangle |
 |---|---|
