@@ -7,12 +7,12 @@
 //! children in structure-of-arrays order, so that one ray is tested against all eight with the
 //! same few vector instructions (glam's `Vec4` on the SSE2 every x86-64 has, two halves per
 //! plane). Mesh queries also run as an AVX2 copy chosen at run time ([`simd`]), whose box test
-//! takes the eight lanes in one 256-bit vector. Leaves are not nodes: a child slot refers either to another node or to a run of
-//! primitive indices. A mesh's own tree ([`Bvh::build_mesh`], searched by [`mesh`]) costs its
-//! leaves in blocks of [`MESH_LEAF_BLOCK`] triangles, the four its SIMD leaf test takes at once,
-//! and keeps each leaf's vertex index triples in leaf order. Collapsing follows Wald et al.,
-//! "Getting Rid of Packets" (IEEE RT 2008): a node adopts the children of its largest inner child
-//! until it has eight.
+//! takes the eight lanes in one 256-bit vector. Leaves are not nodes: a child slot refers either
+//! to another node or to a run of primitive indices. A mesh's own tree ([`Bvh::build_mesh`],
+//! searched by [`mesh`]) costs its leaves in blocks of [`MESH_LEAF_BLOCK`] triangles, the four its
+//! SIMD leaf test takes at once, and keeps each leaf's vertex index triples in leaf order.
+//! Collapsing follows Wald et al., "Getting Rid of Packets" (IEEE RT 2008): a node adopts the
+//! children of its largest inner child until it has eight.
 //!
 //! Traversal ([`Bvh::intersect`]) visits the nearer child first and skips any subtree whose entry
 //! distance lies beyond the closest hit so far; [`Bvh::occluded`] stops at the first blocker.
@@ -129,7 +129,7 @@ pub struct WideNode {
 }
 
 impl WideNode {
-    pub(crate) const EMPTY: WideNode = WideNode {
+    const EMPTY: WideNode = WideNode {
         planes: [
             [Float::INFINITY; BVH_WIDTH],
             [Float::INFINITY; BVH_WIDTH],
@@ -158,7 +158,7 @@ impl WideNode {
         self.planes[0][c] <= self.planes[3][c]
     }
 
-    pub(crate) fn set_child(&mut self, c: usize, bounds: &Aabb, child: ChildRef) {
+    fn set_child(&mut self, c: usize, bounds: &Aabb, child: ChildRef) {
         for axis in 0..3 {
             self.planes[axis][c] = bounds.min[axis];
             self.planes[3 + axis][c] = bounds.max[axis];

@@ -262,51 +262,17 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn the_avx2_box_test_is_the_baseline_test_bit_for_bit() {
-        use crate::accel::bvh::traverse::{BoxTest, RayBoxes, Vec4Boxes};
-        use crate::accel::bvh::{ChildRef, WideNode, BVH_WIDTH};
+        use crate::accel::bvh::traverse::{random_box_case, test_random, BoxTest, Vec4Boxes};
+        use crate::accel::bvh::BVH_WIDTH;
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
         }
-        // Random nodes with two to eight used lanes and rays from anywhere towards them, with
-        // zero direction components and origins on slab planes (the 0·∞ NaN cases) mixed in.
-        let mut state = 24681357u32;
-        let mut rnd = move || {
-            state = state.wrapping_mul(1664525).wrapping_add(1013904223);
-            (state >> 8) as Float / (1 << 24) as Float
-        };
+        let mut rnd = test_random(24681357);
         let (mut n_hit, mut n_lanes) = (0u32, 0u32);
         for case in 0..20000usize {
-            let mut node = WideNode::EMPTY;
-            let n_used = 2 + case % (BVH_WIDTH - 1);
-            for c in 0..n_used {
-                let lo = Vec3::new(rnd(), rnd(), rnd()) * 4.0 - 2.0;
-                let b = Aabb {
-                    min: lo,
-                    max: lo + Vec3::new(rnd(), rnd(), rnd()) * 2.0,
-                };
-                node.set_child(c, &b, ChildRef::default());
-            }
-            let aim = node.child_bounds(case % n_used);
-            let target = aim.min + (aim.max - aim.min) * Vec3::new(rnd(), rnd(), rnd());
-            let mut origin = Vec3::new(rnd(), rnd(), rnd()) * 8.0 - 4.0;
-            let mut dir = target - origin;
-            match case % 4 {
-                0 => dir[case % 3] = 0.0,
-                1 => {
-                    dir[case % 3] = -0.0;
-                    origin[case % 3] = node.planes[3 + case % 3][0];
-                }
-                _ => {}
-            }
-            if dir == Vec3::ZERO {
+            let Some((node, rb, t_max)) = random_box_case(case, &mut rnd) else {
                 continue;
-            }
-            let t_max = if case % 2 == 0 {
-                Float::INFINITY
-            } else {
-                4.0 * rnd()
             };
-            let rb = RayBoxes::new(&Ray::new(origin, dir));
             let (entries, mask) = avx2::Avx2Boxes::children(&rb, &node, t_max);
             let (expected, expected_mask) = Vec4Boxes::children(&rb, &node, t_max);
             assert_eq!(mask, expected_mask, "case {case}");
@@ -314,7 +280,7 @@ mod tests {
                 assert_eq!(entries[k].to_bits(), expected[k].to_bits(), "case {case}");
             }
             n_hit += mask.count_ones();
-            n_lanes += n_used as u32;
+            n_lanes += (0..BVH_WIDTH).filter(|&k| node.used(k)).count() as u32;
         }
         // Both outcomes are common, so the comparison means something.
         assert!(

@@ -10,9 +10,10 @@
 //! its box test rounded the wrong way. The factor is folded into the reciprocal direction the
 //! exits are computed with, once per ray, rather than multiplied into every exit: the exit
 //! `(far − o)·(inv·s)` goes through the same four roundings as pbrt's `((far − o)·inv)·s` (the
-//! reciprocal, the difference, two products), so the same bound covers it. A zero direction component gives an infinite reciprocal;
-//! a 0·∞ NaN (origin exactly on a slab plane) is ignored by the running `min`/`max`, which counts
-//! the ray as inside that slab, again the conservative answer.
+//! reciprocal, the difference, two products), so the same bound covers it. A zero direction
+//! component gives an infinite reciprocal; a 0·∞ NaN (origin exactly on a slab plane) is ignored
+//! by the running `min`/`max`, which counts the ray as inside that slab, again the conservative
+//! answer.
 
 use super::{Bvh, ChildRef, WideNode, BVH_WIDTH};
 use crate::accel::Aabb;
@@ -442,59 +443,73 @@ impl Bvh {
     }
 }
 
+/// A deterministic stream of numbers in [0, 1) for the box-test tests.
+#[cfg(test)]
+pub(super) fn test_random(seed: u32) -> impl FnMut() -> Float {
+    let mut state = seed;
+    move || {
+        state = state.wrapping_mul(1664525).wrapping_add(1013904223);
+        (state >> 8) as Float / (1 << 24) as Float
+    }
+}
+
+/// Case `case` of the box-test tests: a node of two to [`BVH_WIDTH`] random boxes, and a ray
+/// aimed near one of them (so that many lanes are hit) with, in some cases, a zero direction
+/// component or an origin exactly on a slab plane (the 0·∞ cases); `None` for a zero direction.
+#[cfg(test)]
+pub(super) fn random_box_case(
+    case: usize,
+    rnd: &mut impl FnMut() -> Float,
+) -> Option<(WideNode, RayBoxes, Float)> {
+    let mut node = WideNode::EMPTY;
+    let n_used = 2 + case % (BVH_WIDTH - 1);
+    for c in 0..n_used {
+        let lo = Vec3::new(rnd(), rnd(), rnd()) * 4.0 - 2.0;
+        let size = Vec3::new(rnd(), rnd(), rnd()) * 2.0;
+        let b = Aabb {
+            min: lo,
+            max: lo + size,
+        };
+        node.set_child(c, &b, ChildRef::default());
+    }
+    let aim = node.child_bounds(case % n_used);
+    let target = aim.min + (aim.max - aim.min) * (Vec3::new(rnd(), rnd(), rnd()) * 1.4 - 0.2);
+    let mut origin = Vec3::new(rnd(), rnd(), rnd()) * 8.0 - 4.0;
+    let mut dir = target - origin;
+    let axis = case % 3;
+    match case % 5 {
+        0 => dir[axis] = 0.0,
+        1 => dir[axis] = -0.0,
+        2 => {
+            dir[axis] = 0.0;
+            origin[axis] = node.planes[axis][0];
+        }
+        _ => {}
+    }
+    if dir == Vec3::ZERO {
+        return None;
+    }
+    let t_max = if case % 2 == 0 {
+        Float::INFINITY
+    } else {
+        3.0 * rnd()
+    };
+    Some((node, RayBoxes::new(&Ray::new(origin, dir)), t_max))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
 
     #[test]
     fn the_wide_box_test_is_the_scalar_test_lane_by_lane() {
-        // Nodes of random boxes with one or two unused lanes, and rays with zero direction
-        // components and origins exactly on slab planes (the 0·∞ cases), against `single`.
-        let mut state = 987654321u32;
-        let mut rnd = move || {
-            state = state.wrapping_mul(1664525).wrapping_add(1013904223);
-            (state >> 8) as Float / (1 << 24) as Float
-        };
+        // Random nodes and rays (`random_box_case`) against `single`.
+        let mut rnd = test_random(987654321);
         let (mut n_hit, mut n_lanes) = (0, 0);
         for case in 0..20000 {
-            let mut node = WideNode::EMPTY;
-            let n_used = 2 + case % (BVH_WIDTH - 1);
-            for c in 0..n_used {
-                let lo = Vec3::new(rnd(), rnd(), rnd()) * 4.0 - 2.0;
-                let size = Vec3::new(rnd(), rnd(), rnd()) * 2.0;
-                let b = Aabb {
-                    min: lo,
-                    max: lo + size,
-                };
-                node.set_child(c, &b, ChildRef::default());
-            }
-            // Aimed near one of the boxes, so that many lanes are hit.
-            let aim = node.child_bounds(case % n_used);
-            let target =
-                aim.min + (aim.max - aim.min) * (Vec3::new(rnd(), rnd(), rnd()) * 1.4 - 0.2);
-            let mut origin = Vec3::new(rnd(), rnd(), rnd()) * 8.0 - 4.0;
-            let mut dir = target - origin;
-            let axis = case % 3;
-            match case % 5 {
-                0 => dir[axis] = 0.0,
-                1 => dir[axis] = -0.0,
-                2 => {
-                    dir[axis] = 0.0;
-                    origin[axis] = node.planes[axis][0];
-                }
-                _ => {}
-            }
-            if dir == Vec3::ZERO {
+            let Some((node, rb, t_max)) = random_box_case(case, &mut rnd) else {
                 continue;
-            }
-            let mut ray = Ray::new(origin, dir);
-            let t_max = if case % 2 == 0 {
-                Float::INFINITY
-            } else {
-                3.0 * rnd()
             };
-            ray.t_max = t_max;
-            let rb = RayBoxes::new(&ray);
             let (entries, mask) = rb.children(&node, t_max);
             for (c, entry) in entries.iter().enumerate() {
                 let expected = if node.used(c) {
