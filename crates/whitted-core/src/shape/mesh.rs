@@ -277,6 +277,19 @@ impl Triangle {
     }
 }
 
+/// The mesh queries' rule for which of two hits is the closest: a hit at `t` on face `face`
+/// wins over the best so far, `best = (t, face)`, if it is closer, or exactly as close and on
+/// a lower face. Every hit is decided against the query's own bound (not one that shrinks as
+/// hits are found), so the closest hit is the least `(t, face)` of all the triangles the ray
+/// hits, whatever order they are tested in: a brute-force loop over the faces, the tree in
+/// any traversal order, and packets of rays all find the same triangle. (With a shrinking
+/// bound and "first found wins", a ray through an edge shared by two triangles, hitting both
+/// at the same `t`, took whichever the traversal reached first.)
+#[inline(always)]
+pub(crate) fn closer(t: Float, face: u32, best: (Float, u32)) -> bool {
+    t < best.0 || (t == best.0 && face < best.1)
+}
+
 /// The watertight ray–triangle test. Returns `(t, b1, b2)`.
 #[inline]
 pub fn intersect_triangle(

@@ -9,9 +9,11 @@
 //! and a leaf's triangles are gathered and tested four at a time on SIMD lanes, bit for bit the
 //! scalar test.
 //!
-//! Both queries are bit for bit the answers of [`Bvh::intersect`] and [`Bvh::occluded`] with
-//! closures that run [`crate::shape::mesh::intersect_triangle`] on each triangle index, and so
-//! of a brute-force loop over the mesh (same triangle, same `t`; tested in `tests/bvh.rs`).
+//! Every triangle is tested against the query's own bound, and the closest hit is the least
+//! `(t, face)` among those the ray hits ([`crate::shape::mesh::closer`]), so the answers are bit
+//! for bit those of a brute-force loop over the faces in order ([`intersect_mesh_linear`]; same
+//! triangle, same `t`, also where two triangles are hit at the same `t`; tested in `tests/bvh.rs`
+//! and [`super::packet`]), whatever order the traversal visits the leaves in.
 
 use super::traverse::{BoxTest, LeafAny, LeafClosest, RayBoxes, Vec4Boxes};
 use super::Bvh;
@@ -93,6 +95,8 @@ impl Bvh {
             bvh: self,
             mesh,
             tri_ray,
+            t_max0: t_max,
+            best_face: u32::MAX,
             closest: None,
         };
         self.traverse_closest::<B>(rb, t_max, &mut leaf);
@@ -137,6 +141,11 @@ struct MeshClosest<'a, const KZ: usize> {
     bvh: &'a Bvh,
     mesh: &'a Mesh,
     tri_ray: TriangleRay,
+    /// The query's bound, which every triangle is tested against (see [`closer`]); the
+    /// traversal's `t_max` falls to the closest hit so far.
+    t_max0: Float,
+    /// The face of the closest hit so far (`u32::MAX` before one), for ties.
+    best_face: u32,
     closest: Option<(Float, ShapeHit)>,
 }
 
@@ -148,13 +157,23 @@ impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
         for (chunk, tris) in self.bvh.leaf_tris[range].chunks(4).enumerate() {
             let lanes = self
                 .tri_ray
-                .intersect4_kz::<KZ>(*t_max, &gather4(self.mesh, tris));
+                .intersect4_kz::<KZ>(self.t_max0, &gather4(self.mesh, tris));
+            if !lanes.any() {
+                continue;
+            }
+            let lanes = lanes.within(*t_max);
             if !lanes.any() {
                 continue;
             }
             let tri = |k: usize| gather1(self.mesh, tris[k]);
-            if let Some((k, t, b1, b2)) = lanes.closest(tris.len(), t_max, &self.tri_ray, tri) {
-                let face = self.bvh.prim_indices[start + 4 * chunk + k];
+            let face = |k: usize| self.bvh.prim_indices[start + 4 * chunk + k];
+            let mut best = (*t_max, self.best_face);
+            let n = tris.len();
+            if let Some((_, t, b1, b2)) =
+                lanes.closest(n, self.t_max0, &mut best, &self.tri_ray, tri, face)
+            {
+                (*t_max, self.best_face) = best;
+                let face = best.1;
                 self.closest = Some((t, ShapeHit { uv: [b1, b2], face }));
             }
         }
@@ -197,18 +216,18 @@ pub fn intersect_mesh_linear(
     mut t_max: Float,
 ) -> Option<(Float, ShapeHit)> {
     let tri_ray = TriangleRay::new(ray);
+    let t_max0 = t_max;
     let mut closest = None;
     for (face, tri) in mesh.indices.iter().enumerate() {
         let [p0, p1, p2] = tri.map(|i| mesh.positions[i as usize]);
-        if let Some((t, b1, b2)) = tri_ray.intersect(t_max, p0, p1, p2) {
-            t_max = t;
-            closest = Some((
-                t,
-                ShapeHit {
-                    uv: [b1, b2],
-                    face: face as u32,
-                },
-            ));
+        // Each triangle against the query's bound, and faces in order, so that of equally close
+        // hits the lowest face is kept: [`closer`]'s rule.
+        if let Some((t, b1, b2)) = tri_ray.intersect(t_max0, p0, p1, p2) {
+            if t < t_max {
+                t_max = t;
+                let face = face as u32;
+                closest = Some((t, ShapeHit { uv: [b1, b2], face }));
+            }
         }
     }
     closest

@@ -139,9 +139,19 @@ impl BoxTest for Vec4Boxes {
     }
 }
 
+/// Factor by which the closest-hit traversal enlarges the closest hit so far before it culls
+/// subtrees against it. Ties between equally close hits are broken by face number (the mesh
+/// queries' rule, [`crate::shape::mesh::closer`]), so a subtree whose box the ray enters at the
+/// closest hit's distance may still hold the winner: a ray through a vertex shared by
+/// triangles in two leaves hits them all at the same `t`, but the computed entry into a box
+/// with that vertex on its face can round to just beyond that `t`. Culling only beyond a
+/// relative margin far above those roundings (a few units in the last place of either
+/// distance) visits such boxes; it costs the subtrees entered in the sliver behind the hit.
+pub(super) const CULL_MARGIN: Float = 1.0 + 1.0 / 4096.0;
+
 /// Factor by which slab exit distances are enlarged to absorb rounding.
 #[inline]
-fn exit_scale() -> Float {
+pub(super) fn exit_scale() -> Float {
     1.0 + 2.0 * gamma(3)
 }
 
@@ -336,13 +346,16 @@ impl Bvh {
     ) {
         let mut stack = TraversalStack::<(ChildRef, Float)>::new();
         let mut current = self.root;
+        // Subtrees entered beyond this are culled (see `CULL_MARGIN`).
+        let mut t_cull = t_max * CULL_MARGIN;
         loop {
             if current.is_leaf() {
                 let start = current.index as usize;
                 leaf.test(start..start + current.count as usize, &mut t_max);
+                t_cull = t_max * CULL_MARGIN;
             } else {
                 let node = &self.nodes[current.index as usize];
-                let (entries, mut mask) = B::children(rb, node, t_max);
+                let (entries, mut mask) = B::children(rb, node, t_cull);
                 if mask & mask.wrapping_sub(1) == 0 {
                     if mask != 0 {
                         // One lane hit, the commonest case: descend without sorting.
@@ -393,7 +406,7 @@ impl Bvh {
                 let Some((child, t_entry)) = stack.pop() else {
                     return;
                 };
-                if t_entry <= t_max {
+                if t_entry <= t_cull {
                     current = child;
                     break;
                 }

@@ -6,16 +6,13 @@
 //! - a lane with an edge function of exactly zero is decided by the scalar test itself (it then
 //!   recomputes the edges in double precision, which happens for rays through edges and
 //!   vertices);
-//! - the lanes are tested against the `t_max` of the leaf's start, and [`Lanes4::closest`] then
-//!   walks them in order re-applying the two `t_max` comparisons with the `t_max` the scalar loop
-//!   would have had by then. Both comparisons only ever reject more as `t_max` falls, so the hits
-//!   found are exactly the scalar loop's.
+//! - [`Lanes4::closest`] picks among the lanes that hit by the mesh queries' rule, [`closer`].
 //!
 //! The four triangles' vertices are gathered as whole `Vec4`s and transposed in registers
 //! (`Mat4::transpose`): writing lanes one float at a time and reading them back as a vector
 //! would stall every load on a store it cannot forward.
 
-use super::TriangleRay;
+use super::{closer, TriangleRay};
 use crate::math::{gamma, Float, Point3};
 use glam::{BVec4A, Mat4, Vec4};
 
@@ -28,8 +25,6 @@ pub(crate) struct Lanes4 {
     t: Vec4,
     b1: Vec4,
     b2: Vec4,
-    t_scaled: Vec4,
-    det: Vec4,
 }
 
 impl TriangleRay {
@@ -133,8 +128,6 @@ impl TriangleRay {
             t,
             b1,
             b2,
-            t_scaled,
-            det,
         }
     }
 }
@@ -147,9 +140,15 @@ impl Lanes4 {
         t: Vec4::ZERO,
         b1: Vec4::ZERO,
         b2: Vec4::ZERO,
-        t_scaled: Vec4::ZERO,
-        det: Vec4::ZERO,
     };
+
+    /// The lanes without the hits beyond `t_best` (which cannot be the closest; those at
+    /// `t_best` are kept for [`closer`]'s tie rule).
+    #[inline(always)]
+    pub(crate) fn within(mut self, t_best: Float) -> Lanes4 {
+        self.hit &= self.t.cmple(Vec4::splat(t_best));
+        self
+    }
 
     /// Whether any lane might hit: false means none of the four does, without further work.
     #[inline(always)]
@@ -157,42 +156,43 @@ impl Lanes4 {
         (self.hit | self.scalar).any()
     }
 
-    /// The closest hit among the first `n` lanes as the scalar loop over them would find it,
-    /// lowering `t_max`: `(lane, t, b1, b2)` of the last accepted lane. `tri_ray` is the ray
-    /// [`TriangleRay::intersect4`] was given and `tri(k)` its triangle `k`, which is asked for
-    /// only for the lanes decided by the scalar test (so that a caller can read it again from
-    /// the mesh instead of keeping the four triangles in memory).
+    /// The closest hit among the first `n` lanes by the mesh queries' rule ([`closer`]),
+    /// lowering `best = (t, face)`: `(lane, t, b1, b2)` of the last lane to win, if one does.
+    /// Whether a lane hits is decided against `t_max0`, the bound the lanes were tested with
+    /// (the query's own, which does not shrink as hits are found, so that the answer does not
+    /// depend on the order the leaves are visited in). `tri_ray` is the ray
+    /// [`TriangleRay::intersect4`] was given, `tri(k)` its triangle `k`, which is asked for only
+    /// for the lanes decided by the scalar test (so that a caller can read it again from the
+    /// mesh instead of keeping the four triangles in memory), and `face(k)` its face number.
     #[inline(always)]
     pub(crate) fn closest(
         &self,
         n: usize,
-        t_max: &mut Float,
+        t_max0: Float,
+        best: &mut (Float, u32),
         tri_ray: &TriangleRay,
         tri: impl Fn(usize) -> [Point3; 3],
+        face: impl Fn(usize) -> u32,
     ) -> Option<(usize, Float, Float, Float)> {
         let (hit, scalar) = (self.hit.bitmask(), self.scalar.bitmask());
         let (t, b1, b2) = (self.t.to_array(), self.b1.to_array(), self.b2.to_array());
-        let (t_scaled, det) = (self.t_scaled.to_array(), self.det.to_array());
         let mut found = None;
-        for k in 0..n {
-            let bit = 1 << k;
-            if scalar & bit != 0 {
+        // The lanes that may hit, in order.
+        let mut lanes = (hit | scalar) & ((1 << n) - 1);
+        while lanes != 0 {
+            let k = lanes.trailing_zeros() as usize;
+            lanes &= lanes - 1;
+            let lane = if scalar & (1 << k) != 0 {
                 let [p0, p1, p2] = tri(k);
-                if let Some((tk, b1k, b2k)) = tri_ray.intersect(*t_max, p0, p1, p2) {
-                    *t_max = tk;
+                tri_ray.intersect(t_max0, p0, p1, p2)
+            } else {
+                Some((t[k], b1[k], b2[k]))
+            };
+            if let Some((tk, b1k, b2k)) = lane {
+                let fk = face(k);
+                if closer(tk, fk, *best) {
+                    *best = (tk, fk);
                     found = Some((k, tk, b1k, b2k));
-                }
-            } else if hit & bit != 0 {
-                // The scalar test's two comparisons with t_max, with the t_max it would see now.
-                let tmd = *t_max * det[k];
-                let in_range = if det[k] < 0.0 {
-                    t_scaled[k] >= tmd
-                } else {
-                    t_scaled[k] <= tmd
-                };
-                if in_range && t[k] < *t_max {
-                    *t_max = t[k];
-                    found = Some((k, t[k], b1[k], b2[k]));
                 }
             }
         }
@@ -237,17 +237,19 @@ mod tests {
     use crate::ray::Ray;
     use proptest::prelude::*;
 
-    /// The scalar loop the lanes must reproduce: every triangle in order, `t_max` shrinking.
+    /// The scalar loop the lanes must reproduce: every triangle in order (so that of equally
+    /// close ones the first is kept), each tested against the bound `t_max`.
     fn scalar_closest(
         tri_ray: &TriangleRay,
-        mut t_max: Float,
+        t_max: Float,
         tris: &[[Point3; 3]],
     ) -> Option<(usize, Float, Float, Float)> {
-        let mut found = None;
+        let mut found: Option<(usize, Float, Float, Float)> = None;
         for (k, &[p0, p1, p2]) in tris.iter().enumerate() {
             if let Some((t, b1, b2)) = tri_ray.intersect(t_max, p0, p1, p2) {
-                t_max = t;
-                found = Some((k, t, b1, b2));
+                if found.is_none_or(|f| t < f.1) {
+                    found = Some((k, t, b1, b2));
+                }
             }
         }
         found
@@ -258,9 +260,11 @@ mod tests {
         let lanes_in: [[Point3; 3]; 4] = std::array::from_fn(|k| tris[pad_lane(k, tris.len())]);
         let lanes = tri_ray.intersect4(ray.t_max, &lanes_in);
         let expected = scalar_closest(&tri_ray, ray.t_max, tris);
-        let mut t_max = ray.t_max;
+        // Faces numbered in lane order, so that ties go to the first lane as in the loop.
+        let mut best = (ray.t_max, u32::MAX);
         let found = if lanes.any() {
-            lanes.closest(tris.len(), &mut t_max, &tri_ray, |k| lanes_in[k])
+            let (tri, face) = (|k: usize| lanes_in[k], |k: usize| k as u32);
+            lanes.closest(tris.len(), ray.t_max, &mut best, &tri_ray, tri, face)
         } else {
             None
         };
@@ -269,7 +273,7 @@ mod tests {
             h.map(|(k, t, b1, b2)| (k, t.to_bits(), b1.to_bits(), b2.to_bits()))
         };
         prop_assert_eq!(bits(found), bits(expected));
-        prop_assert_eq!(t_max, expected.map_or(ray.t_max, |h| h.1));
+        prop_assert_eq!(best.0, expected.map_or(ray.t_max, |h| h.1));
         let any = lanes.any() && lanes.any_hit(tris.len(), ray.t_max, &tri_ray, |k| lanes_in[k]);
         prop_assert_eq!(any, expected.is_some());
         Ok(expected.is_some())
