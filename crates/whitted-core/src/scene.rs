@@ -11,6 +11,7 @@
 //! is in range, every mesh validated, every number finite.
 
 use crate::accel::bvh::mesh::{intersect_mesh_linear, occluded_mesh_linear};
+use crate::accel::bvh::packet::{self, PACKET};
 use crate::accel::{linear_intersect, linear_occluded, Aabb, Accel};
 use crate::camera::Camera;
 use crate::color::Rgb;
@@ -297,6 +298,90 @@ impl Geometry {
         }?;
         debug_assert_eq!(t, hit.t);
         Some(hit)
+    }
+
+    /// The closest hits of up to [`PACKET`] rays at once (answer `k` for `rays[k]`, `None`
+    /// beyond them): for each ray exactly [`Geometry::intersect`]'s answer. The meshes of a
+    /// top-level group searched in order (a few primitives, the usual case of a scene that is
+    /// a large mesh or two on a floor) are searched by packet (see
+    /// [`crate::accel::bvh::packet`]); the other primitives, and every primitive of a top level
+    /// searched by its own tree, take each ray on its own.
+    pub fn intersect_packet(&self, rays: &[Ray]) -> [Option<Hit>; PACKET] {
+        assert!(rays.len() <= PACKET, "at most {PACKET} rays in a packet");
+        let mut out = [None; PACKET];
+        let root = &self.root;
+        if !matches!(root.accel, Accel::Linear) {
+            for (k, ray) in rays.iter().enumerate() {
+                out[k] = self.intersect(ray);
+            }
+            return out;
+        }
+        let mut t_max = [0.0; PACKET];
+        for (k, ray) in rays.iter().enumerate() {
+            t_max[k] = ray.t_max;
+        }
+        // The primitives in order, each ray's bound falling to its closest hit so far, as in
+        // `linear_intersect`.
+        for (prim_idx, prim) in root.prims.iter().enumerate() {
+            let prim_idx = prim_idx as u32;
+            if let Shape::Mesh(m) = &prim.shape {
+                if let Accel::Bvh(bvh) = self.mesh_accel(m.mesh) {
+                    let mesh = self.mesh(m.mesh);
+                    let found = packet::intersect_mesh8(bvh, mesh, rays, &t_max[..rays.len()]);
+                    for (k, found) in found.into_iter().enumerate() {
+                        if let Some((t, h)) = found {
+                            t_max[k] = t;
+                            out[k] = Some(Hit {
+                                t,
+                                prim_idx,
+                                instance_idx: Hit::NO_INSTANCE,
+                                uv: h.uv,
+                                face: h.face,
+                            });
+                        }
+                    }
+                    continue;
+                }
+            }
+            for (k, ray) in rays.iter().enumerate() {
+                if let Some((t, hit)) = self.root_prim_hit(prim_idx, ray, t_max[k]) {
+                    t_max[k] = t;
+                    out[k] = Some(hit);
+                }
+            }
+        }
+        out
+    }
+
+    /// Which of up to [`PACKET`] rays anything blocks in `(0, ray.t_max)`, bit `k` for
+    /// `rays[k]`: for each ray exactly [`Geometry::occluded`]'s answer, with meshes searched by
+    /// packet as in [`Geometry::intersect_packet`].
+    pub fn occluded_packet(&self, rays: &[Ray]) -> u32 {
+        assert!(rays.len() <= PACKET, "at most {PACKET} rays in a packet");
+        let root = &self.root;
+        if !matches!(root.accel, Accel::Linear) {
+            return (rays.iter().enumerate())
+                .fold(0, |m, (k, r)| m | (self.occluded(r) as u32) << k);
+        }
+        let all = (1u32 << rays.len()) - 1;
+        let mut blocked = 0;
+        for (prim_idx, prim) in root.prims.iter().enumerate() {
+            if blocked == all {
+                break;
+            }
+            if let Shape::Mesh(m) = &prim.shape {
+                if let Accel::Bvh(bvh) = self.mesh_accel(m.mesh) {
+                    blocked |= packet::occluded_mesh8(bvh, self.mesh(m.mesh), rays);
+                    continue;
+                }
+            }
+            for (k, ray) in rays.iter().enumerate() {
+                if blocked & (1 << k) == 0 && self.root_prim_blocks(prim_idx as u32, ray) {
+                    blocked |= 1 << k;
+                }
+            }
+        }
+        blocked
     }
 
     /// Intersects top-level primitive `prim_idx` (descending into it if it is an instance).

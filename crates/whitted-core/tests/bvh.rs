@@ -188,13 +188,55 @@ fn ray_of(r: &RayDesc) -> Option<Ray> {
     })
 }
 
-/// Asserts the accelerated answers equal the brute-force ones; returns how many rays hit.
+/// Asserts that packets of rays get the answers each ray gets on its own: packets of eight
+/// consecutive rays (in random directions, mostly split into single rays) and, for each ray, a
+/// packet of it and seven neighbours fanned out from its origin (the coherent packets the packet
+/// traversal takes whole).
+fn check_packets(g: &Geometry, rays: &[Ray]) -> Result<(), TestCaseError> {
+    let fans = rays.iter().map(|r| {
+        let side = r.dir.cross(Vec3::new(0.3, 0.9, 0.1)).normalize_or_zero() * r.dir.length();
+        (0..8)
+            .map(|k| Ray {
+                dir: r.dir + side * (0.002 * k as f32),
+                ..*r
+            })
+            .collect::<Vec<_>>()
+    });
+    for packet in rays.chunks(8).map(<[Ray]>::to_vec).chain(fans) {
+        let found = g.intersect_packet(&packet);
+        let blocked = g.occluded_packet(&packet);
+        for (k, ray) in packet.iter().enumerate() {
+            prop_assert_eq!(
+                found[k],
+                g.intersect(ray),
+                "closest hit of {:?} in a packet",
+                ray
+            );
+            let alone = g.occluded(ray);
+            prop_assert_eq!(
+                blocked & (1 << k) != 0,
+                alone,
+                "any hit of {:?} in a packet",
+                ray
+            );
+        }
+        prop_assert!(found[packet.len()..].iter().all(Option::is_none));
+    }
+    Ok(())
+}
+
+/// Asserts the accelerated answers equal the brute-force ones, also in packets; returns how many
+/// rays hit.
 fn check_against_brute_force(
     reference: &Geometry,
     accelerated: &Geometry,
     rays: &[RayDesc],
 ) -> Result<usize, TestCaseError> {
     let mut n_hits = 0;
+    check_packets(
+        accelerated,
+        &rays.iter().filter_map(ray_of).collect::<Vec<_>>(),
+    )?;
     for r in rays {
         let Some(ray) = ray_of(r) else { continue };
         let expected = reference.intersect(&ray);
@@ -485,13 +527,14 @@ fn as_mesh(desc: &SceneDesc) -> Geometry {
 }
 
 /// Asserts that the mesh's hits are the loose triangles' brute-force hits: same triangle, same
-/// instance, bit-identical `t` and barycentrics, and the same any-hit answer.
+/// instance, bit-identical `t` and barycentrics, and the same any-hit answer, also in packets.
 fn check_mesh_against_loose_triangles(
     loose: &Geometry,
     mesh: &Geometry,
     rays: &[RayDesc],
 ) -> Result<usize, TestCaseError> {
     let mut n_hits = 0;
+    check_packets(mesh, &rays.iter().filter_map(ray_of).collect::<Vec<_>>())?;
     for r in rays {
         let Some(ray) = ray_of(r) else { continue };
         let expected = loose

@@ -13,6 +13,8 @@
 //! SIMD leaf test takes at once, and keeps each leaf's vertex index triples in leaf order.
 //! Collapsing follows Wald et al., "Getting Rid of Packets" (IEEE RT 2008): a node adopts the
 //! children of its largest inner child until it has eight.
+//! Packets of eight neighbouring rays can be traced through a mesh's tree at once ([`packet`]),
+//! with the same answers as one at a time.
 //!
 //! Traversal ([`Bvh::intersect`]) visits the nearer child first and skips any subtree whose entry
 //! distance lies beyond the closest hit so far; [`Bvh::occluded`] stops at the first blocker.
@@ -31,6 +33,7 @@
 
 mod build;
 pub mod mesh;
+pub mod packet;
 pub mod simd;
 mod traverse;
 

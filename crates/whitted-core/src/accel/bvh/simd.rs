@@ -128,6 +128,16 @@ mod avx2 {
     }
 }
 
+/// Whether the CPU has AVX2 and FMA (asked once).
+#[cfg(target_arch = "x86_64")]
+#[inline]
+pub(crate) fn has_avx2() -> bool {
+    avx2::known().unwrap_or_else(|| {
+        avx2::detect();
+        avx2::known() == Some(true)
+    })
+}
+
 /// [`Bvh::intersect_mesh`], in its AVX2 copy when the CPU has AVX2 and FMA.
 #[inline]
 pub fn intersect_mesh(
@@ -200,6 +210,33 @@ mod baseline {
     );
 }
 
+/// A test mesh: the unit square in x and z on a `n`×`n` grid, crumpled in y (2n² triangles),
+/// and its tree.
+#[cfg(test)]
+pub(super) fn crumpled_sheet(n: u32) -> (Mesh, Bvh) {
+    use crate::math::Vec3;
+    let mut mesh = Mesh::default();
+    for j in 0..=n {
+        for i in 0..=n {
+            let (x, z) = (i as Float / n as Float, j as Float / n as Float);
+            let y = 0.1 * (17.0 * x).sin() * (13.0 * z).cos();
+            mesh.positions.push(Vec3::new(x, y, z));
+        }
+    }
+    for j in 0..n {
+        for i in 0..n {
+            let v = j * (n + 1) + i;
+            mesh.indices.push([v, v + n + 1, v + 1]);
+            mesh.indices.push([v + 1, v + n + 1, v + n + 2]);
+        }
+    }
+    let bounds: Vec<crate::accel::Aabb> = (0..mesh.indices.len())
+        .map(|i| mesh.triangle_bounds(i))
+        .collect();
+    let bvh = Bvh::build_mesh(&bounds, &mesh.indices);
+    (mesh, bvh)
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -210,26 +247,7 @@ mod tests {
     fn both_copies_give_bit_identical_answers() {
         // A crumpled sheet of 20,000 triangles and rays from all around it; on a CPU without
         // AVX2 both sides run the baseline copy and the test checks nothing new.
-        let n = 100u32;
-        let mut mesh = Mesh::default();
-        for j in 0..=n {
-            for i in 0..=n {
-                let (x, z) = (i as Float / n as Float, j as Float / n as Float);
-                let y = 0.1 * (17.0 * x).sin() * (13.0 * z).cos();
-                mesh.positions.push(Vec3::new(x, y, z));
-            }
-        }
-        for j in 0..n {
-            for i in 0..n {
-                let v = j * (n + 1) + i;
-                mesh.indices.push([v, v + n + 1, v + 1]);
-                mesh.indices.push([v + 1, v + n + 1, v + n + 2]);
-            }
-        }
-        let bounds: Vec<Aabb> = (0..mesh.indices.len())
-            .map(|i| mesh.triangle_bounds(i))
-            .collect();
-        let bvh = Bvh::build_mesh(&bounds, &mesh.indices);
+        let (mesh, bvh) = crumpled_sheet(100);
         let (mut n_hits, mut n_rays) = (0, 0);
         for k in 0..4000u32 {
             let f = k as Float;
