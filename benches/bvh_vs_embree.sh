@@ -117,33 +117,39 @@ best() {
 }
 ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "n/a" }'; }
 
-TABLE="| threads | whitted build s | Embree high / medium build s | build ratio (whitted / Embree high) | whitted primary Mrays/s | Embree 1 / 16 | ratio to 1 / 16 | whitted shadow Mrays/s | Embree 1 / 16 | ratio to 1 / 16 |
+TABLE="| threads | whitted build s | Embree high / medium build s | build ratio (whitted / Embree high) | whitted primary Mrays/s, 1 / 8 | Embree 1 / 16 | ratio, 1 to 1 / 8 to 16 | whitted shadow Mrays/s, 1 / 8 | Embree 1 / 16 | ratio, 1 to 1 / 8 to 16 |
 |---|---|---|---|---|---|---|---|---|---|
 "
 for t in $THREAD_LIST; do
   W="$OUT/whitted.txt"; E="$OUT/embree.txt"
   wb="$(best "$W" "$t" build_s min)"; eh="$(best "$E" "$t" build_high_s min)"; em="$(best "$E" "$t" build_medium_s min)"
-  wp="$(best "$W" "$t" primary_mrays max)"; e1="$(best "$E" "$t" primary1_mrays max)"; e16="$(best "$E" "$t" primary16_mrays max)"
-  ws="$(best "$W" "$t" shadow_mrays max)"; s1="$(best "$E" "$t" shadow1_mrays max)"; s16="$(best "$E" "$t" shadow16_mrays max)"
-  TABLE="$TABLE| $t | $wb | $eh / $em | $(ratio "$wb" "$eh") | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |
+  wp="$(best "$W" "$t" primary_mrays max)"; wp8="$(best "$W" "$t" primary8_mrays max)"
+  e1="$(best "$E" "$t" primary1_mrays max)"; e16="$(best "$E" "$t" primary16_mrays max)"
+  ws="$(best "$W" "$t" shadow_mrays max)"; ws8="$(best "$W" "$t" shadow8_mrays max)"
+  s1="$(best "$E" "$t" shadow1_mrays max)"; s16="$(best "$E" "$t" shadow16_mrays max)"
+  TABLE="$TABLE| $t | $wb | $eh / $em | $(ratio "$wb" "$eh") | $wp / $wp8 | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp8" "$e16") | $ws / $ws8 | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws8" "$s16") |
 "
 done
-# A table of primary and shadow rays per second, whitted against Embree's single rays and
-# 16-ray packets: rays_table UNIT EMBREE_NAME WHITTED_KEY_INFIX EMBREE_KEY_PREFIX EMBREE_KEY_INFIX
-# (whitted's keys are primary<infix>_mrays, Embree's <prefix>primary1<infix>_mrays).
+# A table of primary and shadow rays per second, whitted's single rays and 8-ray packets against
+# Embree's single rays and 16-ray packets:
+#   rays_table UNIT EMBREE_NAME WHITTED_KEY_INFIX EMBREE_KEY_PREFIX EMBREE_KEY_INFIX
+# (whitted's keys are primary<infix>_mrays and primary8<infix>_mrays, Embree's
+# <prefix>primary1<infix>_mrays and <prefix>primary16<infix>_mrays).
 rays_table() {
   local unit="$1" name="$2" wi="$3" ep="$4" ei="$5"
-  echo "| threads | whitted primary $unit | $name 1 / 16 | ratio to 1 / 16 | whitted shadow $unit | $name 1 / 16 | ratio to 1 / 16 |"
+  echo "| threads | whitted primary $unit, 1 / 8 | $name 1 / 16 | ratio, 1 to 1 / 8 to 16 | whitted shadow $unit, 1 / 8 | $name 1 / 16 | ratio, 1 to 1 / 8 to 16 |"
   echo "|---|---|---|---|---|---|---|"
-  local t wp e1 e16 ws s1 s16
+  local t k w w8 e1 e16 row
   for t in $THREAD_LIST; do
-    wp="$(best "$OUT/whitted.txt" "$t" "primary${wi}_mrays" max)"
-    e1="$(best "$OUT/embree.txt" "$t" "${ep}primary1${ei}_mrays" max)"
-    e16="$(best "$OUT/embree.txt" "$t" "${ep}primary16${ei}_mrays" max)"
-    ws="$(best "$OUT/whitted.txt" "$t" "shadow${wi}_mrays" max)"
-    s1="$(best "$OUT/embree.txt" "$t" "${ep}shadow1${ei}_mrays" max)"
-    s16="$(best "$OUT/embree.txt" "$t" "${ep}shadow16${ei}_mrays" max)"
-    echo "| $t | $wp | $e1 / $e16 | $(ratio "$wp" "$e1") / $(ratio "$wp" "$e16") | $ws | $s1 / $s16 | $(ratio "$ws" "$s1") / $(ratio "$ws" "$s16") |"
+    row="| $t |"
+    for k in primary shadow; do
+      w="$(best "$OUT/whitted.txt" "$t" "${k}${wi}_mrays" max)"
+      w8="$(best "$OUT/whitted.txt" "$t" "${k}8${wi}_mrays" max)"
+      e1="$(best "$OUT/embree.txt" "$t" "${ep}${k}1${ei}_mrays" max)"
+      e16="$(best "$OUT/embree.txt" "$t" "${ep}${k}16${ei}_mrays" max)"
+      row="$row $w / $w8 | $e1 / $e16 | $(ratio "$w" "$e1") / $(ratio "$w8" "$e16") |"
+    done
+    echo "$row"
   done
 }
 CPU_TABLE="$(rays_table "Mrays per CPU-s" Embree _cpu "" _cpu)
@@ -159,7 +165,7 @@ MEM="| | bytes per triangle |
 | whitted, everything above | $(val "$w1" total_bytes_per_tri) |
 | Embree, everything it allocates for the high-quality scene incl. its vertex and index buffers | $(val "$e1l" bytes_per_tri) |
 "
-COUNTS="whitted: $(val "$w1" primary_hits) of $(val "$w1" primary_rays) primary rays hit, $(val "$w1" shadow_occluded) of $(val "$w1" shadow_rays) shadow rays occluded; Embree: $(val "$e1l" primary_hits) hit (packets $(val "$e1l" primary_hits16)), $(val "$e1l" shadow_occluded) occluded (packets $(val "$e1l" shadow_occluded16))."
+COUNTS="whitted: $(val "$w1" primary_hits) of $(val "$w1" primary_rays) primary rays hit (packets $(val "$w1" primary8_hits)), $(val "$w1" shadow_occluded) of $(val "$w1" shadow_rays) shadow rays occluded (packets $(val "$w1" shadow8_occluded)); Embree: $(val "$e1l" primary_hits) hit (packets $(val "$e1l" primary_hits16)), $(val "$e1l" shadow_occluded) occluded (packets $(val "$e1l" shadow_occluded16))."
 TREE="whitted's tree: $(val "$w1" nodes) inner nodes, $(val "$w1" leaves) leaves, depth $(val "$w1" depth), SAH cost $(val "$w1" sah_cost) (whitted's own cost model, C_trav = C_isect = 1, a leaf costing one test per block of four triangles; Embree does not expose its tree)."
 
 REPORT="# whitted BVH vs Embree 3: 1M-triangle height field, 1920x1080
@@ -169,7 +175,7 @@ Date: $(date -u +%Y-%m-%dT%H:%MZ). Host: $(hostname). Load average before / afte
 ## Rays per second and build time (best of $REPEAT runs × $ROUNDS alternating rounds)
 
 $TABLE
-Ratios above 1 mean whitted is faster (for build: below 1 means whitted builds faster).
+Ratios above 1 mean whitted is faster (for build: below 1 means whitted builds faster). Each program traces the same rays one at a time and in packets of consecutive rays: whitted's \`Geometry::intersect\`/\`occluded\` and \`intersect_packet\`/\`occluded_packet\` (eight rays, one per lane of AVX2's 256-bit vectors), Embree's \`rtcIntersect1\`/\`rtcOccluded1\` and \`rtcIntersect16\`/\`rtcOccluded16\`. The first ratio compares single rays, the second packets.
 
 ## Rays per CPU-second (best of the same runs)
 

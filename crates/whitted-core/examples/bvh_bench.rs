@@ -1,6 +1,8 @@
 //! whitted's side of `benches/bvh_vs_embree.sh`: a deterministic 1,000,000-triangle height field
 //! seen by a 1920×1080 pinhole camera, primary rays plus one shadow ray per hit towards a point
-//! light. Reports BVH build time, primary and shadow rays per second and memory per triangle, and
+//! light. Reports BVH build time, primary and shadow rays per second, traced one at a time
+//! (`Geometry::intersect`, `Geometry::occluded`) and in packets of eight consecutive rays
+//! (`Geometry::intersect_packet`, `Geometry::occluded_packet`), and memory per triangle, and
 //! writes the mesh and both ray sets to binary files so that the Embree harness
 //! (`benches/embree/bvh_embree.c`) traces exactly the same rays.
 //!
@@ -190,6 +192,30 @@ fn trace_shadow(geometry: &Geometry, rays: &[Ray], chunk: usize) -> usize {
         .sum()
 }
 
+/// [`trace_primary`] with the rays taken eight at a time (`Geometry::intersect_packet`).
+#[inline(never)]
+fn trace_primary_packets(geometry: &Geometry, rays: &[Ray], chunk: usize) -> usize {
+    rays.par_chunks(chunk)
+        .map(|c| {
+            c.chunks(8)
+                .map(|p| geometry.intersect_packet(p).iter().flatten().count())
+                .sum::<usize>()
+        })
+        .sum()
+}
+
+/// [`trace_shadow`] with the rays taken eight at a time (`Geometry::occluded_packet`).
+#[inline(never)]
+fn trace_shadow_packets(geometry: &Geometry, rays: &[Ray], chunk: usize) -> usize {
+    rays.par_chunks(chunk)
+        .map(|c| {
+            c.chunks(8)
+                .map(|p| geometry.occluded_packet(p).count_ones() as usize)
+                .sum::<usize>()
+        })
+        .sum()
+}
+
 /// CPU seconds used so far by the whole process (all threads), from `/proc/self/stat` (Linux;
 /// 10 ms resolution), or NaN where that is not available. Steadier than wall time when other work
 /// shares the machine.
@@ -285,6 +311,10 @@ fn main() {
             }
             let (shadow_s, shadow_cpu, n_occluded) =
                 best_of(args.repeat, || trace_shadow(&built, &shadow_rays, chunk));
+            let (primary8_s, primary8_cpu, n_hits8) =
+                best_of(args.repeat, || trace_primary_packets(&built, &rays, chunk));
+            let (shadow8_s, shadow8_cpu, n_occluded8) =
+                best_of(args.repeat, || trace_shadow_packets(&built, &shadow_rays, chunk));
             let mesh = &built.meshes[0];
             let mesh_bytes = std::mem::size_of_val(mesh.positions.as_slice())
                 + std::mem::size_of_val(mesh.indices.as_slice());
@@ -295,7 +325,9 @@ fn main() {
                  primary_rays={} primary_hits={n_hits} shadow_rays={} shadow_occluded={n_occluded} \
                  nodes={} leaves={} depth={} sah_cost={:.2} bvh_bytes_per_tri={:.1} mesh_bytes_per_tri={:.1} \
                  prim_bytes_per_tri={:.1} total_bytes_per_tri={:.1} primary_cpu_mrays={:.3} \
-                 shadow_cpu_mrays={:.3}",
+                 shadow_cpu_mrays={:.3} primary8_mrays={:.3} shadow8_mrays={:.3} \
+                 primary8_cpu_mrays={:.3} shadow8_cpu_mrays={:.3} primary8_hits={n_hits8} \
+                 shadow8_occluded={n_occluded8}",
                 rays.len() as f64 / primary_s / 1e6,
                 shadow_rays.len() as f64 / shadow_s / 1e6,
                 rays.len(),
@@ -310,6 +342,10 @@ fn main() {
                 total_bytes as f64 / n_tris as f64,
                 rays.len() as f64 / primary_cpu / 1e6,
                 shadow_rays.len() as f64 / shadow_cpu / 1e6,
+                rays.len() as f64 / primary8_s / 1e6,
+                shadow_rays.len() as f64 / shadow8_s / 1e6,
+                rays.len() as f64 / primary8_cpu / 1e6,
+                shadow_rays.len() as f64 / shadow8_cpu / 1e6,
             );
         });
     }
