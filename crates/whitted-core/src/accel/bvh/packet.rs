@@ -113,6 +113,14 @@ mod avx2 {
         /// The packet's common largest direction axis.
         kz: usize,
         frustum: Frustum,
+        /// Whether the rays share their origin (camera rays). The interval test is then tight
+        /// and an inner child that passes it is entered with all the lanes that reached its
+        /// parent; otherwise (shadow rays from neighbouring hits) the interval over the
+        /// origins is loose near them, and testing each ray against the child's box, which
+        /// leaves out the subtrees no ray actually enters, pays for itself (callgrind, the
+        /// benchmark's shadow rays: 61.4M instructions without it, 45.8M with it; its
+        /// camera rays: 65.8M without, 68.3M with).
+        common_origin: bool,
     }
 
     /// The packet in registers: per axis the rays' origins, reciprocal directions (also
@@ -213,8 +221,10 @@ mod avx2 {
                 inv: [[0.0; 2]; 3],
                 inv_far: [[0.0; 2]; 3],
             };
+            let mut common_origin = true;
             for a in 0..3 {
                 let (o_lo, o_hi) = (hmin(o[a]), hmax(o[a]));
+                common_origin &= o_lo == o_hi;
                 (frustum.o_near[a], frustum.o_far[a]) = if neg[a] == 0 {
                     (o_hi, o_lo)
                 } else {
@@ -236,6 +246,7 @@ mod avx2 {
                 neg,
                 kz,
                 frustum,
+                common_origin,
             })
         }
 
@@ -512,10 +523,10 @@ mod avx2 {
                     let c = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     let child = node.child[c];
-                    let lanes = if child.is_leaf() {
-                        child_box(&l, p.neg, node, c, cull).1
+                    let lanes = if child.is_leaf() || !p.common_origin {
+                        child_box(&l, p.neg, node, c, cull).1 & active
                     } else {
-                        0xff
+                        active
                     };
                     if lanes == 0 {
                         continue;
@@ -742,10 +753,10 @@ mod avx2 {
                     let c = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
                     let child = node.child[c];
-                    let lanes = if child.is_leaf() {
-                        child_box(&l, p.neg, node, c, l.t_max0).1 & open
+                    let lanes = if child.is_leaf() || !p.common_origin {
+                        child_box(&l, p.neg, node, c, l.t_max0).1 & active
                     } else {
-                        open
+                        active
                     };
                     if lanes != 0 {
                         if let Some(prev) = last.replace((child, lanes)) {
