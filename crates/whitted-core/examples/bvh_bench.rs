@@ -11,13 +11,13 @@
 //! ```
 //!
 //! Instruction counts of the traversal alone (the repeatable measure on a busy machine): every
-//! 16th row of rays, one thread, counting only inside the two trace functions:
+//! 16th row of rays, one thread, counting only inside one trace function (`trace_primary`,
+//! `trace_shadow`, or their packet versions `trace_primary_packets`, `trace_shadow_packets`):
 //!
 //! ```text
 //! cargo build --profile profiling -p whitted-core --example bvh_bench
-//! valgrind --tool=callgrind --collect-atstart=no --toggle-collect='*trace_primary*' \
-//!   --toggle-collect='*trace_shadow*' $CARGO_TARGET_DIR/profiling/examples/bvh_bench \
-//!   --threads 1 --repeat 1 --row-step 16
+//! valgrind --tool=callgrind --collect-atstart=no --toggle-collect='bvh_bench::trace_primary' \
+//!   $CARGO_TARGET_DIR/profiling/examples/bvh_bench --threads 1 --repeat 1 --row-step 16
 //! ```
 //!
 //! File formats (little-endian): `mesh.bin` is `u32 n_vertices, u32 n_triangles`, then

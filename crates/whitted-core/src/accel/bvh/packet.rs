@@ -885,6 +885,7 @@ mod tests {
         }
         // The packet path ran for most packets (on a CPU with AVX2), and hits and misses are both
         // common, so the comparisons mean something.
+        #[cfg(target_arch = "x86_64")]
         if super::super::simd::has_avx2() {
             assert!(n_packed * 3 > n_packets, "{n_packed} of {n_packets} packed");
         }
