@@ -10,7 +10,7 @@
 //! scalar test.
 //!
 //! Every triangle is tested against the query's own bound, and the closest hit is the least
-//! `(t, face)` among those the ray hits ([`crate::shape::mesh::closer`]), so the answers are bit
+//! `(t, face)` among those the ray hits (`shape::mesh::closer`), so the answers are bit
 //! for bit those of a brute-force loop over the faces in order ([`intersect_mesh_linear`]; same
 //! triangle, same `t`, also where two triangles are hit at the same `t`; tested in `tests/bvh.rs`
 //! and [`super::packet`]), whatever order the traversal visits the leaves in.
@@ -141,7 +141,7 @@ struct MeshClosest<'a, const KZ: usize> {
     bvh: &'a Bvh,
     mesh: &'a Mesh,
     tri_ray: TriangleRay,
-    /// The query's bound, which every triangle is tested against (see [`closer`]); the
+    /// The query's bound, which every triangle is tested against (see `shape::mesh::closer`); the
     /// traversal's `t_max` falls to the closest hit so far.
     t_max0: Float,
     /// The face of the closest hit so far (`u32::MAX` before one), for ties.

@@ -2,30 +2,40 @@
 //! vector per ray.
 //!
 //! Neighbouring camera rays, and the shadow rays from their hits towards one light, visit almost
-//! the same nodes and leaves. A packet walks the tree once for all eight: at a node each child's
-//! box is tested against the eight rays with one vector instruction per step, and at a leaf each
-//! triangle against the eight rays, so the fetches of nodes and vertices, the loop control and
-//! the ordering of children are shared. A subtree is entered with the lanes whose rays hit its
-//! box (and, for the closest hit, whose entry lies before their closest hit so far), so a ray
-//! whose path leaves its neighbours' tests no more triangles than the shared ones it still
-//! reaches. This is Embree's packet traversal (Wald, Benthin and Boulos, "Getting Rid of
-//! Packets", IEEE RT 2008, for wide trees) in its plain form.
+//! the same nodes and leaves. A packet walks the tree once for all eight, so the fetches of
+//! nodes and vertices, the loop control and the ordering of children are shared:
+//! - at a node, one interval test of its eight child boxes for the whole packet (from the
+//!   least and greatest origin and reciprocal direction of its rays on each axis, see
+//!   `Frustum`), about one ray's cost, finds the children some ray may hit and orders them by
+//!   their least entry;
+//! - a leaf child that passes is tested against each ray's own box test, and entered with the
+//!   rays that hit it; so is an inner child when the rays' origins differ (shadow rays), where
+//!   the interval test is loose; camera rays share their origin and enter inner children with
+//!   all the rays that reached the parent;
+//! - at a leaf, each triangle is tested against those rays at once, one ray per lane.
+//!
+//! This is packet traversal with interval-arithmetic culling (Wald, Boulos and Shirley, "Ray
+//! Tracing Deformable Scenes Using Dynamic Bounding Volume Hierarchies", ACM TOG 2007), on
+//! 8-wide nodes.
 //!
 //! *Exactness.* The answers are bit for bit those of the single-ray queries
 //! ([`Bvh::intersect_mesh`], [`Bvh::occluded_mesh`]) for every ray of the packet:
-//! - each lane runs the watertight test ([`TriangleRay::intersect`]) with the scalar test's
-//!   operations in the same order, no fused multiply-add and an exact division, and hands a lane
-//!   whose edge function is exactly zero to the scalar test itself, as the four-triangle test
-//!   does;
+//! - each lane runs the watertight test
+//!   ([`TriangleRay::intersect`](crate::shape::mesh::TriangleRay::intersect)) with the scalar
+//!   test's operations in the same order, no fused multiply-add and an exact division, and hands
+//!   a lane whose edge function is exactly zero to the scalar test itself, as the four-triangle
+//!   test does;
 //! - the closest hit is the least `(t, face)` among the triangles the ray hits (the rule of
-//!   [`crate::shape::mesh::closer`]), which does not depend on the order leaves are visited in;
-//! - the box test is the single-ray one lane for lane, conservative, so no lane skips a
-//!   subtree that holds one of its hits.
+//!   `shape::mesh::closer`), which does not depend on the order leaves are visited in;
+//! - the interval test bounds every ray's box test, and the per-ray box tests are the
+//!   single-ray one lane for lane, with the same culling margin behind the closest hit, so no
+//!   ray skips a subtree that holds one of its hits.
 //!
-//! *When a packet is split.* The box test takes each ray's near plane by the packet's common
-//! direction signs, and the triangle test its coordinate permutation by the packet's common
-//! largest direction axis. A packet whose rays differ in either, or a CPU without AVX2 and FMA,
-//! gets the single-ray query for each ray instead (the same answers).
+//! *When a packet is split.* The box tests take each ray's near plane by the packet's common
+//! direction signs, the triangle test its coordinate permutation by the packet's common largest
+//! direction axis, and the interval test needs finite reciprocal directions. A packet whose rays
+//! differ in either, or have a zero direction component, or a CPU without AVX2 and FMA, gets the
+//! single-ray query for each ray instead (the same answers).
 //!
 //! Like [`super::simd`], this module holds `unsafe` for the AVX2 intrinsics; every function that
 //! uses them is reached only after the check that the CPU has AVX2 and FMA.
@@ -273,18 +283,12 @@ mod avx2 {
         _mm_cvtss_f32(m)
     }
 
-    /// Entry distances of the eight rays into child `c` of `node` and the mask of the rays that
-    /// hit it within `t_max`: [`RayBoxes::children`]' arithmetic for one lane of the node and
-    /// eight rays, the same operations in the same order.
+    /// The mask of the eight rays that hit child `c` of `node` within their `t_max`:
+    /// [`RayBoxes::children`]' arithmetic for one lane of the node and eight rays, the same
+    /// operations in the same order.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    fn child_box(
-        l: &Lanes,
-        neg: [usize; 3],
-        node: &WideNode,
-        c: usize,
-        t_max: __m256,
-    ) -> (__m256, u32) {
+    fn child_box(l: &Lanes, neg: [usize; 3], node: &WideNode, c: usize, t_max: __m256) -> u32 {
         let mut entry = _mm256_setzero_ps();
         let mut exit = t_max;
         for axis in 0..3 {
@@ -300,7 +304,7 @@ mod avx2 {
             _mm256_cmp_ps::<_CMP_LE_OS>(entry, exit),
             _mm256_cmp_ps::<_CMP_NEQ_UQ>(entry, _mm256_set1_ps(Float::INFINITY)),
         );
-        (entry, _mm256_movemask_ps(hit) as u32)
+        _mm256_movemask_ps(hit) as u32
     }
 
     /// The watertight test of one triangle against the eight rays, [`TriangleRay::intersect`]
@@ -524,7 +528,7 @@ mod avx2 {
                     mask &= mask - 1;
                     let child = node.child[c];
                     let lanes = if child.is_leaf() || !p.common_origin {
-                        child_box(&l, p.neg, node, c, cull).1 & active
+                        child_box(&l, p.neg, node, c, cull) & active
                     } else {
                         active
                     };
@@ -754,7 +758,7 @@ mod avx2 {
                     mask &= mask - 1;
                     let child = node.child[c];
                     let lanes = if child.is_leaf() || !p.common_origin {
-                        child_box(&l, p.neg, node, c, l.t_max0).1 & active
+                        child_box(&l, p.neg, node, c, l.t_max0) & active
                     } else {
                         active
                     };
