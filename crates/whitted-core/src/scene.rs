@@ -302,10 +302,11 @@ impl Geometry {
 
     /// The closest hits of up to [`PACKET`] rays at once (answer `k` for `rays[k]`, `None`
     /// beyond them): for each ray exactly [`Geometry::intersect`]'s answer. The meshes of a
-    /// top-level group searched in order (a few primitives, the usual case of a scene that is
-    /// a large mesh or two on a floor) are searched by packet (see
-    /// [`crate::accel::bvh::packet`]); the other primitives, and every primitive of a top level
-    /// searched by its own tree, take each ray on its own.
+    /// group searched in order (a top level or an instanced group of a few primitives, the usual
+    /// case of a scene that is a large mesh or two on a floor) are searched by packet (see
+    /// [`crate::accel::bvh::packet`]), inside instances with the rays in the instance's space;
+    /// the other primitives, and the primitives of a group searched by its own tree, take each
+    /// ray on its own.
     pub fn intersect_packet(&self, rays: &[Ray]) -> [Option<Hit>; PACKET] {
         assert!(rays.len() <= PACKET, "at most {PACKET} rays in a packet");
         let mut out = [None; PACKET];
@@ -316,6 +317,7 @@ impl Geometry {
             }
             return out;
         }
+        let all = (1u32 << rays.len()) - 1;
         let mut t_max = [0.0; PACKET];
         for (k, ray) in rays.iter().enumerate() {
             t_max[k] = ray.t_max;
@@ -324,33 +326,87 @@ impl Geometry {
         // `linear_intersect`.
         for (prim_idx, prim) in root.prims.iter().enumerate() {
             let prim_idx = prim_idx as u32;
+            let hit = |t: Float, inner: u32, instance_idx: u32, h: ShapeHit| Hit {
+                t,
+                prim_idx: inner,
+                instance_idx,
+                uv: h.uv,
+                face: h.face,
+            };
+            match &prim.shape {
+                Shape::Instance(inst)
+                    if matches!(self.groups[inst.group.0 as usize].accel, Accel::Linear) =>
+                {
+                    // The rays that may reach the instance's box, in its space.
+                    let mut lanes = 0;
+                    for (k, ray) in rays.iter().enumerate() {
+                        lanes |= (inst.may_hit(ray, t_max[k]) as u32) << k;
+                    }
+                    if lanes == 0 {
+                        continue;
+                    }
+                    let local: Vec<Ray> = rays.iter().map(|r| inst.ray_to_object(r)).collect();
+                    // The group is searched in order, as `intersect_group` does.
+                    let group = &self.groups[inst.group.0 as usize];
+                    self.prims_packet(&group.prims, &local, lanes, &mut t_max, |k, t, i, h| {
+                        out[k] = Some(hit(t, i, prim_idx, h))
+                    });
+                }
+                Shape::Instance(_) => {
+                    for (k, ray) in rays.iter().enumerate() {
+                        if let Some((t, h)) = self.root_prim_hit(prim_idx, ray, t_max[k]) {
+                            t_max[k] = t;
+                            out[k] = Some(h);
+                        }
+                    }
+                }
+                _ => {
+                    let one = std::slice::from_ref(prim);
+                    self.prims_packet(one, rays, all, &mut t_max, |k, t, _, h| {
+                        out[k] = Some(hit(t, prim_idx, Hit::NO_INSTANCE, h))
+                    });
+                }
+            }
+        }
+        out
+    }
+
+    /// The closest hits among `prims`, in order, of the rays of `lanes` (bit `k` for `rays[k]`),
+    /// ray `k` within `t_max[k]`, which falls to each hit found; `record(k, t, i, hit)` is told
+    /// of each hit on `prims[i]` that is the closest so far. Meshes with a tree are searched by
+    /// packet, other shapes ray by ray.
+    #[inline(always)]
+    fn prims_packet(
+        &self,
+        prims: &[Primitive],
+        rays: &[Ray],
+        lanes: u32,
+        t_max: &mut [Float; PACKET],
+        mut record: impl FnMut(usize, Float, u32, ShapeHit),
+    ) {
+        let in_lanes = |k: usize| lanes & (1 << k) != 0;
+        for (i, prim) in prims.iter().enumerate() {
+            let i = i as u32;
             if let Shape::Mesh(m) = &prim.shape {
                 if let Accel::Bvh(bvh) = self.mesh_accel(m.mesh) {
                     let mesh = self.mesh(m.mesh);
                     let found = packet::intersect_mesh8(bvh, mesh, rays, &t_max[..rays.len()]);
                     for (k, found) in found.into_iter().enumerate() {
-                        if let Some((t, h)) = found {
+                        if let (true, Some((t, h))) = (in_lanes(k), found) {
                             t_max[k] = t;
-                            out[k] = Some(Hit {
-                                t,
-                                prim_idx,
-                                instance_idx: Hit::NO_INSTANCE,
-                                uv: h.uv,
-                                face: h.face,
-                            });
+                            record(k, t, i, h);
                         }
                     }
                     continue;
                 }
             }
-            for (k, ray) in rays.iter().enumerate() {
-                if let Some((t, hit)) = self.root_prim_hit(prim_idx, ray, t_max[k]) {
+            for (k, ray) in rays.iter().enumerate().filter(|&(k, _)| in_lanes(k)) {
+                if let Some((t, h)) = prim.shape.intersect(self, ray, t_max[k]) {
                     t_max[k] = t;
-                    out[k] = Some(hit);
+                    record(k, t, i, h);
                 }
             }
         }
-        out
     }
 
     /// Which of up to [`PACKET`] rays anything blocks in `(0, ray.t_max)`, bit `k` for
@@ -369,14 +425,54 @@ impl Geometry {
             if blocked == all {
                 break;
             }
+            match &prim.shape {
+                Shape::Instance(inst)
+                    if matches!(self.groups[inst.group.0 as usize].accel, Accel::Linear) =>
+                {
+                    let mut lanes = 0;
+                    for (k, ray) in rays.iter().enumerate() {
+                        let open = blocked & (1 << k) == 0;
+                        lanes |= ((open && inst.may_hit(ray, ray.t_max)) as u32) << k;
+                    }
+                    if lanes != 0 {
+                        let local: Vec<Ray> = rays.iter().map(|r| inst.ray_to_object(r)).collect();
+                        let group = &self.groups[inst.group.0 as usize];
+                        blocked |= self.prims_occluded_packet(&group.prims, &local, lanes);
+                    }
+                }
+                Shape::Instance(_) => {
+                    for (k, ray) in rays.iter().enumerate() {
+                        if blocked & (1 << k) == 0 && self.root_prim_blocks(prim_idx as u32, ray) {
+                            blocked |= 1 << k;
+                        }
+                    }
+                }
+                _ => {
+                    let one = std::slice::from_ref(prim);
+                    blocked |= self.prims_occluded_packet(one, rays, all & !blocked);
+                }
+            }
+        }
+        blocked
+    }
+
+    /// Which of the rays of `lanes` (bit `k` for `rays[k]`) one of `prims` blocks; meshes with
+    /// a tree are searched by packet, other shapes ray by ray.
+    fn prims_occluded_packet(&self, prims: &[Primitive], rays: &[Ray], lanes: u32) -> u32 {
+        let mut blocked = 0;
+        for prim in prims {
+            if blocked == lanes {
+                break;
+            }
             if let Shape::Mesh(m) = &prim.shape {
                 if let Accel::Bvh(bvh) = self.mesh_accel(m.mesh) {
-                    blocked |= packet::occluded_mesh8(bvh, self.mesh(m.mesh), rays);
+                    blocked |= packet::occluded_mesh8(bvh, self.mesh(m.mesh), rays) & lanes;
                     continue;
                 }
             }
             for (k, ray) in rays.iter().enumerate() {
-                if blocked & (1 << k) == 0 && self.root_prim_blocks(prim_idx as u32, ray) {
+                let open = lanes & !blocked & (1 << k) != 0;
+                if open && prim.shape.occludes(self, ray) {
                     blocked |= 1 << k;
                 }
             }
