@@ -40,7 +40,7 @@ use super::{MediumStack, PrimaryHit, TraceCtx};
 use crate::color::Rgb;
 use crate::interaction::SurfaceInteraction;
 use crate::light::{area, light_samples, LightSample};
-use crate::material::fresnel::{dielectric, reflect, refract, schlick, schlick_rgb};
+use crate::material::fresnel::{dielectric, reflect, reflect_above, refract, schlick, schlick_rgb};
 use crate::material::{Fresnel, SpecularModel};
 use crate::math::Vec3;
 use crate::ray::differential::{RayDifferential, SurfaceDifferential};
@@ -288,7 +288,7 @@ impl TraceCtx<'_> {
             }
             let branch = Branch {
                 kind: RayKind::Reflection,
-                dir: reflect(wo, n),
+                dir: reflect_above(wo, n, ng),
                 weight: w_reflect,
                 eta: 1.0,
             };

@@ -27,6 +27,24 @@ pub fn reflect(wo: Vec3, n: Vec3) -> Vec3 {
     2.0 * wo.dot(n) * n - wo
 }
 
+/// The mirror direction of `wo` about the shading normal `n`, kept on the side of the surface
+/// it was seen from: `ng` is the geometric normal on that side (`wo·ng ≥ 0`).
+///
+/// An interpolated shading normal tilts away from the geometric one, and near a mesh's
+/// silhouette the mirror direction about it can point below the surface the ray hit: such a
+/// ray would enter the object and bounce about inside it until the depth runs out (black
+/// pixels along the lower rim of a mirror sphere made of triangles). There the mirror
+/// direction about the geometric normal is taken instead.
+#[inline]
+pub fn reflect_above(wo: Vec3, n: Vec3, ng: Vec3) -> Vec3 {
+    let r = reflect(wo, n);
+    if r.dot(ng) > 0.0 {
+        r
+    } else {
+        reflect(wo, ng)
+    }
+}
+
 /// The refracted direction by Snell–Descartes, or `None` under total internal reflection.
 ///
 /// Evaluates the lecture's T = (η(N·I) − √(1 − η²(1 − (N·I)²)))N − ηI with I = `wo`,
@@ -124,6 +142,28 @@ mod tests {
     }
 
     proptest! {
+        /// Kept above the surface: the result leaves on `ng`'s side, and is the mirror direction
+        /// about `n` whenever that one does.
+        #[test]
+        fn the_reflection_stays_above_the_geometric_surface(
+            theta in 0.0f32..1.55,
+            phi in 0.0f32..std::f32::consts::TAU,
+            tilt in 0.0f32..1.2,
+            tilt_phi in 0.0f32..std::f32::consts::TAU,
+        ) {
+            let ng = Vec3::Y;
+            let wo = unit(theta, phi);
+            let n = unit(tilt, tilt_phi);
+            let r = reflect_above(wo, n, ng);
+            prop_assert!(r.dot(ng) >= 0.0, "{r:?}");
+            prop_assert!((r.length() - 1.0).abs() < 1e-4);
+            if reflect(wo, n).dot(ng) > 0.0 {
+                prop_assert_eq!(r, reflect(wo, n));
+            } else {
+                prop_assert_eq!(r, reflect(wo, ng));
+            }
+        }
+
         /// The angle of reflection equals the angle of incidence, in the plane of incidence, and
         /// the result equals the lecture's V − 2(V·N)N.
         #[test]
