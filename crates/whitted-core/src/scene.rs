@@ -70,6 +70,26 @@ pub struct Geometry {
     mesh_boxes: Vec<Aabb>,
 }
 
+/// For a packet meeting instance `inst`: which of the rays of `open` (bit `k` for `rays[k]`) may
+/// reach its box within `bound(k)`, as [`Instance::may_hit`] decides for a single ray, and the
+/// rays in the instance's space (those beyond `rays.len()` unused). Out of line, like
+/// [`Geometry::instance_hit`]: scenes without instances need not carry its code in their loop.
+#[inline(never)]
+fn instance_rays(
+    inst: &Instance,
+    rays: &[Ray],
+    open: u32,
+    bound: impl Fn(usize) -> Float,
+) -> (u32, [Ray; PACKET]) {
+    let mut lanes = 0;
+    for (k, ray) in rays.iter().enumerate() {
+        let may_hit = open & (1 << k) != 0 && inst.may_hit(ray, bound(k));
+        lanes |= (may_hit as u32) << k;
+    }
+    let local = std::array::from_fn(|k| inst.ray_to_object(&rays[k.min(rays.len() - 1)]));
+    (lanes, local)
+}
+
 /// The search of a mesh that has no tree: every triangle in order.
 static LINEAR: Accel = Accel::Linear;
 
@@ -311,6 +331,9 @@ impl Geometry {
         assert!(rays.len() <= PACKET, "at most {PACKET} rays in a packet");
         let mut out = [None; PACKET];
         let root = &self.root;
+        if rays.is_empty() {
+            return out;
+        }
         if !matches!(root.accel, Accel::Linear) {
             for (k, ray) in rays.iter().enumerate() {
                 out[k] = self.intersect(ray);
@@ -337,18 +360,14 @@ impl Geometry {
                 Shape::Instance(inst)
                     if matches!(self.groups[inst.group.0 as usize].accel, Accel::Linear) =>
                 {
-                    // The rays that may reach the instance's box, in its space.
-                    let mut lanes = 0;
-                    for (k, ray) in rays.iter().enumerate() {
-                        lanes |= (inst.may_hit(ray, t_max[k]) as u32) << k;
-                    }
+                    let (lanes, local) = instance_rays(inst, rays, all, |k| t_max[k]);
                     if lanes == 0 {
                         continue;
                     }
-                    let local: Vec<Ray> = rays.iter().map(|r| inst.ray_to_object(r)).collect();
                     // The group is searched in order, as `intersect_group` does.
                     let group = &self.groups[inst.group.0 as usize];
-                    self.prims_packet(&group.prims, &local, lanes, &mut t_max, |k, t, i, h| {
+                    let local = &local[..rays.len()];
+                    self.prims_packet(&group.prims, local, lanes, &mut t_max, |k, t, i, h| {
                         out[k] = Some(hit(t, i, prim_idx, h))
                     });
                 }
@@ -415,6 +434,9 @@ impl Geometry {
     pub fn occluded_packet(&self, rays: &[Ray]) -> u32 {
         assert!(rays.len() <= PACKET, "at most {PACKET} rays in a packet");
         let root = &self.root;
+        if rays.is_empty() {
+            return 0;
+        }
         if !matches!(root.accel, Accel::Linear) {
             return (rays.iter().enumerate())
                 .fold(0, |m, (k, r)| m | (self.occluded(r) as u32) << k);
@@ -429,15 +451,12 @@ impl Geometry {
                 Shape::Instance(inst)
                     if matches!(self.groups[inst.group.0 as usize].accel, Accel::Linear) =>
                 {
-                    let mut lanes = 0;
-                    for (k, ray) in rays.iter().enumerate() {
-                        let open = blocked & (1 << k) == 0;
-                        lanes |= ((open && inst.may_hit(ray, ray.t_max)) as u32) << k;
-                    }
+                    let (lanes, local) =
+                        instance_rays(inst, rays, all & !blocked, |k| rays[k].t_max);
                     if lanes != 0 {
-                        let local: Vec<Ray> = rays.iter().map(|r| inst.ray_to_object(r)).collect();
                         let group = &self.groups[inst.group.0 as usize];
-                        blocked |= self.prims_occluded_packet(&group.prims, &local, lanes);
+                        let local = &local[..rays.len()];
+                        blocked |= self.prims_occluded_packet(&group.prims, local, lanes);
                     }
                 }
                 Shape::Instance(_) => {

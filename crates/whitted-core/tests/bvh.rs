@@ -202,6 +202,9 @@ fn check_packets(g: &Geometry, rays: &[Ray]) -> Result<(), TestCaseError> {
             })
             .collect::<Vec<_>>()
     });
+    // An empty packet has no answers.
+    prop_assert!(g.intersect_packet(&[]).iter().all(Option::is_none));
+    prop_assert_eq!(g.occluded_packet(&[]), 0);
     for packet in rays.chunks(8).map(<[Ray]>::to_vec).chain(fans) {
         let found = g.intersect_packet(&packet);
         let blocked = g.occluded_packet(&packet);
