@@ -273,14 +273,28 @@ mod avx2 {
         unsafe { _mm256_loadu_ps(a.as_ptr()) }
     }
 
+    /// The eight lanes folded into one by `op` (a lane-wise minimum or maximum), in three steps
+    /// of halving.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn fold8(v: __m256, op: impl Fn(__m128, __m128) -> __m128) -> Float {
+        let m = op(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
+        let m = op(m, _mm_movehl_ps(m, m));
+        _mm_cvtss_f32(op(m, _mm_shuffle_ps::<1>(m, m)))
+    }
+
     /// The least of the eight lanes.
     #[target_feature(enable = "avx2,fma")]
     #[inline]
     fn hmin(v: __m256) -> Float {
-        let m = _mm_min_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
-        let m = _mm_min_ps(m, _mm_movehl_ps(m, m));
-        let m = _mm_min_ss(m, _mm_shuffle_ps::<1>(m, m));
-        _mm_cvtss_f32(m)
+        fold8(v, |a, b| _mm_min_ps(a, b))
+    }
+
+    /// The largest of the eight lanes.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn hmax(v: __m256) -> Float {
+        fold8(v, |a, b| _mm_max_ps(a, b))
     }
 
     /// The mask of the eight rays that hit child `c` of `node` within their `t_max`:
@@ -605,16 +619,6 @@ mod avx2 {
         // SAFETY: eight floats.
         unsafe { _mm256_storeu_ps(entries.as_mut_ptr(), entry) };
         (entries, _mm256_movemask_ps(hit) as u32)
-    }
-
-    /// The largest of the eight lanes.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    fn hmax(v: __m256) -> Float {
-        let m = _mm_max_ps(_mm256_castps256_ps128(v), _mm256_extractf128_ps::<1>(v));
-        let m = _mm_max_ps(m, _mm_movehl_ps(m, m));
-        let m = _mm_max_ss(m, _mm_shuffle_ps::<1>(m, m));
-        _mm_cvtss_f32(m)
     }
 
     /// All-ones in the lanes of `mask`'s bits.
