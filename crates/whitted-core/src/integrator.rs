@@ -17,7 +17,8 @@ use crate::color::Rgb;
 use crate::interaction::SurfaceInteraction;
 use crate::math::Vec3;
 use crate::ray::differential::SurfaceDifferential;
-use crate::render::{RayStats, RenderConfig};
+use crate::ray::{Ray, RayKind};
+use crate::render::{LoggedRay, RayStats, RenderConfig};
 use crate::sampling::rng::hash;
 use crate::scene::Scene;
 use crate::texture::Texture;
@@ -40,6 +41,9 @@ pub struct TraceCtx<'a> {
     pub streams: u64,
     /// Where the ray tree is recorded, if it is ([`ray_tree`]); `None` for ordinary renders.
     pub recorder: Option<&'a mut RayTree>,
+    /// Where every ray traced is logged, if anywhere ([`crate::render::trace_ray_log`]); `None`
+    /// for ordinary renders, where logging is one test of a `None` per ray.
+    pub ray_log: Option<&'a mut Vec<LoggedRay>>,
     /// Whether rays carry [ray differentials](crate::ray::differential): only when some
     /// material has an image texture, the one thing that reads them.
     pub differentials: bool,
@@ -85,6 +89,20 @@ impl TraceCtx<'_> {
     pub fn next_stream(&mut self) -> u64 {
         self.streams += 1;
         hash(&[self.sample_key, self.streams])
+    }
+
+    /// Counts a ray about to be traced, of kind `kind`, for the closest hit or (`any_hit`) for
+    /// any, and logs it if a log is kept. Every ray the integrators trace passes here.
+    #[inline(always)]
+    pub(crate) fn count_ray(&mut self, kind: RayKind, ray: &Ray, any_hit: bool) {
+        self.stats.count(kind);
+        if let Some(log) = self.ray_log.as_deref_mut() {
+            log.push(LoggedRay {
+                kind,
+                any_hit,
+                ray: *ray,
+            });
+        }
     }
 
     /// Width in world units of one pixel's footprint at a hit, for texture filtering: the camera
@@ -137,6 +155,7 @@ impl<'a> TraceCtx<'a> {
             sample_key: 0,
             streams: 0,
             recorder: None,
+            ray_log: None,
             differentials: scene
                 .materials
                 .iter()

@@ -21,7 +21,7 @@ use crate::film::{Filter, PixelRecord, Sample};
 use crate::integrator::{PrimaryHit, TraceCtx};
 use crate::material::Fresnel;
 use crate::math::Vec3;
-use crate::ray::RayKind;
+use crate::ray::{Ray, RayKind};
 use crate::sampling::PixelSampler;
 use crate::scene::Scene;
 use rayon::prelude::*;
@@ -235,6 +235,19 @@ impl RayStats {
     }
 }
 
+/// One ray as the integrator traced it, kept by [`trace_ray_log`] so that a benchmark can trace a
+/// render's own rays again, kind by kind (`benches/bvh_vs_embree.sh` does, against Embree).
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct LoggedRay {
+    /// What the ray was for.
+    pub kind: RayKind,
+    /// Whether it was traced for any hit ([`crate::Geometry::occluded`]: an opaque shadow or an
+    /// ambient-occlusion ray) rather than for the closest ([`crate::Geometry::intersect`]).
+    pub any_hit: bool,
+    /// The ray, exactly as traced.
+    pub ray: Ray,
+}
+
 /// A rectangle of pixels `[x0, x1) × [y0, y1)`.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct TileRect {
@@ -353,6 +366,34 @@ pub fn trace_samples(scene: &Scene, cfg: &RenderConfig) -> (Vec<Sample>, RayStat
     for (samples, s) in parts {
         stats = stats.add(&s);
         all.extend(samples);
+    }
+    (all, stats)
+}
+
+/// Every ray the integrator traces to render the image, in the order it traces them tile by tile
+/// (tiles in [`tiles`] order), and their counts; the counts are [`render`]'s, and rendering with
+/// the log on traces exactly the rays an ordinary render does. Tiles are traced in parallel on
+/// `cfg.threads`, so the log is the same for any thread count.
+pub fn trace_ray_log(scene: &Scene, cfg: &RenderConfig) -> (Vec<LoggedRay>, RayStats) {
+    let rects = tiles(cfg);
+    let parts: Vec<(Vec<LoggedRay>, RayStats)> = in_pool(cfg, || {
+        rects
+            .par_iter()
+            .map(|&rect| {
+                let mut log = Vec::new();
+                let mut ctx = TraceCtx::new(scene, cfg);
+                ctx.ray_log = Some(&mut log);
+                trace_rect(&mut ctx, cfg, rect, &mut |_| {});
+                let stats = ctx.stats;
+                (log, stats)
+            })
+            .collect()
+    });
+    let mut stats = RayStats::default();
+    let mut all = Vec::with_capacity(parts.iter().map(|p| p.0.len()).sum());
+    for (log, s) in parts {
+        stats = stats.add(&s);
+        all.extend(log);
     }
     (all, stats)
 }

@@ -125,7 +125,7 @@ impl TraceCtx<'_> {
             let w = cosine_hemisphere(u, v, n);
             let mut ray = si.spawn_ray(w);
             ray.t_max = cfg.max_distance;
-            self.stats.count(RayKind::Shadow);
+            self.count_ray(RayKind::Shadow, &ray, true);
             if !self.scene.geometry.occluded(&ray) {
                 sum += weight(w);
             }
@@ -173,7 +173,7 @@ impl TraceCtx<'_> {
 
     /// The AO integrator's value along a camera ray: AO of the first hit, 1 for a miss.
     pub fn trace_ao_ray(&mut self, ray: &Ray) -> Rgb {
-        self.stats.count(RayKind::Camera);
+        self.count_ray(RayKind::Camera, ray, false);
         let Some(hit) = self.scene.geometry.intersect(ray) else {
             return Rgb::WHITE;
         };

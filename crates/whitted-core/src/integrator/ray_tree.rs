@@ -20,7 +20,7 @@ use crate::material::{Fresnel, Material};
 use crate::math::{Point3, Vec3};
 use crate::ray::{Ray, RayKind};
 use crate::render::adaptive::plan_pixel;
-use crate::render::supersample::{sample_key, sample_position};
+use crate::render::supersample::{camera_ray, sample_key, sample_position};
 use crate::render::RenderConfig;
 use crate::scene::Scene;
 
@@ -445,10 +445,7 @@ fn fixed_sample(
     i: u32,
 ) -> ((f32, f32), u64, Ray) {
     let (fx, fy) = sample_position(cfg, x, y, i);
-    let aspect = cfg.width as f32 / cfg.height as f32;
-    let ray = scene
-        .camera
-        .generate_ray(fx / cfg.width as f32, fy / cfg.height as f32, aspect);
+    let ray = camera_ray(&scene.camera, cfg, fx, fy);
     ((fx, fy), sample_key(cfg.seed, x, y, i), ray)
 }
 

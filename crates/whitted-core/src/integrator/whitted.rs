@@ -128,7 +128,7 @@ impl TraceCtx<'_> {
         primary: Option<&mut PrimaryHit>,
         diff: Option<&RayDifferential>,
     ) -> Rgb {
-        self.stats.count(kind);
+        self.count_ray(kind, ray, false);
         let scene = self.scene;
         let medium = media.current(&scene.materials);
         let hit = scene.geometry.intersect(ray);
@@ -431,13 +431,14 @@ impl TraceCtx<'_> {
         if self.cfg.shadows == ShadowMode::None {
             return Rgb::WHITE;
         }
-        self.stats.count(RayKind::Shadow);
         let scene = self.scene;
         let shadow_ray = |from: &SurfaceInteraction| match ls.position {
             Some(p) => from.spawn_ray_to(p),
             None => from.spawn_ray(ls.wi),
         };
         let ray = shadow_ray(si);
+        let tinted = self.cfg.shadows == ShadowMode::Tinted;
+        self.count_ray(RayKind::Shadow, &ray, !tinted);
         match self.cfg.shadows {
             ShadowMode::Opaque => {
                 if scene.geometry.occluded(&ray) {
@@ -466,7 +467,7 @@ impl TraceCtx<'_> {
                         return Rgb::BLACK;
                     }
                     ray = shadow_ray(&blocker);
-                    self.stats.count(RayKind::Shadow);
+                    self.count_ray(RayKind::Shadow, &ray, false);
                 }
                 Rgb::BLACK
             }

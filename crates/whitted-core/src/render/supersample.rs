@@ -2,8 +2,10 @@
 //! [`PixelSampler`](crate::sampling::PixelSampler), one camera ray each, weight 1.
 
 use super::{AovAccumulator, RenderConfig, TileRect};
+use crate::camera::Camera;
 use crate::film::{PixelRecord, Sample};
 use crate::integrator::TraceCtx;
+use crate::ray::Ray;
 use crate::sampling::rng::hash;
 
 /// Traces every sample of `rect`'s pixels, handing each to `sink`; returns the pixels' records in
@@ -15,8 +17,6 @@ pub fn trace_rect(
     sink: &mut dyn FnMut(Sample),
 ) -> Vec<PixelRecord> {
     let camera = ctx.scene.camera;
-    let aspect = cfg.width as f32 / cfg.height as f32;
-    let (inv_w, inv_h) = (1.0 / cfg.width as f32, 1.0 / cfg.height as f32);
     let sampler = cfg.sampler;
     let mut records = Vec::with_capacity(rect.area());
     for y in rect.y0..rect.y1 {
@@ -25,7 +25,7 @@ pub fn trace_rect(
             let mut aov = AovAccumulator::default();
             for sample_idx in 0..sampler.n_samples {
                 let (fx, fy) = sample_position(cfg, x, y, sample_idx);
-                let ray = camera.generate_ray(fx * inv_w, fy * inv_h, aspect);
+                let ray = camera_ray(&camera, cfg, fx, fy);
                 ctx.begin_sample(sample_key(cfg.seed, x, y, sample_idx));
                 let (l, primary) = ctx.trace_camera_ray(&ray);
                 sink(Sample {
@@ -41,6 +41,17 @@ pub fn trace_rect(
         }
     }
     records
+}
+
+/// The camera ray through film position (`fx`, `fy`), in pixels, as the fixed-count render
+/// traces it. The ray tree's recording calls this too, so that its rays are the rendered ones bit
+/// for bit (it used to divide by the image size where the render multiplies by the reciprocal,
+/// and camera rays differed in the last bit).
+#[inline(always)]
+pub(crate) fn camera_ray(camera: &Camera, cfg: &RenderConfig, fx: f32, fy: f32) -> Ray {
+    let aspect = cfg.width as f32 / cfg.height as f32;
+    let (inv_w, inv_h) = (1.0 / cfg.width as f32, 1.0 / cfg.height as f32);
+    camera.generate_ray(fx * inv_w, fy * inv_h, aspect)
 }
 
 /// The random-stream key of sample `sample_idx` of pixel (`x`, `y`): area-light and ambient-
