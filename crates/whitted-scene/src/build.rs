@@ -1104,6 +1104,7 @@ pub(crate) fn build(path: &Path, src: &str, desc: &SceneDesc) -> Result<LoadedSc
     };
     let material_names = b.material_names;
     let warnings = b.warnings;
+    b.geometry.flatten_single_instances();
     let scene = Scene::with_images(
         b.geometry,
         b.material_list,

@@ -162,11 +162,9 @@ fn obj_faces_take_their_usemtl_material_and_emission_is_seen() {
     let loaded = whitted_scene::load_file(&scene).unwrap();
     assert!(loaded.material_names.iter().any(|n| n == "m.obj:lamp"));
     let g = &loaded.scene.geometry;
-    let Shape::Instance(inst) = &g.root.prims[0].shape else {
-        panic!("mesh not instanced")
-    };
-    let prims = &g.groups[inst.group.0 as usize].prims;
-    // The mesh is one primitive whose triangles carry their own materials.
+    // The mesh, used by one object, is one top-level primitive (`flatten_single_instances`)
+    // whose triangles carry their own materials.
+    let prims = &g.root.prims;
     let [whitted_core::Primitive {
         shape: Shape::Mesh(m),
         ..
@@ -199,14 +197,12 @@ fn obj_faces_take_their_usemtl_material_and_emission_is_seen() {
 fn a_material_named_by_the_scene_overrides_the_mtl() {
     let (_dir, scene) = scene_with_obj(TWO_QUADS, LAMP_MTL, "material = \"red\"\n");
     let loaded = whitted_scene::load_file(&scene).unwrap();
-    let g = &loaded.scene.geometry;
-    let Shape::Instance(inst) = &g.root.prims[0].shape else {
-        panic!("mesh not instanced")
+    let prims = &loaded.scene.geometry.root.prims;
+    let [p] = prims.as_slice() else {
+        panic!("not one primitive: {prims:?}")
     };
-    assert!(g.groups[inst.group.0 as usize]
-        .prims
-        .iter()
-        .all(|p| loaded.material_names[p.material.0 as usize] == "red"));
+    assert!(matches!(p.shape, Shape::Mesh(m) if !m.face_materials));
+    assert_eq!(loaded.material_names[p.material.0 as usize], "red");
 }
 
 #[test]

@@ -116,6 +116,12 @@ impl Transform {
         self.m.transform_vector3a(v)
     }
 
+    /// The determinant of the linear part: negative for a transform that mirrors.
+    #[inline]
+    pub fn determinant(&self) -> f32 {
+        self.m.determinant()
+    }
+
     /// Transforms a surface normal by the inverse transpose; the result is not normalised.
     #[inline]
     pub fn normal(&self, n: Vec3) -> Vec3 {

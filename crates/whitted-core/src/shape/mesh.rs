@@ -14,7 +14,7 @@ pub(crate) use intersect4::pad_lane;
 
 use crate::accel::Aabb;
 use crate::interaction::LocalGeometry;
-use crate::math::{gamma, is_finite3, Float, Point3, Vec3};
+use crate::math::{gamma, is_finite3, Float, Point3, Transform, Vec3};
 use crate::ray::Ray;
 use crate::scene::{Geometry, MaterialId, MeshId};
 
@@ -164,6 +164,27 @@ impl Mesh {
             *n = n.normalize_or_zero();
         }
         self.normals = normals;
+    }
+
+    /// Moves the mesh by `xf`: positions as points, shading normals by the inverse transpose,
+    /// and, where `xf` mirrors (negative determinant), two vertices of every triangle swapped, so
+    /// that the winding still makes the outward normal the geometric one. The normals are not
+    /// renormalised: a hit interpolates them linearly (and then normalises), so the shading
+    /// normal points as it did for the mesh seen through an instance under `xf`, which
+    /// interpolates in object space and transforms the result. (Unit normals would weigh the
+    /// vertices differently under a non-uniform scale.)
+    pub fn transform(&mut self, xf: &Transform) {
+        for p in &mut self.positions {
+            *p = xf.point(*p);
+        }
+        for n in &mut self.normals {
+            *n = xf.normal(*n);
+        }
+        if xf.determinant() < 0.0 {
+            for t in &mut self.indices {
+                t.swap(1, 2);
+            }
+        }
     }
 
     /// The box of triangle `index` (which must exist).
