@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # benches/bvh_vs_embree.sh: whitted's BVH against Embree 3 on the same rays, in the
-# same run, on the same machine; then the glass dragon with the full integrator.
+# same run, on the same machine; then the glass dragon's rays by kind, as the
+# full integrator traces them, against Embree on the same rays.
 #
 # 1. crates/whitted-core/examples/bvh_bench.rs generates a deterministic height
 #    field of 1,000,000 triangles, 1920x1080 primary rays from a pinhole camera,
@@ -12,8 +13,11 @@
 #    this script installs with apt-get when it is missing) reads those files and
 #    times Embree's high-quality and default builds, rtcIntersect1/rtcOccluded1
 #    and 16-ray packets rtcIntersect16/rtcOccluded16 on exactly the same rays.
-# 3. whitted renders scenes/dragon_glass.toml (202,520 triangles, glass, depth 5)
-#    and reports its rays by kind.
+# 3. crates/whitted-scene/examples/rays_by_kind.rs renders scenes/dragon_glass.toml
+#    (202,520 triangles, glass, depth 5) with its ray log on, times the render and
+#    each kind of ray (camera, shadow, reflection, refraction) traced alone, and
+#    writes the scene's triangles and each kind's rays; the Embree harness
+#    (--kinds) traces the same rays kind by kind.
 #
 # Each measurement is the best of --repeat runs within a process and of --rounds
 # rounds, which alternate whitted and Embree so that load from other work on the
@@ -28,7 +32,7 @@
 #   --repeat N        runs per measurement in one process (default 3)
 #   --rounds N        alternating rounds of whitted then Embree (default 3)
 #   --threads "1 2"   thread counts (default "1 2")
-#   --no-dragon       skip the dragon render
+#   --no-dragon       skip the glass dragon's rays by kind
 #   --no-record       print only; write nothing under benches/results/
 #   --out DIR         where the ray files, binaries and logs go (default: mktemp)
 #   -h, --help        this text
@@ -96,15 +100,43 @@ for round in $(seq "$ROUNDS"); do
   done
 done
 
-DRAGON_LINES=""
+KIND_TABLE=""
 if [ "$DRAGON" = 1 ]; then
-  echo "building the whitted command (release) ..." >&2
-  cargo build --release -q -p whitted-cli
-  for t in $THREAD_LIST; do
-    line="$("$TARGET_DIR/release/whitted" render scenes/dragon_glass.toml --threads "$t" \
-      -o "$OUT/dragon_glass_t$t.png" 2>&1 | grep '^rendered' || true)"
-    DRAGON_LINES="$DRAGON_LINES| $t | ${line#rendered } |"$'\n'
+  echo "building the ray-kind bench (release) ..." >&2
+  cargo build --release -q -p whitted-scene --example rays_by_kind
+  KINDS_BENCH="$TARGET_DIR/release/examples/rays_by_kind"
+  mkdir -p "$OUT/dragon"
+  : > "$OUT/whitted_kinds.txt"
+  : > "$OUT/embree_kinds.txt"
+  for round in $(seq "$ROUNDS"); do
+    echo "dragon round $round of $ROUNDS" >&2
+    if [ "$round" = 1 ]; then out=(--out "$OUT/dragon"); else out=(); fi
+    "$KINDS_BENCH" scenes/dragon_glass.toml --threads "$THREADS_CSV" --repeat "$REPEAT" "${out[@]}" |
+      tee -a "$OUT/whitted_kinds.txt"
+    for t in $THREAD_LIST; do
+      "$OUT/bvh_embree" --kinds "$OUT/dragon" "$t" "$REPEAT" | tee -a "$OUT/embree_kinds.txt"
+    done
   done
+  W="$OUT/whitted_kinds.txt"; E="$OUT/embree_kinds.txt"
+  KIND_TABLE="| threads | rays | count | whitted hits | Embree hits | whitted Mrays/s | Embree Mrays/s | ratio | Embree robust Mrays/s | ratio to robust |
+|---|---|---|---|---|---|---|---|---|---|
+"
+  for t in $THREAD_LIST; do
+    for k in camera shadow reflection refraction all; do
+      case "$k" in shadow) h=occluded ;; all) h="" ;; *) h=hits ;; esac
+      n="$(best "$W" "$t" "${k}_rays" max)"
+      if [ -n "$h" ]; then
+        wh="$(best "$W" "$t" "${k}_$h" max)"; eh="$(best "$E" "$t" "${k}_$h" max)"
+      else
+        wh="-"; eh="-"
+      fi
+      wm="$(best "$W" "$t" "${k}_mrays" max)"; emr="$(best "$E" "$t" "${k}_mrays" max)"
+      er="$(best "$E" "$t" "robust_${k}_mrays" max)"
+      KIND_TABLE="$KIND_TABLE| $t | $k | $n | $wh | $eh | $wm | $emr | $(ratio "$wm" "$emr") | $er | $(ratio "$wm" "$er") |"$'\n'
+    done
+  done
+  KIND_TABLE="$KIND_TABLE
+The integrator's own rate, whitted rendering the image (shading included), best of the same runs: $(for t in $THREAD_LIST; do echo -n "$(best "$W" "$t" render_mrays max) Mrays/s at $t thread(s); "; done)against the traversal alone (the row \`all\`, all the rays traced kind by kind): the rest of the render's time is shading, sampling and the film."
 fi
 LOAD_AFTER="$(cut -d' ' -f1-3 /proc/loadavg)"
 
@@ -194,11 +226,11 @@ $TREE
 ## Memory
 
 $MEM
-## Glass dragon, full Whitted integrator (scenes/dragon_glass.toml, depth 5)
+## Glass dragon, the full Whitted integrator's rays by kind (scenes/dragon_glass.toml, depth 5)
 
-| threads | whitted's report |
-|---|---|
-$DRAGON_LINES
+whitted renders the scene once with its ray log on (\`trace_ray_log\`: every ray exactly as traced), then each program traces each kind's rays alone, shadow rays for any hit (\`Geometry::occluded\`, \`rtcOccluded1\`), the others for the closest (\`Geometry::intersect\`, \`rtcIntersect1\`); Embree gets the scene's triangles in world space and the floor plane as a square twice as wide as the farthest hit on it. One ray at a time: secondary rays do not travel in coherent packets.
+
+$KIND_TABLE
 ## Machine and versions
 
 \`\`\`
@@ -214,7 +246,8 @@ Embree: $(dpkg-query -W -f='${Package} ${Version}' libembree-dev 2>/dev/null || 
 benches/bvh_vs_embree.sh --repeat $REPEAT --rounds $ROUNDS --threads \"$THREAD_LIST\"
 \${CARGO_TARGET_DIR:-target}/release/examples/bvh_bench --threads $THREADS_CSV --repeat $REPEAT --out DIR
 DIR/bvh_embree DIR THREADS $REPEAT   # gcc -O3 -march=native -fopenmp benches/embree/bvh_embree.c -lembree3
-\${CARGO_TARGET_DIR:-target}/release/whitted render scenes/dragon_glass.toml --threads N
+\${CARGO_TARGET_DIR:-target}/release/examples/rays_by_kind scenes/dragon_glass.toml --threads $THREADS_CSV --repeat $REPEAT --out DIR/dragon
+DIR/bvh_embree --kinds DIR/dragon THREADS $REPEAT
 \`\`\`
 "
 echo "$REPORT"

@@ -4,6 +4,13 @@
  *
  *   gcc -O3 -march=native -fopenmp bvh_embree.c -lembree3 -o bvh_embree
  *   ./bvh_embree DIR THREADS REPEAT
+ *   ./bvh_embree --kinds DIR THREADS REPEAT
+ *
+ * The second form is the scene part of the benchmark: DIR holds a scene's triangles (mesh.bin)
+ * and the rays whitted's integrator traced to render it, by kind (camera.bin, shadow.bin,
+ * reflection.bin, refraction.bin, written by whitted-scene's `rays_by_kind` example). Each kind
+ * is traced alone with the single-ray API, shadow rays with rtcOccluded1 and the others with
+ * rtcIntersect1, in the default and in the robust high-quality scene.
  *
  * Prints one line of key=value pairs. Build times are for a scene of one triangle geometry at
  * RTC_BUILD_QUALITY_HIGH (Embree's SAH builder with spatial splits) and at the default
@@ -233,14 +240,18 @@ static double best(int repeat, RTCScene s, Rays rays, TraceFn f, long long *coun
 
 static long long intersect16_coherent(RTCScene s, Rays r) { return intersect16(s, r, 1); }
 
+static int kinds_main(RTCDevice dev, const char *dir, int threads, int repeat,
+                      const float *pos, uint32_t nv, const uint32_t *idx, uint32_t nt);
+
 int main(int argc, char **argv) {
-    if (argc != 4) {
-        fprintf(stderr, "usage: %s DIR THREADS REPEAT\n", argv[0]);
+    int kinds = argc == 5 && strcmp(argv[1], "--kinds") == 0;
+    if (argc != 4 && !kinds) {
+        fprintf(stderr, "usage: %s [--kinds] DIR THREADS REPEAT\n", argv[0]);
         return 2;
     }
-    const char *dir = argv[1];
-    int threads = atoi(argv[2]);
-    int repeat = atoi(argv[3]);
+    const char *dir = argv[1 + kinds];
+    int threads = atoi(argv[2 + kinds]);
+    int repeat = atoi(argv[3 + kinds]);
     size_t size;
     uint8_t *mesh = read_file(dir, "mesh.bin", &size);
     uint32_t nv, nt;
@@ -253,8 +264,6 @@ int main(int argc, char **argv) {
     }
     const float *pos = (const float *)(mesh + 8);
     const uint32_t *idx = (const uint32_t *)(mesh + 8 + (size_t)nv * 12);
-    Rays primary = read_rays(dir, "primary.bin");
-    Rays shadow = read_rays(dir, "shadow.bin");
 
     char cfg[64];
     snprintf(cfg, sizeof cfg, "threads=%d", threads);
@@ -265,6 +274,9 @@ int main(int argc, char **argv) {
     }
     rtcSetDeviceMemoryMonitorFunction(dev, monitor, NULL);
     omp_set_num_threads(threads);
+    if (kinds) return kinds_main(dev, dir, threads, repeat, pos, nv, idx, nt);
+    Rays primary = read_rays(dir, "primary.bin");
+    Rays shadow = read_rays(dir, "shadow.bin");
 
     double build_medium = INFINITY, build_high = INFINITY, t;
     for (int i = 0; i < repeat; i++) {
@@ -313,6 +325,48 @@ int main(int argc, char **argv) {
            primary.n / rp1c / 1e6, primary.n / rp16c / 1e6, shadow.n / rs1c / 1e6,
            shadow.n / rs16c / 1e6);
     rtcReleaseScene(scene);
+    rtcReleaseDevice(dev);
+    return 0;
+}
+
+/* The --kinds form (see the top of the file): one line of key=value pairs, per kind its ray
+ * count, hits (occluded for shadow rays) and rays per wall and CPU second, in the default
+ * high-quality scene and (robust_) in the robust one. */
+static int kinds_main(RTCDevice dev, const char *dir, int threads, int repeat,
+                      const float *pos, uint32_t nv, const uint32_t *idx, uint32_t nt) {
+    static const char *names[4] = {"camera", "shadow", "reflection", "refraction"};
+    double t;
+    RTCScene scenes[2] = {
+        build(dev, pos, nv, idx, nt, RTC_BUILD_QUALITY_HIGH, RTC_SCENE_FLAG_NONE, &t),
+        build(dev, pos, nv, idx, nt, RTC_BUILD_QUALITY_HIGH, RTC_SCENE_FLAG_ROBUST, &t),
+    };
+    printf("embree_kinds threads=%d triangles=%u", threads, nt);
+    for (int robust = 0; robust < 2; robust++) {
+        const char *prefix = robust ? "robust_" : "";
+        long long all_rays = 0;
+        double all_s = 0, all_cpu = 0;
+        for (int k = 0; k < 4; k++) {
+            char file[64];
+            snprintf(file, sizeof file, "%s.bin", names[k]);
+            Rays rays = read_rays(dir, file);
+            int shadow = k == 1;
+            long long count;
+            double cpu;
+            double s = best(repeat, scenes[robust], rays, shadow ? occluded1 : intersect1, &count,
+                            &cpu);
+            printf(" %s%s_rays=%u %s%s_%s=%lld %s%s_mrays=%.3f %s%s_cpu_mrays=%.3f", prefix,
+                   names[k], rays.n, prefix, names[k], shadow ? "occluded" : "hits", count, prefix,
+                   names[k], rays.n / s / 1e6, prefix, names[k], rays.n / cpu / 1e6);
+            all_rays += rays.n;
+            all_s += s;
+            all_cpu += cpu;
+        }
+        printf(" %sall_rays=%lld %sall_mrays=%.3f %sall_cpu_mrays=%.3f", prefix, all_rays, prefix,
+               all_rays / all_s / 1e6, prefix, all_rays / all_cpu / 1e6);
+    }
+    printf("\n");
+    rtcReleaseScene(scenes[0]);
+    rtcReleaseScene(scenes[1]);
     rtcReleaseDevice(dev);
     return 0;
 }
