@@ -100,6 +100,15 @@ for round in $(seq "$ROUNDS"); do
   done
 done
 
+# key=value lookup in a line: val "line" key
+val() { echo "$1" | tr ' ' '\n' | sed -n "s/^$2=//p"; }
+# The best value of key over all rounds for a thread count: best FILE THREADS KEY max|min
+best() {
+  grep " threads=$2 " "$1" | tr ' ' '\n' | sed -n "s/^$3=//p" |
+    awk -v mode="$4" 'NR == 1 || (mode == "max" ? $1 > b : $1 < b) { b = $1 } END { print b }'
+}
+ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "n/a" }'; }
+
 KIND_TABLE=""
 if [ "$DRAGON" = 1 ]; then
   echo "building the ray-kind bench (release) ..." >&2
@@ -139,15 +148,6 @@ if [ "$DRAGON" = 1 ]; then
 The integrator's own rate, whitted rendering the image (shading included), best of the same runs: $(for t in $THREAD_LIST; do echo -n "$(best "$W" "$t" render_mrays max) Mrays/s at $t thread(s); "; done)against the traversal alone (the row \`all\`, all the rays traced kind by kind): the rest of the render's time is shading, sampling and the film."
 fi
 LOAD_AFTER="$(cut -d' ' -f1-3 /proc/loadavg)"
-
-# key=value lookup in a line: val "line" key
-val() { echo "$1" | tr ' ' '\n' | sed -n "s/^$2=//p"; }
-# The best value of key over all rounds for a thread count: best FILE THREADS KEY max|min
-best() {
-  grep " threads=$2 " "$1" | tr ' ' '\n' | sed -n "s/^$3=//p" |
-    awk -v mode="$4" 'NR == 1 || (mode == "max" ? $1 > b : $1 < b) { b = $1 } END { print b }'
-}
-ratio() { awk -v a="$1" -v b="$2" 'BEGIN { if (b > 0) printf "%.2f", a / b; else print "n/a" }'; }
 
 TABLE="| threads | whitted build s | Embree high / medium build s | build ratio (whitted / Embree high) | whitted primary Mrays/s, 1 / 8 | Embree 1 / 16 | ratio, 1 to 1 / 8 to 16 | whitted shadow Mrays/s, 1 / 8 | Embree 1 / 16 | ratio, 1 to 1 / 8 to 16 |
 |---|---|---|---|---|---|---|---|---|---|
