@@ -28,7 +28,7 @@
 
 mod bench_util;
 
-use bench_util::{best_of, write_mesh, write_rays};
+use bench_util::{best_of, parse_threads, write_mesh, write_rays};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use std::time::Instant;
@@ -128,12 +128,7 @@ fn parse_args() -> Result<Args, String> {
     while let Some(a) = it.next() {
         let mut value = || it.next().ok_or(format!("{a} needs a value"));
         match a.as_str() {
-            "--threads" => {
-                args.threads = value()?
-                    .split(',')
-                    .map(|t| t.parse().map_err(|_| format!("bad thread count `{t}`")))
-                    .collect::<Result<_, _>>()?
-            }
+            "--threads" => args.threads = parse_threads(&value()?)?,
             "--repeat" => args.repeat = value()?.parse().map_err(|_| "bad --repeat")?,
             "--out" => args.out = Some(PathBuf::from(value()?)),
             "--row-step" => {

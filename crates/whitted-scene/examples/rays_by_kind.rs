@@ -35,7 +35,7 @@
 #[path = "../../whitted-core/examples/bench_util/mod.rs"]
 mod bench_util;
 
-use bench_util::{best_of, write_mesh, write_rays};
+use bench_util::{best_of, parse_threads, write_mesh, write_rays};
 use rayon::prelude::*;
 use std::path::PathBuf;
 use whitted_core::math::coordinate_system;
@@ -71,15 +71,7 @@ fn parse_args() -> Result<Args, String> {
     while let Some(a) = it.next() {
         let mut value = || it.next().ok_or(format!("{a} needs a value"));
         match a.as_str() {
-            "--threads" => {
-                args.threads = value()?
-                    .split(',')
-                    .map(|t| match t.parse() {
-                        Ok(n) if n > 0 => Ok(n),
-                        _ => Err(format!("bad thread count `{t}`")),
-                    })
-                    .collect::<Result<_, _>>()?
-            }
+            "--threads" => args.threads = parse_threads(&value()?)?,
             "--repeat" => args.repeat = value()?.parse().map_err(|_| "bad --repeat")?,
             "--out" => args.out = Some(PathBuf::from(value()?)),
             "--only" => {

@@ -10,6 +10,16 @@ use std::io::Write;
 use std::time::Instant;
 use whitted_core::{Mesh, Ray};
 
+/// The thread counts of a `--threads` value, a comma-separated list of positive integers.
+pub(crate) fn parse_threads(list: &str) -> Result<Vec<usize>, String> {
+    list.split(',')
+        .map(|t| match t.parse() {
+            Ok(n) if n > 0 => Ok(n),
+            _ => Err(format!("bad thread count `{t}`")),
+        })
+        .collect()
+}
+
 /// Writes `rays` as a ray file.
 pub(crate) fn write_rays(path: &std::path::Path, rays: &[Ray]) -> std::io::Result<()> {
     let mut f = std::io::BufWriter::new(std::fs::File::create(path)?);
