@@ -642,3 +642,26 @@ fn small_meshes_are_searched_linearly_and_per_face_materials_reach_the_hit() {
         (1.0, 0, MaterialId(1))
     );
 }
+
+/// A mesh's tree asked about another mesh, with fewer vertices than the tree's leaves name,
+/// answers for that mesh (by searching it in order) instead of reading past its vertices.
+#[test]
+fn a_tree_asked_about_a_smaller_mesh_answers_for_that_mesh() {
+    let (big, small) = (icosphere(3), icosphere(1));
+    assert!(small.positions.len() < big.positions.len());
+    let bounds: Vec<Aabb> = (0..big.indices.len())
+        .map(|i| big.triangle_bounds(i))
+        .collect();
+    let tree = accel::Bvh::build_mesh(&bounds, &big.indices);
+    let mut hits = 0;
+    for k in 0..64 {
+        let a = k as f32 * 0.7;
+        let origin = Vec3::new(3.0 * a.cos(), 0.3 * (k % 5) as f32 - 0.6, 3.0 * a.sin());
+        let ray = Ray::new(origin, (Vec3::new(0.1, 0.05, -0.1) - origin).normalize());
+        let want = accel::bvh::mesh::intersect_mesh_linear(&small, &ray, ray.t_max);
+        assert_eq!(tree.intersect_mesh(&small, &ray, ray.t_max), want);
+        assert_eq!(tree.occluded_mesh(&small, &ray), want.is_some());
+        hits += want.is_some() as usize;
+    }
+    assert_eq!(hits, 64, "every ray aims at the sphere's inside");
+}

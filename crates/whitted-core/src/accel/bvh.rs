@@ -192,6 +192,9 @@ pub struct Bvh {
     /// `prim_indices` to scattered entries of the mesh's index buffer; `prim_indices` is read
     /// only for the face number of a hit. 12 bytes per triangle. Empty for other trees.
     pub(crate) leaf_tris: Vec<[u32; 3]>,
+    /// One more than the largest vertex index in `leaf_tris` (0 when it is empty): the mesh
+    /// queries read vertices unchecked once the mesh is known to have this many.
+    pub(crate) vertex_bound: usize,
 }
 
 /// The leaf block of a mesh's tree: [`Bvh::intersect_mesh`] tests up to four triangles in one
@@ -263,6 +266,12 @@ impl Bvh {
             .iter()
             .map(|&face| indices[face as usize])
             .collect();
+        bvh.vertex_bound = bvh
+            .leaf_tris
+            .iter()
+            .flatten()
+            .max()
+            .map_or(0, |&v| v as usize + 1);
         bvh
     }
 

@@ -86,6 +86,7 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32, leaf_blo
         unbounded,
         leaf_block,
         leaf_tris: Vec::new(),
+        vertex_bound: 0,
     }
 }
 

@@ -22,26 +22,63 @@ use crate::ray::Ray;
 use crate::shape::mesh::{pad_lane, TriangleRay};
 use crate::shape::{Mesh, ShapeHit};
 
-/// The triangles with vertex index triples `tris` (one to four) of `mesh`, padded to four by
-/// [`pad_lane`]. Built lane by lane in place: filling a zeroed array and then copying the last
-/// triangle into the spare lanes made the compiler zero, write and copy the 192 bytes through
-/// memory for every leaf.
-#[inline(always)]
-fn gather4(mesh: &Mesh, tris: &[[u32; 3]]) -> [[Point3; 3]; 4] {
-    // An array literal rather than `std::array::from_fn`, which was left out of line (and so
-    // outside the AVX2 copy).
-    let tri = |k: usize| gather1(mesh, tris[pad_lane(k, tris.len())]);
-    [tri(0), tri(1), tri(2), tri(3)]
+/// The vertex positions of a mesh whose tree's leaves name no vertex past their end, checked
+/// once per query ([`LeafVertices::new`]), so that the leaf tests read the vertices without a
+/// bounds check each: twelve checks per leaf block had cost 3.1% of the height field's
+/// primary-ray instructions and 5.4% of the glass dragon's reflection rays' (callgrind,
+/// `bvh_bench` and `rays_by_kind`).
+#[derive(Clone, Copy)]
+struct LeafVertices<'a> {
+    positions: &'a [Point3],
 }
 
-/// The vertices of the triangle with vertex index triple `tri`.
-#[inline(always)]
-fn gather1(mesh: &Mesh, [a, b, c]: [u32; 3]) -> [Point3; 3] {
-    [
-        mesh.positions[a as usize],
-        mesh.positions[b as usize],
-        mesh.positions[c as usize],
-    ]
+impl<'a> LeafVertices<'a> {
+    /// The positions of `mesh`, if they hold every vertex `bvh`'s leaves name (`None` for a
+    /// tree built over another mesh's triangles).
+    #[inline(always)]
+    fn new(bvh: &Bvh, mesh: &'a Mesh) -> Option<LeafVertices<'a>> {
+        (bvh.vertex_bound <= mesh.positions.len()).then_some(LeafVertices {
+            positions: &mesh.positions,
+        })
+    }
+
+    /// The vertices of the triangle with vertex index triple `tri`.
+    ///
+    /// # Safety
+    ///
+    /// `tri` is an entry of the `leaf_tris` of the tree these positions were checked against:
+    /// its indices are then below the tree's `vertex_bound`, at most `positions.len()`.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    unsafe fn triangle(&self, [a, b, c]: [u32; 3]) -> [Point3; 3] {
+        debug_assert!((a.max(b).max(c) as usize) < self.positions.len());
+        // SAFETY: the indices are in bounds, by this function's contract.
+        unsafe {
+            [
+                *self.positions.get_unchecked(a as usize),
+                *self.positions.get_unchecked(b as usize),
+                *self.positions.get_unchecked(c as usize),
+            ]
+        }
+    }
+
+    /// The triangles with vertex index triples `tris` (one to four), padded to four by
+    /// [`pad_lane`]. Built lane by lane in place: filling a zeroed array and then copying the
+    /// last triangle into the spare lanes made the compiler zero, write and copy the 192 bytes
+    /// through memory for every leaf.
+    ///
+    /// # Safety
+    ///
+    /// As for [`LeafVertices::triangle`], for each of `tris`.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    unsafe fn block(&self, tris: &[[u32; 3]]) -> [[Point3; 3]; 4] {
+        // An array literal rather than `std::array::from_fn`, which was left out of line (and so
+        // outside the AVX2 copy).
+        // SAFETY: each triple is one of `tris`, by this function's contract.
+        let tri = |k: usize| unsafe { self.triangle(tris[pad_lane(k, tris.len())]) };
+        [tri(0), tri(1), tri(2), tri(3)]
+    }
 }
 
 impl Bvh {
@@ -75,11 +112,15 @@ impl Bvh {
         // The shear is set up only for rays that reach the tree's box. The traversal is
         // compiled once for each axis the shear can make z (see `TriangleRay::intersect4_kz`).
         let rb = self.enter(ray, t_max)?;
+        let Some(vertices) = LeafVertices::new(self, mesh) else {
+            // A tree built for another mesh: no use to this one.
+            return intersect_mesh_linear(mesh, ray, t_max);
+        };
         let tri_ray = TriangleRay::new(ray);
         match tri_ray.kz() {
-            0 => self.closest_kz::<B, 0>(&rb, mesh, tri_ray, t_max),
-            1 => self.closest_kz::<B, 1>(&rb, mesh, tri_ray, t_max),
-            _ => self.closest_kz::<B, 2>(&rb, mesh, tri_ray, t_max),
+            0 => self.closest_kz::<B, 0>(&rb, vertices, tri_ray, t_max),
+            1 => self.closest_kz::<B, 1>(&rb, vertices, tri_ray, t_max),
+            _ => self.closest_kz::<B, 2>(&rb, vertices, tri_ray, t_max),
         }
     }
 
@@ -87,13 +128,13 @@ impl Bvh {
     fn closest_kz<B: BoxTest, const KZ: usize>(
         &self,
         rb: &RayBoxes,
-        mesh: &Mesh,
+        vertices: LeafVertices<'_>,
         tri_ray: TriangleRay,
         t_max: Float,
     ) -> Option<(Float, ShapeHit)> {
         let mut leaf = MeshClosest::<KZ> {
             bvh: self,
-            mesh,
+            vertices,
             tri_ray,
             t_max0: t_max,
             best_face: u32::MAX,
@@ -109,11 +150,14 @@ impl Bvh {
         let Some(rb) = self.enter(ray, ray.t_max) else {
             return false;
         };
+        let Some(vertices) = LeafVertices::new(self, mesh) else {
+            return occluded_mesh_linear(mesh, ray);
+        };
         let tri_ray = TriangleRay::new(ray);
         match tri_ray.kz() {
-            0 => self.any_kz::<B, 0>(&rb, mesh, tri_ray, ray.t_max),
-            1 => self.any_kz::<B, 1>(&rb, mesh, tri_ray, ray.t_max),
-            _ => self.any_kz::<B, 2>(&rb, mesh, tri_ray, ray.t_max),
+            0 => self.any_kz::<B, 0>(&rb, vertices, tri_ray, ray.t_max),
+            1 => self.any_kz::<B, 1>(&rb, vertices, tri_ray, ray.t_max),
+            _ => self.any_kz::<B, 2>(&rb, vertices, tri_ray, ray.t_max),
         }
     }
 
@@ -121,13 +165,13 @@ impl Bvh {
     fn any_kz<B: BoxTest, const KZ: usize>(
         &self,
         rb: &RayBoxes,
-        mesh: &Mesh,
+        vertices: LeafVertices<'_>,
         tri_ray: TriangleRay,
         t_max: Float,
     ) -> bool {
         let leaf = MeshAny::<KZ> {
             bvh: self,
-            mesh,
+            vertices,
             tri_ray,
             t_max,
         };
@@ -139,7 +183,8 @@ impl Bvh {
 /// whose shear makes axis `KZ` its z.
 struct MeshClosest<'a, const KZ: usize> {
     bvh: &'a Bvh,
-    mesh: &'a Mesh,
+    /// The mesh's positions, checked against `bvh`.
+    vertices: LeafVertices<'a>,
     tri_ray: TriangleRay,
     /// The query's bound, which every triangle is tested against (see `shape::mesh::closer`); the
     /// traversal's `t_max` falls to the closest hit so far.
@@ -155,9 +200,10 @@ impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
     fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
         let start = range.start;
         for (chunk, tris) in self.bvh.leaf_tris[range].chunks(4).enumerate() {
-            let lanes = self
-                .tri_ray
-                .intersect4_kz::<KZ>(self.t_max0, &gather4(self.mesh, tris));
+            // SAFETY: `tris` are entries of `bvh.leaf_tris`, which `vertices` was checked against.
+            #[allow(unsafe_code)]
+            let block = unsafe { self.vertices.block(tris) };
+            let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max0, &block);
             if !lanes.any() {
                 continue;
             }
@@ -165,7 +211,9 @@ impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
             if !lanes.any() {
                 continue;
             }
-            let tri = |k: usize| gather1(self.mesh, tris[k]);
+            // SAFETY: as above.
+            #[allow(unsafe_code)]
+            let tri = |k: usize| unsafe { self.vertices.triangle(tris[k]) };
             let face = |k: usize| self.bvh.prim_indices[start + 4 * chunk + k];
             let mut best = (*t_max, self.best_face);
             let n = tris.len();
@@ -183,7 +231,8 @@ impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
 /// The leaf test of [`Bvh::occluded_mesh`].
 struct MeshAny<'a, const KZ: usize> {
     bvh: &'a Bvh,
-    mesh: &'a Mesh,
+    /// The mesh's positions, checked against `bvh`.
+    vertices: LeafVertices<'a>,
     tri_ray: TriangleRay,
     t_max: Float,
 }
@@ -193,10 +242,13 @@ impl<const KZ: usize> LeafAny for MeshAny<'_, KZ> {
     fn test(&mut self, range: std::ops::Range<usize>) -> bool {
         // A plain loop: `Iterator::any` was left out of line, outside the AVX2 copy.
         for tris in self.bvh.leaf_tris[range].chunks(4) {
-            let lanes = self
-                .tri_ray
-                .intersect4_kz::<KZ>(self.t_max, &gather4(self.mesh, tris));
-            let tri = |k: usize| gather1(self.mesh, tris[k]);
+            // SAFETY: `tris` are entries of `bvh.leaf_tris`, which `vertices` was checked against.
+            #[allow(unsafe_code)]
+            let block = unsafe { self.vertices.block(tris) };
+            let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max, &block);
+            // SAFETY: as above.
+            #[allow(unsafe_code)]
+            let tri = |k: usize| unsafe { self.vertices.triangle(tris[k]) };
             if lanes.any() && lanes.any_hit(tris.len(), self.t_max, &self.tri_ray, tri) {
                 return true;
             }
