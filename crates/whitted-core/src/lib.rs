@@ -33,8 +33,10 @@
 //! assert!(out.image.color[16 * 32 + 16].r > 0.1); // the sphere is in the middle
 //! ```
 #![warn(missing_docs)]
-// Denied, not forbidden: `accel::bvh::simd` allows it to call its AVX2 copy of the mesh queries
-// after checking that the CPU has AVX2. Nothing else may use it.
+// Denied, not forbidden: `accel::bvh::simd` and `accel::bvh::packet` allow it to call their
+// AVX2 code after checking that the CPU has AVX2, and `accel::bvh::mesh` to read a mesh's
+// vertices unchecked once the mesh is known to hold every vertex its tree names
+// (`LeafVertices`). Nothing else may use it.
 #![deny(unsafe_code)]
 
 pub mod accel;
