@@ -86,8 +86,9 @@ fn parse_args() -> Result<Args, String> {
             other => return Err(format!("unexpected argument `{other}`")),
         }
     }
-    args.scene =
-        scene.ok_or("usage: rays_by_kind SCENE [--threads 1,2] [--repeat N] [--out DIR]")?;
+    args.scene = scene.ok_or(
+        "usage: rays_by_kind SCENE [--threads 1,2] [--repeat N] [--out DIR] [--only KIND]",
+    )?;
     Ok(args)
 }
 
