@@ -448,8 +448,10 @@ mod avx2 {
         bvh.leaf_tris[i].map(|v| mesh.positions[v as usize].to_array())
     }
 
-    /// Entries of the traversal stack: each level of the tree pushes at most seven siblings.
-    const STACK: usize = (BVH_WIDTH - 1) * MAX_DEPTH as usize + 1;
+    /// Entries of the traversal stack: each level of the tree leaves at most seven siblings
+    /// on it, and the closest-hit traversal pushes all eight children of the last level before
+    /// it takes the nearest off.
+    const STACK: usize = (BVH_WIDTH - 1) * MAX_DEPTH as usize + 2;
 
     /// The closest hits of the packet's rays.
     #[target_feature(enable = "avx2,fma")]
@@ -532,10 +534,12 @@ mod avx2 {
             } else {
                 let node = &bvh.nodes[current.index as usize];
                 let (entries, mut mask) = frustum(&p.frustum, node, cull_max);
-                // The children some ray may hit, far to near; a leaf only with the rays whose
-                // own box test it passes.
-                let mut hit = [(0.0 as Float, ChildRef::default(), 0u32); BVH_WIDTH];
-                let mut n_hit = 0;
+                // The children some ray may hit, pushed in lane order, each moved down past
+                // those nearer, so that they lie sorted far to near with the nearest on top,
+                // which is visited now; a leaf only with the rays whose own box test it
+                // passes. (Sorting in place, as the single-ray traversal does, rather than in
+                // an array of its own then copied to the stack.)
+                let base = n_stack;
                 let cull = _mm256_mul_ps(best.t, margin);
                 while mask != 0 {
                     let c = mask.trailing_zeros() as usize;
@@ -550,20 +554,19 @@ mod avx2 {
                         continue;
                     }
                     let key = entries[c];
-                    let mut k = n_hit;
-                    while k > 0 && hit[k - 1].0 < key {
-                        hit[k] = hit[k - 1];
+                    let mut k = n_stack;
+                    // SAFETY: the entries from `base` to `n_stack` were written above.
+                    while k > base && unsafe { stack[k - 1].assume_init().0 } < key {
+                        stack[k] = stack[k - 1];
                         k -= 1;
                     }
-                    hit[k] = (key, child, lanes);
-                    n_hit += 1;
+                    stack[k].write((key, child, lanes));
+                    n_stack += 1;
                 }
-                if n_hit > 0 {
-                    for &entry in &hit[..n_hit - 1] {
-                        stack[n_stack].write(entry);
-                        n_stack += 1;
-                    }
-                    (_, current, active) = hit[n_hit - 1];
+                if n_stack > base {
+                    n_stack -= 1;
+                    // SAFETY: written above.
+                    (_, current, active) = unsafe { stack[n_stack].assume_init() };
                     continue;
                 }
             }
