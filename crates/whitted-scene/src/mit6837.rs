@@ -312,7 +312,7 @@ pub fn load_str(src: &str, path: &Path) -> Result<LoadedScene, LoadError> {
             "the scene has no camera; expected an OrthographicCamera or PerspectiveCamera block",
         )
     })?;
-    let (geometry, _) = root.ok_or_else(|| {
+    let (mut geometry, _) = root.ok_or_else(|| {
         LoadError::file(
             path,
             "the scene has no Group; expected a top-level `Group { numObjects N ... }`",
@@ -329,6 +329,8 @@ pub fn load_str(src: &str, path: &Path) -> Result<LoadedScene, LoadError> {
         material_list.push(course_material());
     }
     let material_names = (0..material_list.len()).map(|i| i.to_string()).collect();
+    // As for TOML scenes: a mesh under one transform is traced in world space.
+    geometry.flatten_single_instances();
     let scene = Scene::new(geometry, material_list, lights, ambient, background, camera)
         .map_err(|e| LoadError::file(path, format!("the scene is not renderable: {e}")))?;
     let config = RenderConfig {

@@ -367,6 +367,46 @@ fn triangle_mesh_is_read_next_to_the_scene_with_the_course_reader() {
 }
 
 #[test]
+fn a_mesh_under_one_transform_is_moved_into_world_space_and_a_shared_one_stays_instanced() {
+    let dir = tempfile::tempdir().unwrap();
+    std::fs::write(
+        dir.path().join("tri.obj"),
+        "v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 3\n",
+    )
+    .unwrap();
+    let once = "Transform { Translate 3 0 -4 TriangleMesh { obj_file tri.obj } }";
+    let twice =
+        format!("{once} Transform {{ Translate -3 0 0 TriangleMesh {{ obj_file tri.obj }} }}");
+    for (n, objects) in [(1, once.to_string()), (2, twice)] {
+        let scene = dir.path().join(format!("scene{n}.txt"));
+        std::fs::write(
+            &scene,
+            format!("{CAMERA}\n{ONE_MATERIAL}\nGroup {{ numObjects {n}\n MaterialIndex 0\n {objects}\n}}\n"),
+        )
+        .unwrap();
+        let s = load_file(&scene).unwrap_or_else(|e| panic!("{e}"));
+        let shapes: Vec<&Shape> = s
+            .scene
+            .geometry
+            .root
+            .prims
+            .iter()
+            .map(|p| &p.shape)
+            .collect();
+        match n {
+            1 => assert!(matches!(shapes[..], [Shape::Mesh(_)]), "{shapes:?}"),
+            _ => assert!(
+                shapes.iter().all(|s| matches!(s, Shape::Instance(_))),
+                "{shapes:?}"
+            ),
+        }
+        // Either way the triangle is where its transform puts it.
+        let (p, m) = hit(&s, [3.2, 0.2, 10.0], [0.0, 0.0, -1.0]).unwrap();
+        assert!(close(p, [3.2, 0.2, -4.0]) && m == MaterialId(0), "{p}");
+    }
+}
+
+#[test]
 fn mesh_errors_name_the_mesh_file_and_line() {
     let (_dir, scene) = mesh_dir("v 0 0 0\nv 1 0 0\nv 0 1 0\nf 1 2 4\n");
     let e = load_file(&scene).unwrap_err();
