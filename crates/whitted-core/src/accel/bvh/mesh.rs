@@ -15,7 +15,7 @@
 //! triangle, same `t`, also where two triangles are hit at the same `t`; tested in `tests/bvh.rs`
 //! and [`super::packet`]), whatever order the traversal visits the leaves in.
 
-use super::traverse::{BoxTest, LeafAny, LeafClosest, RayBoxes, Vec4Boxes};
+use super::traverse::{BoxTest, Entered, LeafAny, LeafClosest, Vec4Boxes, CULL_MARGIN};
 use super::Bvh;
 use crate::math::{Float, Point3};
 use crate::ray::Ray;
@@ -111,23 +111,23 @@ impl Bvh {
     ) -> Option<(Float, ShapeHit)> {
         // The shear is set up only for rays that reach the tree's box. The traversal is
         // compiled once for each axis the shear can make z (see `TriangleRay::intersect4_kz`).
-        let rb = self.enter(ray, t_max)?;
+        let entered = self.enter::<B>(ray, t_max * CULL_MARGIN)?;
         let Some(vertices) = LeafVertices::new(self, mesh) else {
             // A tree built for another mesh: no use to this one.
             return intersect_mesh_linear(mesh, ray, t_max);
         };
         let tri_ray = TriangleRay::new(ray);
         match tri_ray.kz() {
-            0 => self.closest_kz::<B, 0>(&rb, vertices, tri_ray, t_max),
-            1 => self.closest_kz::<B, 1>(&rb, vertices, tri_ray, t_max),
-            _ => self.closest_kz::<B, 2>(&rb, vertices, tri_ray, t_max),
+            0 => self.closest_kz::<B, 0>(&entered, vertices, tri_ray, t_max),
+            1 => self.closest_kz::<B, 1>(&entered, vertices, tri_ray, t_max),
+            _ => self.closest_kz::<B, 2>(&entered, vertices, tri_ray, t_max),
         }
     }
 
     #[inline(always)]
     fn closest_kz<B: BoxTest, const KZ: usize>(
         &self,
-        rb: &RayBoxes,
+        entered: &Entered,
         vertices: LeafVertices<'_>,
         tri_ray: TriangleRay,
         t_max: Float,
@@ -140,14 +140,14 @@ impl Bvh {
             best_face: u32::MAX,
             closest: None,
         };
-        self.traverse_closest::<B>(rb, t_max, &mut leaf);
+        self.traverse_closest::<B>(entered, t_max, &mut leaf);
         leaf.closest
     }
 
     /// [`Bvh::occluded_mesh`] with the box test `B`.
     #[inline(always)]
     pub(super) fn occluded_mesh_with<B: BoxTest>(&self, mesh: &Mesh, ray: &Ray) -> bool {
-        let Some(rb) = self.enter(ray, ray.t_max) else {
+        let Some(entered) = self.enter::<B>(ray, ray.t_max) else {
             return false;
         };
         let Some(vertices) = LeafVertices::new(self, mesh) else {
@@ -155,16 +155,16 @@ impl Bvh {
         };
         let tri_ray = TriangleRay::new(ray);
         match tri_ray.kz() {
-            0 => self.any_kz::<B, 0>(&rb, vertices, tri_ray, ray.t_max),
-            1 => self.any_kz::<B, 1>(&rb, vertices, tri_ray, ray.t_max),
-            _ => self.any_kz::<B, 2>(&rb, vertices, tri_ray, ray.t_max),
+            0 => self.any_kz::<B, 0>(&entered, vertices, tri_ray, ray.t_max),
+            1 => self.any_kz::<B, 1>(&entered, vertices, tri_ray, ray.t_max),
+            _ => self.any_kz::<B, 2>(&entered, vertices, tri_ray, ray.t_max),
         }
     }
 
     #[inline(always)]
     fn any_kz<B: BoxTest, const KZ: usize>(
         &self,
-        rb: &RayBoxes,
+        entered: &Entered,
         vertices: LeafVertices<'_>,
         tri_ray: TriangleRay,
         t_max: Float,
@@ -175,7 +175,7 @@ impl Bvh {
             tri_ray,
             t_max,
         };
-        self.traverse_any::<B>(rb, t_max, leaf)
+        self.traverse_any::<B>(entered, t_max, leaf)
     }
 }
 

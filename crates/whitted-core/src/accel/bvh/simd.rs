@@ -12,9 +12,9 @@
 //! Both copies give bit-identical answers: Rust never contracts a multiply and an add into a
 //! fused multiply-add on its own, so enabling FMA changes no result (tested below).
 //!
-//! This module holds the crate's only `unsafe`: calling a `#[target_feature]` function is
-//! unsafe because running it on a CPU without the feature is undefined behaviour, and each call
-//! is preceded by the check that the CPU has it.
+//! The `unsafe` here: calling a `#[target_feature]` function or an AVX2 intrinsic is unsafe
+//! because running it on a CPU without the feature is undefined behaviour; each call is
+//! preceded by the check that the CPU has it, or sits in code only those functions reach.
 #![allow(unsafe_code)]
 
 use super::Bvh;
@@ -61,46 +61,41 @@ mod avx2 {
     const _: () = assert!(BVH_WIDTH == 8, "one 256-bit vector holds eight lanes");
 
     impl BoxTest for Avx2Boxes {
+        /// [`RayBoxes::children`] lane for lane: the same subtractions and multiplications in
+        /// the same order (no fused multiply-add), `maxps`/`minps` with the running value
+        /// second (the value kept against a NaN), and the same two comparisons for the mask.
+        /// Not a `#[target_feature]` function of its own, which cannot be forced inline: called
+        /// from two places (the root's test in `Bvh::enter` and the traversal), such a function
+        /// was left out of line and cost shadow rays 27% more instructions. Forced inline into
+        /// the functions above, it is compiled with their AVX2.
         #[inline(always)]
         fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
-            // SAFETY: called only from the functions above, which run only on a CPU with AVX2.
-            unsafe { children(rb, node, t_max) }
+            // SAFETY: called only from the functions above, which run only on a CPU with AVX2;
+            // each plane is eight contiguous floats, and so is `entries`.
+            unsafe {
+                let mut entry = _mm256_setzero_ps();
+                let mut exit = _mm256_set1_ps(t_max);
+                for axis in 0..3 {
+                    let neg = rb.neg[axis] & 1;
+                    let near = _mm256_loadu_ps(node.planes[axis + 3 * neg].as_ptr());
+                    let far = _mm256_loadu_ps(node.planes[axis + 3 - 3 * neg].as_ptr());
+                    let o = _mm256_set1_ps(rb.origin[axis]);
+                    let inv = _mm256_set1_ps(rb.inv_dir[axis]);
+                    let inv_far = _mm256_set1_ps(rb.inv_dir_far[axis]);
+                    let t_near = _mm256_mul_ps(_mm256_sub_ps(near, o), inv);
+                    let t_far = _mm256_mul_ps(_mm256_sub_ps(far, o), inv_far);
+                    entry = _mm256_max_ps(t_near, entry);
+                    exit = _mm256_min_ps(t_far, exit);
+                }
+                let hit = _mm256_and_ps(
+                    _mm256_cmp_ps::<_CMP_LE_OS>(entry, exit),
+                    _mm256_cmp_ps::<_CMP_NEQ_UQ>(entry, _mm256_set1_ps(Float::INFINITY)),
+                );
+                let mut entries = [0.0; BVH_WIDTH];
+                _mm256_storeu_ps(entries.as_mut_ptr(), entry);
+                (entries, _mm256_movemask_ps(hit) as u32)
+            }
         }
-    }
-
-    /// [`RayBoxes::children`] lane for lane: the same subtractions and multiplications in the
-    /// same order (no fused multiply-add), `maxps`/`minps` with the running value second (the
-    /// value kept against a NaN), and the same two comparisons for the mask.
-    #[target_feature(enable = "avx2,fma")]
-    #[inline]
-    unsafe fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; 8], u32) {
-        let mut entry = _mm256_setzero_ps();
-        let mut exit = _mm256_set1_ps(t_max);
-        for axis in 0..3 {
-            let neg = rb.neg[axis] & 1;
-            // SAFETY: each plane is eight contiguous floats.
-            let (near, far) = unsafe {
-                (
-                    _mm256_loadu_ps(node.planes[axis + 3 * neg].as_ptr()),
-                    _mm256_loadu_ps(node.planes[axis + 3 - 3 * neg].as_ptr()),
-                )
-            };
-            let o = _mm256_set1_ps(rb.origin[axis]);
-            let inv = _mm256_set1_ps(rb.inv_dir[axis]);
-            let inv_far = _mm256_set1_ps(rb.inv_dir_far[axis]);
-            let t_near = _mm256_mul_ps(_mm256_sub_ps(near, o), inv);
-            let t_far = _mm256_mul_ps(_mm256_sub_ps(far, o), inv_far);
-            entry = _mm256_max_ps(t_near, entry);
-            exit = _mm256_min_ps(t_far, exit);
-        }
-        let hit = _mm256_and_ps(
-            _mm256_cmp_ps::<_CMP_LE_OS>(entry, exit),
-            _mm256_cmp_ps::<_CMP_NEQ_UQ>(entry, _mm256_set1_ps(Float::INFINITY)),
-        );
-        let mut entries = [0.0; 8];
-        // SAFETY: `entries` is eight floats.
-        unsafe { _mm256_storeu_ps(entries.as_mut_ptr(), entry) };
-        (entries, _mm256_movemask_ps(hit) as u32)
     }
 
     /// [`detect`]'s answer: 0 before it has run, 1 when the CPU lacks AVX2 or FMA, 2 when it

@@ -314,11 +314,11 @@ impl Bvh {
                 closest = Some((t, h));
             }
         }
-        let Some(rb) = self.enter(ray, t_max) else {
+        let Some(entered) = self.enter::<Vec4Boxes>(ray, t_max * CULL_MARGIN) else {
             return closest;
         };
         self.traverse_closest::<Vec4Boxes>(
-            &rb,
+            &entered,
             t_max,
             &mut |leaf: std::ops::Range<usize>, t_max: &mut Float| {
                 for &prim_idx in &self.prim_indices[leaf] {
@@ -339,150 +339,210 @@ impl Bvh {
         if self.unbounded.iter().any(|&prim_idx| blocks(prim_idx, ray)) {
             return true;
         }
-        let Some(rb) = self.enter(ray, ray.t_max) else {
+        let Some(entered) = self.enter::<Vec4Boxes>(ray, ray.t_max) else {
             return false;
         };
-        self.traverse_any::<Vec4Boxes>(&rb, ray.t_max, |leaf: std::ops::Range<usize>| {
+        self.traverse_any::<Vec4Boxes>(&entered, ray.t_max, |leaf: std::ops::Range<usize>| {
             self.prim_indices[leaf]
                 .iter()
                 .any(|&prim_idx| blocks(prim_idx, ray))
         })
     }
 
-    /// What the traversal needs of `ray` if it enters the tree's box within `(0, t_max)`, and
-    /// `None` if the tree is empty or the ray misses its box (then no primitive can be hit, the
-    /// box test being conservative). Separate from [`Bvh::traverse_closest`] and
-    /// [`Bvh::traverse_any`] so that a caller can leave its own per-query setup (the mesh
-    /// queries' triangle shear) until the ray is known to reach the tree: a quarter of the
-    /// benchmark's primary rays miss it.
+    /// What the traversal needs of `ray` if it reaches the tree within `(0, t_box)`, and `None`
+    /// if the tree is empty or the ray misses it (then no primitive can be hit, the box test
+    /// being conservative). When the root is an inner node, "reaches" means that the ray hits
+    /// one of the root's children, whose box test is done here and handed to the traversal
+    /// (one wide test instead of a scalar test of the root's box followed by the same wide
+    /// test). Separate from [`Bvh::traverse_closest`] and [`Bvh::traverse_any`] so that a
+    /// caller can leave its own per-query setup (the mesh queries' triangle shear) until the
+    /// ray is known to reach the tree: a quarter of the benchmark's primary rays miss it.
     #[inline(always)]
-    pub(super) fn enter(&self, ray: &Ray, t_max: Float) -> Option<RayBoxes> {
+    pub(super) fn enter<B: BoxTest>(&self, ray: &Ray, t_box: Float) -> Option<Entered> {
         if self.prim_indices.is_empty() {
             return None;
         }
         let rb = RayBoxes::new(ray);
-        if rb.single(&self.root_bounds, t_max) == Float::INFINITY {
-            return None;
-        }
-        Some(rb)
+        let root_children = if self.root.is_leaf() {
+            if rb.single(&self.root_bounds, t_box) == Float::INFINITY {
+                return None;
+            }
+            ([0.0; BVH_WIDTH], 0)
+        } else {
+            let children = B::children(&rb, &self.nodes[self.root.index as usize], t_box);
+            if children.1 == 0 {
+                return None;
+            }
+            children
+        };
+        Some(Entered { rb, root_children })
     }
 
-    /// Front-to-back traversal of the tree (not the unbounded list) by a ray that enters it
-    /// (`rb` from [`Bvh::enter`] with the same `t_max`). `leaf(range, t_max)` tests the
-    /// primitives `prim_indices[range]` and lowers `t_max` to any closer hit it finds.
+    /// The next subtree on `stack` that the ray enters within `t_cull`, or `None` when the
+    /// stack runs out.
+    #[inline(always)]
+    fn pop_within(
+        stack: &mut TraversalStack<(ChildRef, Float)>,
+        t_cull: Float,
+    ) -> Option<ChildRef> {
+        loop {
+            let (child, t_entry) = stack.pop()?;
+            if t_entry <= t_cull {
+                return Some(child);
+            }
+        }
+    }
+
+    /// Front-to-back traversal of the tree (not the unbounded list) by a ray that reaches it
+    /// (`entered` from [`Bvh::enter`] with `t_box = t_max·CULL_MARGIN`). `leaf(range, t_max)`
+    /// tests the primitives `prim_indices[range]` and lowers `t_max` to any closer hit it
+    /// finds.
     #[inline(always)]
     pub(super) fn traverse_closest<B: BoxTest>(
         &self,
-        rb: &RayBoxes,
+        entered: &Entered,
         mut t_max: Float,
         leaf: &mut impl LeafClosest,
     ) {
-        let mut stack = TraversalStack::<(ChildRef, Float)>::new();
+        let rb = &entered.rb;
         let mut current = self.root;
+        if current.is_leaf() {
+            let start = current.index as usize;
+            leaf.test(start..start + current.count as usize, &mut t_max);
+            return;
+        }
+        let mut stack = TraversalStack::<(ChildRef, Float)>::new();
         // Subtrees entered beyond this are culled (see `CULL_MARGIN`).
         let mut t_cull = t_max * CULL_MARGIN;
+        // The inner node visited and its children hit, the root's from `enter`.
+        let mut node = &self.nodes[current.index as usize];
+        let (mut entries, mut mask) = entered.root_children;
         loop {
-            if current.is_leaf() {
-                let start = current.index as usize;
-                leaf.test(start..start + current.count as usize, &mut t_max);
-                t_cull = t_max * CULL_MARGIN;
-            } else {
-                let node = &self.nodes[current.index as usize];
-                let (entries, mut mask) = B::children(rb, node, t_cull);
-                if mask & mask.wrapping_sub(1) == 0 {
-                    if mask != 0 {
-                        // One lane hit, the commonest case: descend without sorting.
-                        current = node.child[mask.trailing_zeros() as usize];
-                        continue;
-                    }
-                } else if (mask & (mask - 1)) & ((mask & (mask - 1)) - 1) == 0 {
-                    // Two lanes hit, the next commonest: the order the sort below gives them
-                    // (the later lane goes first when their entries are equal), without it.
-                    // (Two bits tested by clearing the lowest twice: `count_ones` is no single
-                    // instruction on baseline x86-64, which has no `popcnt`.)
-                    let a = mask.trailing_zeros() as usize;
-                    let b = (mask & (mask - 1)).trailing_zeros() as usize;
-                    let (near, far) = if entries[a] < entries[b] {
-                        (a, b)
-                    } else {
-                        (b, a)
-                    };
-                    stack.push((node.child[far], entries[far]));
-                    current = node.child[near];
-                    continue;
+            // Where to go from `node`: its nearest child hit, the others pushed.
+            let next = if mask & mask.wrapping_sub(1) == 0 {
+                if mask != 0 {
+                    // One lane hit, the commonest case: descend without sorting.
+                    Some(node.child[mask.trailing_zeros() as usize])
                 } else {
-                    // Three or more: the lanes hit are pushed in lane order, each moved down
-                    // past those nearer, so that they lie sorted with the farthest deepest; the
-                    // nearest, on top, is visited now. (Sorting in place, rather than in an
-                    // array of its own that was then copied to the stack, saved 1.9% of the
-                    // height field's primary-ray instructions and 1.5% of the glass dragon's
-                    // reflection rays', under callgrind.)
-                    stack.reserve_inline(BVH_WIDTH);
-                    let base = stack.n_inline;
-                    while mask != 0 {
-                        let lane = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        stack.push_by_entry(base, (node.child[lane], entries[lane]));
-                    }
-                    if let Some((nearest, _)) = stack.pop() {
-                        current = nearest;
-                        continue;
-                    }
+                    Self::pop_within(&mut stack, t_cull)
                 }
-            }
-            // Pop the next subtree that may still hold something closer than the best hit.
-            loop {
-                let Some((child, t_entry)) = stack.pop() else {
-                    return;
+            } else if (mask & (mask - 1)) & ((mask & (mask - 1)) - 1) == 0 {
+                // Two lanes hit, the next commonest: the order the sort below gives them (the
+                // later lane goes first when their entries are equal), without it. (Two bits
+                // tested by clearing the lowest twice: `count_ones` is no single instruction
+                // on baseline x86-64, which has no `popcnt`.)
+                let a = mask.trailing_zeros() as usize;
+                let b = (mask & (mask - 1)).trailing_zeros() as usize;
+                let (near, far) = if entries[a] < entries[b] {
+                    (a, b)
+                } else {
+                    (b, a)
                 };
-                if t_entry <= t_cull {
+                stack.push((node.child[far], entries[far]));
+                Some(node.child[near])
+            } else {
+                // Three or more: the lanes hit are pushed in lane order, each moved down past
+                // those nearer, so that they lie sorted with the farthest deepest; the
+                // nearest, on top, is visited now. (Sorting in place, rather than in an array
+                // of its own that was then copied to the stack, saved 1.9% of the height
+                // field's primary-ray instructions and 1.5% of the glass dragon's reflection
+                // rays', under callgrind.)
+                stack.reserve_inline(BVH_WIDTH);
+                let base = stack.n_inline;
+                while mask != 0 {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    stack.push_by_entry(base, (node.child[lane], entries[lane]));
+                }
+                stack.pop().map(|(nearest, _)| nearest)
+            };
+            let Some(mut child) = next else {
+                return;
+            };
+            // Down to the next inner node, through any leaves on the way.
+            loop {
+                if child.is_leaf() {
+                    let start = child.index as usize;
+                    leaf.test(start..start + child.count as usize, &mut t_max);
+                    t_cull = t_max * CULL_MARGIN;
+                    // Pop the next subtree that may still hold something closer.
+                    let Some(popped) = Self::pop_within(&mut stack, t_cull) else {
+                        return;
+                    };
+                    child = popped;
+                } else {
                     current = child;
+                    node = &self.nodes[current.index as usize];
+                    (entries, mask) = B::children(rb, node, t_cull);
                     break;
                 }
             }
         }
     }
 
-    /// Traversal that stops as soon as `leaf(range)` reports a blocker, by a ray that enters
-    /// the tree (`rb` from [`Bvh::enter`] with the same `t_max`).
+    /// Traversal that stops as soon as `leaf(range)` reports a blocker, by a ray that reaches
+    /// the tree (`entered` from [`Bvh::enter`] with `t_box = t_max`).
     #[inline(always)]
     pub(super) fn traverse_any<B: BoxTest>(
         &self,
-        rb: &RayBoxes,
+        entered: &Entered,
         t_max: Float,
         mut leaf: impl LeafAny,
     ) -> bool {
-        let mut stack = TraversalStack::<ChildRef>::new();
+        let rb = &entered.rb;
         let mut current = self.root;
+        if current.is_leaf() {
+            let start = current.index as usize;
+            return leaf.test(start..start + current.count as usize);
+        }
+        let mut stack = TraversalStack::<ChildRef>::new();
+        let mut node = &self.nodes[current.index as usize];
+        let mut mask = entered.root_children.1;
         loop {
-            if current.is_leaf() {
-                let start = current.index as usize;
-                if leaf.test(start..start + current.count as usize) {
-                    return true;
+            if mask != 0 {
+                // Push every lane hit but the last, in lane order, and visit the last.
+                loop {
+                    let lane = mask.trailing_zeros() as usize;
+                    mask &= mask - 1;
+                    if mask == 0 {
+                        current = node.child[lane];
+                        break;
+                    }
+                    stack.push(node.child[lane]);
                 }
             } else {
-                let node = &self.nodes[current.index as usize];
-                let (_, mut mask) = B::children(rb, node, t_max);
-                if mask != 0 {
-                    // Push every lane hit but the last, in lane order, and visit the last.
-                    loop {
-                        let lane = mask.trailing_zeros() as usize;
-                        mask &= mask - 1;
-                        if mask == 0 {
-                            current = node.child[lane];
-                            break;
-                        }
-                        stack.push(node.child[lane]);
-                    }
-                    continue;
+                match stack.pop() {
+                    Some(child) => current = child,
+                    None => return false,
                 }
             }
-            match stack.pop() {
-                Some(child) => current = child,
-                None => return false,
+            // Down to the next inner node, through any leaves on the way.
+            loop {
+                if current.is_leaf() {
+                    let start = current.index as usize;
+                    if leaf.test(start..start + current.count as usize) {
+                        return true;
+                    }
+                    match stack.pop() {
+                        Some(child) => current = child,
+                        None => return false,
+                    }
+                } else {
+                    node = &self.nodes[current.index as usize];
+                    mask = B::children(rb, node, t_max).1;
+                    break;
+                }
             }
         }
     }
+}
+
+/// A ray that reaches a tree ([`Bvh::enter`]).
+pub(super) struct Entered {
+    pub(super) rb: RayBoxes,
+    /// When the root is an inner node, the entries into its children and the mask of those
+    /// hit (never empty).
+    root_children: ([Float; BVH_WIDTH], u32),
 }
 
 /// A deterministic stream of numbers in [0, 1) for the box-test tests.
