@@ -61,9 +61,11 @@ mod avx2 {
     const _: () = assert!(BVH_WIDTH == 8, "one 256-bit vector holds eight lanes");
 
     impl BoxTest for Avx2Boxes {
-        /// [`RayBoxes::children`] lane for lane: the same subtractions and multiplications in
-        /// the same order (no fused multiply-add), `maxps`/`minps` with the running value
-        /// second (the value kept against a NaN), and the same two comparisons for the mask.
+        /// [`RayBoxes::children`] lane for lane: each distance `(p − o)·inv` computed as
+        /// `(o − p)·(−inv)`, which is the same number bit for bit (negation is exact and
+        /// rounding symmetric) but lets the plane be the memory operand of the subtraction, no
+        /// fused multiply-add, `maxps`/`minps` with the running value second (the value kept
+        /// against a NaN), and the same two comparisons for the mask.
         /// Not a `#[target_feature]` function of its own, which cannot be forced inline: called
         /// from two places (the root's test in `Bvh::enter` and the traversal), such a function
         /// was left out of line and cost shadow rays 27% more instructions. Forced inline into
@@ -80,10 +82,10 @@ mod avx2 {
                     let near = _mm256_loadu_ps(node.planes[axis + 3 * neg].as_ptr());
                     let far = _mm256_loadu_ps(node.planes[axis + 3 - 3 * neg].as_ptr());
                     let o = _mm256_set1_ps(rb.origin[axis]);
-                    let inv = _mm256_set1_ps(rb.inv_dir[axis]);
-                    let inv_far = _mm256_set1_ps(rb.inv_dir_far[axis]);
-                    let t_near = _mm256_mul_ps(_mm256_sub_ps(near, o), inv);
-                    let t_far = _mm256_mul_ps(_mm256_sub_ps(far, o), inv_far);
+                    let neg_inv = _mm256_set1_ps(-rb.inv_dir[axis]);
+                    let neg_inv_far = _mm256_set1_ps(-rb.inv_dir_far[axis]);
+                    let t_near = _mm256_mul_ps(_mm256_sub_ps(o, near), neg_inv);
+                    let t_far = _mm256_mul_ps(_mm256_sub_ps(o, far), neg_inv_far);
                     entry = _mm256_max_ps(t_near, entry);
                     exit = _mm256_min_ps(t_far, exit);
                 }
