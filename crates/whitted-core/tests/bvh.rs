@@ -665,3 +665,48 @@ fn a_tree_asked_about_a_smaller_mesh_answers_for_that_mesh() {
     }
     assert_eq!(hits, 64, "every ray aims at the sphere's inside");
 }
+
+#[test]
+fn rays_with_nan_or_infinite_components_reach_nothing() {
+    // Such a ray's slab distances can be NaN on every axis, which the box test ignores, so
+    // without the check in `Bvh::enter` every lane of a node passed, the unused ones too, and
+    // the traversal followed their child references out of the tree (a panic). Here: a mesh's
+    // own tree (an icosphere of 1,280 triangles) and a top-level tree over spheres.
+    let mesh = closed_mesh_geometry(3, None);
+    let mut spheres = Geometry::default();
+    for i in 0..64 {
+        spheres.root.prims.push(Primitive {
+            shape: Shape::Sphere(Sphere {
+                center: Vec3::new((i % 8) as f32 * 3.0, (i / 8) as f32 * 3.0, 0.0),
+                radius: 1.0,
+            }),
+            material: MaterialId(0),
+        });
+    }
+    spheres.build_accel();
+    assert!(matches!(spheres.root.accel, Accel::Bvh(_)));
+    let (nan, inf) = (Float::NAN, Float::INFINITY);
+    let origin = Vec3::new(0.1, 0.2, 5.0);
+    let down = Vec3::new(0.0, 0.0, -1.0);
+    let bad = [
+        Ray::new(origin, Vec3::splat(nan)),
+        Ray::new(origin, Vec3::new(nan, 0.0, -1.0)),
+        Ray::new(origin, Vec3::new(0.0, inf, -1.0)),
+        Ray::new(origin, Vec3::splat(inf)),
+        Ray::new(Vec3::splat(nan), down),
+        Ray::new(Vec3::new(0.1, -inf, 5.0), down),
+        Ray::new(Vec3::splat(inf), down),
+    ];
+    for g in [&mesh, &spheres] {
+        // The same scene does answer a good ray (so "nothing" below is not a broken scene).
+        let good = Ray::new(Vec3::new(0.1, 0.2, 5.0), down);
+        assert!(g.intersect(&good).is_some() && g.occluded(&good));
+        for ray in &bad {
+            assert!(g.intersect(ray).is_none(), "{ray:?}");
+            assert!(!g.occluded(ray), "{ray:?}");
+        }
+        let hits = g.intersect_packet(&bad);
+        assert!(hits.iter().all(Option::is_none), "{hits:?}");
+        assert_eq!(g.occluded_packet(&bad), 0);
+    }
+}

@@ -357,9 +357,14 @@ impl Bvh {
     /// test). Separate from [`Bvh::traverse_closest`] and [`Bvh::traverse_any`] so that a
     /// caller can leave its own per-query setup (the mesh queries' triangle shear) until the
     /// ray is known to reach the tree: a quarter of the benchmark's primary rays miss it.
+    ///
+    /// A ray with a NaN or infinite component in its origin or direction reaches nothing: its
+    /// slab distances can be NaN on every axis, which the box test ignores, so that every lane
+    /// would pass, the unused ones too, and the traversal would follow their child references
+    /// out of the tree.
     #[inline(always)]
     pub(super) fn enter<B: BoxTest>(&self, ray: &Ray, t_box: Float) -> Option<Entered> {
-        if self.prim_indices.is_empty() {
+        if self.prim_indices.is_empty() || !(ray.origin.is_finite() && ray.dir.is_finite()) {
             return None;
         }
         let rb = RayBoxes::new(ray);
