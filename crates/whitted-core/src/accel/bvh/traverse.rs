@@ -19,7 +19,7 @@ use super::{Bvh, ChildRef, WideNode, BVH_WIDTH};
 use crate::accel::Aabb;
 use crate::math::{gamma, Float, Vec3};
 use crate::ray::Ray;
-use glam::{Vec3A, Vec4};
+use glam::Vec4;
 
 /// Entries of the traversal stack kept on the machine stack. Each level of an 8-wide tree pushes
 /// at most seven siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never
@@ -366,8 +366,7 @@ impl Bvh {
     pub(super) fn enter<B: BoxTest>(&self, ray: &Ray, t_box: Float) -> Option<Entered> {
         // Finite components are those of magnitude below infinity (NaN compares false): two
         // comparisons and one mask for all six.
-        let finite = ray.origin.abs().cmplt(Vec3A::INFINITY)
-            & Vec3A::from(ray.dir).abs().cmplt(Vec3A::INFINITY);
+        let finite = ray.origin.abs().cmplt(Vec3::INFINITY) & ray.dir.abs().cmplt(Vec3::INFINITY);
         if self.prim_indices.is_empty() || !finite.all() {
             return None;
         }
