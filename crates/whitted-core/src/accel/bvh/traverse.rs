@@ -361,13 +361,10 @@ impl Bvh {
     /// A ray with a NaN or infinite component in its origin or direction reaches nothing: its
     /// slab distances can be NaN on every axis, which the box test ignores, so that every lane
     /// would pass, the unused ones too, and the traversal would follow their child references
-    /// out of the tree.
+    /// out of the tree. (A root that is a leaf is only tested, which such a ray cannot harm.)
     #[inline(always)]
     pub(super) fn enter<B: BoxTest>(&self, ray: &Ray, t_box: Float) -> Option<Entered> {
-        // Finite components are those of magnitude below infinity (NaN compares false): two
-        // comparisons and one mask for all six.
-        let finite = ray.origin.abs().cmplt(Vec3::INFINITY) & ray.dir.abs().cmplt(Vec3::INFINITY);
-        if self.prim_indices.is_empty() || !finite.all() {
+        if self.prim_indices.is_empty() {
             return None;
         }
         let rb = RayBoxes::new(ray);
@@ -378,7 +375,11 @@ impl Bvh {
             ([0.0; BVH_WIDTH], 0)
         } else {
             let children = B::children(&rb, &self.nodes[self.root.index as usize], t_box);
-            if children.1 == 0 {
+            // Checked only here, so that rays missing the tree do not pay for it. Finite
+            // components are those of magnitude below infinity (NaN compares false).
+            let finite =
+                ray.origin.abs().cmplt(Vec3::INFINITY) & ray.dir.abs().cmplt(Vec3::INFINITY);
+            if children.1 == 0 || !finite.all() {
                 return None;
             }
             children
