@@ -137,7 +137,18 @@ proptest! {
             let (Some(a), Some(b)) = (a, b) else { continue };
             hits += 1;
             let (sa, sb) = (instanced.interaction(&ray, &a), flat.interaction(&ray, &b));
-            prop_assert!((a.t - b.t).abs() <= 1e-4 * a.t, "t {} against {}", a.t, b.t);
+            // Flattening moves each vertex by the rounding of its transform, a few units in the
+            // last place of coordinates of magnitude at most about 5 (|shift| ≤ 3, a scaled
+            // radius ≤ 2): far below `MOVED`. The instanced path rounds the ray's transform
+            // likewise. A surface moved by δ along its normal moves the hit by δ/|cos θ| along a
+            // ray at angle θ to the normal, so a grazing ray's hits may differ by much more than
+            // rounding of `t` itself (a case with |cos θ| = 5e-4 differed by 1.9e-4 relative).
+            const MOVED: Float = 1e-5;
+            let cos = ray.dir.dot(sa.ng).abs();
+            prop_assert!(
+                (a.t - b.t).abs() <= 1e-4 * a.t + MOVED / cos,
+                "t {} against {} at |cos θ| {}", a.t, b.t, cos
+            );
             prop_assert!(sa.ng.dot(sb.ng) > 0.9999, "ng {:?} against {:?}", sa.ng, sb.ng);
             prop_assert!(sa.ns.dot(sb.ns) > 0.999, "ns {:?} against {:?}", sa.ns, sb.ns);
             prop_assert_eq!(sa.front_face, sb.front_face);
