@@ -72,8 +72,9 @@ mod avx2 {
         /// the functions above, it is compiled with their AVX2.
         #[inline(always)]
         fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
-            // SAFETY: called only from the functions above, which run only on a CPU with AVX2;
-            // each plane is eight contiguous floats, and so is `entries`.
+            // SAFETY: called only from the functions above, which run only on a CPU with AVX2,
+            // and from this module's test after it has checked for AVX2; each plane is eight
+            // contiguous floats, and so is `entries`.
             unsafe {
                 let mut entry = _mm256_setzero_ps();
                 let mut exit = _mm256_set1_ps(t_max);

@@ -414,17 +414,17 @@ impl Bvh {
         leaf: &mut impl LeafClosest,
     ) {
         let rb = &entered.rb;
-        let mut current = self.root;
-        if current.is_leaf() {
-            let start = current.index as usize;
-            leaf.test(start..start + current.count as usize, &mut t_max);
+        let root = self.root;
+        if root.is_leaf() {
+            let start = root.index as usize;
+            leaf.test(start..start + root.count as usize, &mut t_max);
             return;
         }
         let mut stack = TraversalStack::<(ChildRef, Float)>::new();
         // Subtrees entered beyond this are culled (see `CULL_MARGIN`).
         let mut t_cull = t_max * CULL_MARGIN;
         // The inner node visited and its children hit, the root's from `enter`.
-        let mut node = &self.nodes[current.index as usize];
+        let mut node = &self.nodes[root.index as usize];
         let (mut entries, mut mask) = entered.root_children;
         loop {
             // Where to go from `node`: its nearest child hit, the others pushed.
@@ -480,8 +480,7 @@ impl Bvh {
                     };
                     child = popped;
                 } else {
-                    current = child;
-                    node = &self.nodes[current.index as usize];
+                    node = &self.nodes[child.index as usize];
                     (entries, mask) = B::children(rb, node, t_cull);
                     break;
                 }
@@ -548,7 +547,7 @@ impl Bvh {
 
 /// A ray that reaches a tree ([`Bvh::enter`]).
 pub(super) struct Entered {
-    pub(super) rb: RayBoxes,
+    rb: RayBoxes,
     /// When the root is an inner node, the entries into its children and the mask of those
     /// hit (never empty).
     root_children: ([Float; BVH_WIDTH], u32),
