@@ -11,8 +11,8 @@
 //! to another node or to a run of primitive indices. A mesh's own tree ([`Bvh::build_mesh`],
 //! searched by [`mesh`]) costs its leaves in blocks of [`MESH_LEAF_BLOCK`] triangles, the four its
 //! SIMD leaf test takes at once, and keeps each leaf's vertex index triples in leaf order.
-//! Collapsing follows Wald et al., "Getting Rid of Packets" (IEEE RT 2008): a node adopts the
-//! children of its largest inner child until it has eight.
+//! Collapsing takes, of all the 8-wide trees the binary tree can be read as, the one of least SAH
+//! cost (the dynamic programme of Ylitie, Karras and Laine, HPG 2017; see `build::collapse`).
 //! Packets of eight neighbouring rays can be traced through a mesh's tree at once ([`packet`]),
 //! with the same answers as one at a time.
 //!
@@ -339,7 +339,7 @@ mod tests {
 
     /// Walks the tree checking that every primitive is reached exactly once and that each child
     /// box contains the boxes of the primitives below it.
-    fn check_structure(bvh: &Bvh, bounds: &[Aabb]) {
+    pub(super) fn check_structure(bvh: &Bvh, bounds: &[Aabb]) {
         let mut seen = vec![0u32; bounds.len()];
         for &i in &bvh.unbounded {
             seen[i as usize] += 1;
@@ -454,7 +454,14 @@ mod tests {
         // Leaves average more than 3.5 triangles, where the generic tree's average below 3.
         assert!(2 * m.prims > 7 * m.leaves, "{m:?}");
         assert!(g.prims < 3 * g.leaves, "{g:?}");
-        assert!(m.nodes < g.nodes && m.bytes < g.bytes, "{m:?} {g:?}");
+        // Fewer nodes, and fewer bytes for nodes and face numbers (the mesh tree also holds its
+        // leaf-ordered vertex index triples, 12 bytes per triangle, which the generic tree has
+        // no use for).
+        let triples = std::mem::size_of_val(mesh.leaf_tris.as_slice());
+        assert!(
+            m.nodes < g.nodes && m.bytes - triples < g.bytes,
+            "{m:?} {g:?}"
+        );
     }
 
     #[test]

@@ -70,13 +70,11 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32, leaf_blo
             ..Default::default()
         };
     }
-    let mut slots = vec![Node::EMPTY; refs.len() - 1];
-    let (root_bounds, root) = build_subtree(&mut refs, 0, &mut slots, 0, 0, ctx);
-    let (binary, root) = compact(&slots, root);
-    let (mut nodes, root) = collapse(&binary, root);
-    // `collapse` reserves for half the binary nodes; a mesh tree needs fewer (119,799 of 127,183
-    // on the benchmark's height field), and `BvhStats::bytes` counts the nodes in use, so the
-    // spare capacity is given back to keep that count the memory held.
+    let (root_bounds, binary, root) = build_binary(&mut refs, ctx);
+    let (mut nodes, root, _) = collapse(&binary, root, &root_bounds, ctx);
+    // `collapse` reserves for a quarter of the binary nodes, more than a tree needs (50,092 of
+    // 63,592 on the benchmark's height field), and `BvhStats::bytes` counts the nodes in use, so
+    // the spare capacity is given back to keep that count the memory held.
     nodes.shrink_to_fit();
     Bvh {
         nodes,
@@ -88,6 +86,15 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32, leaf_blo
         leaf_tris: Vec::new(),
         vertex_bound: 0,
     }
+}
+
+/// The binary tree over `refs` (not empty), which it reorders into leaf order: the box of
+/// everything, the inner nodes in preorder, and what the root is.
+fn build_binary(refs: &mut [PrimRef], ctx: Ctx) -> (Aabb, Vec<Node>, ChildRef) {
+    let mut slots = vec![Node::EMPTY; refs.len() - 1];
+    let (root_bounds, root) = build_subtree(refs, 0, &mut slots, 0, 0, ctx);
+    let (binary, root) = compact(&slots, root);
+    (root_bounds, binary, root)
 }
 
 /// The parameters every level of the build sees.
@@ -385,46 +392,384 @@ fn compact(slots: &[Node], root: ChildRef) -> (Vec<Node>, ChildRef) {
     (nodes, ChildRef { index: 0, count: 0 })
 }
 
-/// Turns the binary tree into a [`BVH_WIDTH`]-wide one: each node takes its two children, then
-/// repeatedly replaces its inner child of largest surface area by that child's two children,
-/// until it has `BVH_WIDTH` or only leaves. Nodes come out in preorder. A wide node spans at least
-/// one binary level, so the depth does not grow.
-fn collapse(binary: &[Node], root: ChildRef) -> (Vec<WideNode>, ChildRef) {
+/// How [`collapse`] represents a binary inner node, decided bottom-up.
+#[derive(Clone, Copy)]
+struct Collapse {
+    /// `cost[i - 1]`: the least SAH cost of the node's subtree (not normalised by the root's
+    /// area) when it may take `i` lanes of the wide node above it.
+    cost: [f64; BVH_WIDTH],
+    /// Given one lane: whether the subtree is merged into one leaf (rather than a wide node).
+    leaf: bool,
+    /// Given `i ≥ 2` lanes, `split[i - 1]`: how many of them go to the left child (the rest to
+    /// the right), or 0 when `i - 1` lanes cost as little.
+    split: [u8; BVH_WIDTH],
+    /// As a wide node: how many of its `BVH_WIDTH` lanes go to the left child's subtree.
+    node_split: u8,
+    /// The run of primitives under the node, `first..first + count` (contiguous: the build
+    /// partitions in place).
+    first: u32,
+    count: u32,
+}
+
+/// Turns the binary tree into a [`BVH_WIDTH`]-wide one of least SAH cost, by the dynamic
+/// programme of Ylitie, Karras and Laine ("Efficient Incoherent Ray Traversal on GPUs Through
+/// Compressed Wide BVHs", HPG 2017, §3.1). Every subtree of the binary tree can stand in its
+/// parent wide node as a leaf (when it holds at most `max_leaf` primitives), as a wide node of
+/// its own, or be spread over several of the parent's lanes as the forests of its children;
+/// bottom-up, each binary node gets the least cost of its subtree for every number of lanes it
+/// may take, and the root's wide node is then read off top-down. The cost is the SAH the tree
+/// is measured by ([`super::BvhStats::sah_cost`]): each wide node's area times
+/// `SAH_TRAVERSAL_COST`, each leaf's area times its blocks times `SAH_INTERSECTION_COST`.
+///
+/// It replaced a greedy collapse (after Wald et al., "Getting Rid of Packets", IEEE RT 2008: a
+/// node adopts the children of its largest inner child until it has eight), which left the
+/// benchmark's 1,000,000-triangle height field with 69,398 nodes, 58% of their lanes used;
+/// Embree's tree over the same mesh has 53,118, 69% used.
+///
+/// Nodes come out in preorder. A wide node spans at least one binary level, so the depth does
+/// not grow. Also returns the tree's SAH cost as the table has it (normalised by the root's
+/// area, as [`super::BvhStats::sah_cost`] is), for the tests.
+fn collapse(
+    binary: &[Node],
+    root: ChildRef,
+    root_bounds: &Aabb,
+    ctx: Ctx,
+) -> (Vec<WideNode>, ChildRef, f64) {
     if root.is_leaf() {
-        return (Vec::new(), root);
+        let cost = SAH_INTERSECTION_COST as f64 * ctx.leaf_tests(root.count) as f64;
+        return (Vec::new(), root, cost);
     }
-    let mut nodes: Vec<WideNode> = Vec::with_capacity(binary.len() / 2 + 1);
-    let mut todo = vec![(root.index, None::<(usize, usize)>)];
-    while let Some((old, parent)) = todo.pop() {
-        let node = &binary[old as usize];
-        let mut kids = [(Aabb::EMPTY, ChildRef::default()); BVH_WIDTH];
-        kids[0] = (node.child_bounds(0), node.child[0]);
-        kids[1] = (node.child_bounds(1), node.child[1]);
-        let mut n_kids = 2;
-        while n_kids < BVH_WIDTH {
-            let widest = (0..n_kids)
-                .filter(|&k| !kids[k].1.is_leaf())
-                .max_by(|&a, &b| surface_area(&kids[a].0).total_cmp(&surface_area(&kids[b].0)));
-            let Some(k) = widest else { break };
-            let inner = &binary[kids[k].1.index as usize];
-            kids[k] = (inner.child_bounds(0), inner.child[0]);
-            kids[n_kids] = (inner.child_bounds(1), inner.child[1]);
-            n_kids += 1;
+    let (c_node, c_leaf) = (SAH_TRAVERSAL_COST as f64, SAH_INTERSECTION_COST as f64);
+    let leaf_cost = |area: f64, count: u32| area * c_leaf * ctx.leaf_tests(count) as f64;
+    // The area of each binary node's box, which its parent records: top-down, `compact` having
+    // numbered the nodes in preorder, parents before children.
+    let mut area = vec![0.0f64; binary.len()];
+    area[root.index as usize] = surface_area(root_bounds) as f64;
+    for (n, node) in binary.iter().enumerate() {
+        for c in 0..2 {
+            if !node.child[c].is_leaf() {
+                debug_assert!(node.child[c].index as usize > n, "preorder");
+                area[node.child[c].index as usize] = surface_area(&node.child_bounds(c)) as f64;
+            }
         }
+    }
+    // Then bottom-up.
+    let mut table = vec![
+        Collapse {
+            cost: [0.0; BVH_WIDTH],
+            leaf: false,
+            split: [0; BVH_WIDTH],
+            node_split: 0,
+            first: 0,
+            count: 0,
+        };
+        binary.len()
+    ];
+    for n in (0..binary.len()).rev() {
+        let node = &binary[n];
+        // Per child: its least cost given `i` lanes, and its primitive run.
+        let child = |c: usize| -> ([f64; BVH_WIDTH], u32, u32) {
+            let r = node.child[c];
+            if r.is_leaf() {
+                let cost = leaf_cost(surface_area(&node.child_bounds(c)) as f64, r.count);
+                ([cost; BVH_WIDTH], r.index, r.count)
+            } else {
+                let t = &table[r.index as usize];
+                (t.cost, t.first, t.count)
+            }
+        };
+        let (left, first, n_left) = child(0);
+        let (right, _, n_right) = child(1);
+        let count = n_left + n_right;
+        // `spread[i - 1]`: the least cost of the two children's subtrees over `i ≥ 2` lanes.
+        let mut spread = [(f64::INFINITY, 0u8); BVH_WIDTH];
+        for (i, best) in spread.iter_mut().enumerate().skip(1) {
+            let lanes = i + 1;
+            for k in 1..lanes {
+                let cost = left[k - 1] + right[lanes - k - 1];
+                if cost < best.0 {
+                    *best = (cost, k as u8);
+                }
+            }
+        }
+        let area = area[n];
+        let as_node = area * c_node + spread[BVH_WIDTH - 1].0;
+        let as_leaf = if count as usize <= ctx.max_leaf {
+            leaf_cost(area, count)
+        } else {
+            f64::INFINITY
+        };
+        let t = &mut table[n];
+        t.first = first;
+        t.count = count;
+        t.node_split = spread[BVH_WIDTH - 1].1;
+        t.leaf = as_leaf <= as_node;
+        t.cost[0] = as_leaf.min(as_node);
+        for (i, &(cost, k)) in spread.iter().enumerate().skip(1) {
+            // More lanes only where they cost strictly less: ties keep the subtree together.
+            (t.cost[i], t.split[i]) = if cost < t.cost[i - 1] {
+                (cost, k)
+            } else {
+                (t.cost[i - 1], 0)
+            };
+        }
+    }
+    let root_entry = &table[root.index as usize];
+    let cost = root_entry.cost[0] / area[root.index as usize].max(Float::MIN_POSITIVE as f64);
+    if root_entry.leaf {
+        let leaf = ChildRef {
+            index: root_entry.first,
+            count: root_entry.count,
+        };
+        return (Vec::new(), leaf, cost);
+    }
+    let mut nodes: Vec<WideNode> = Vec::with_capacity(binary.len() / 4 + 1);
+    let mut todo = vec![(root.index, None::<(usize, usize)>)];
+    let mut kids: Vec<(Aabb, Lane)> = Vec::with_capacity(BVH_WIDTH);
+    while let Some((n, parent)) = todo.pop() {
+        let node = &binary[n as usize];
+        let k = table[n as usize].node_split as usize;
+        kids.clear();
+        lanes(
+            binary,
+            &table,
+            node.child[0],
+            node.child_bounds(0),
+            k,
+            &mut kids,
+        );
+        lanes(
+            binary,
+            &table,
+            node.child[1],
+            node.child_bounds(1),
+            BVH_WIDTH - k,
+            &mut kids,
+        );
+        debug_assert!(kids.len() <= BVH_WIDTH);
         let new = nodes.len();
         let mut out = WideNode::EMPTY;
-        for (c, (b, child)) in kids[..n_kids].iter().enumerate() {
-            out.set_child(c, b, *child);
+        for (c, (b, lane)) in kids.iter().enumerate() {
+            let child = match *lane {
+                Lane::Leaf(leaf) => leaf,
+                // Its index is set when it is emitted.
+                Lane::Node(_) => ChildRef::default(),
+            };
+            out.set_child(c, b, child);
         }
         nodes.push(out);
         if let Some((p, c)) = parent {
             nodes[p].child[c].index = new as u32;
         }
-        for c in (0..n_kids).rev() {
-            if !kids[c].1.is_leaf() {
-                todo.push((kids[c].1.index, Some((new, c))));
+        for (c, (_, lane)) in kids.iter().enumerate().rev() {
+            if let Lane::Node(m) = *lane {
+                todo.push((m, Some((new, c))));
             }
         }
     }
-    (nodes, ChildRef { index: 0, count: 0 })
+    (nodes, ChildRef { index: 0, count: 0 }, cost)
+}
+
+/// What a lane of a wide node holds while [`collapse`] reads the tree off its table.
+#[derive(Clone, Copy)]
+enum Lane {
+    Leaf(ChildRef),
+    /// The wide node of binary node `n`.
+    Node(u32),
+}
+
+/// Appends to `out` the lanes the subtree `r` (with box `bounds`) takes when given `i` of them,
+/// as [`collapse`]'s table decided.
+fn lanes(
+    binary: &[Node],
+    table: &[Collapse],
+    r: ChildRef,
+    bounds: Aabb,
+    i: usize,
+    out: &mut Vec<(Aabb, Lane)>,
+) {
+    if r.is_leaf() {
+        out.push((bounds, Lane::Leaf(r)));
+        return;
+    }
+    let t = &table[r.index as usize];
+    if i == 1 {
+        let lane = if t.leaf {
+            Lane::Leaf(ChildRef {
+                index: t.first,
+                count: t.count,
+            })
+        } else {
+            Lane::Node(r.index)
+        };
+        out.push((bounds, lane));
+    } else if t.split[i - 1] == 0 {
+        lanes(binary, table, r, bounds, i - 1, out);
+    } else {
+        let k = t.split[i - 1] as usize;
+        let node = &binary[r.index as usize];
+        lanes(binary, table, node.child[0], node.child_bounds(0), k, out);
+        lanes(
+            binary,
+            table,
+            node.child[1],
+            node.child_bounds(1),
+            i - k,
+            out,
+        );
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::accel::bvh::traverse::test_random;
+
+    /// The greedy collapse [`collapse`] replaced: a node takes its two children, then repeatedly
+    /// replaces its inner child of largest surface area by that child's two children, until it
+    /// has `BVH_WIDTH` or only leaves.
+    fn collapse_greedy(binary: &[Node], root: ChildRef) -> (Vec<WideNode>, ChildRef) {
+        if root.is_leaf() {
+            return (Vec::new(), root);
+        }
+        let mut nodes: Vec<WideNode> = Vec::new();
+        let mut todo = vec![(root.index, None::<(usize, usize)>)];
+        while let Some((old, parent)) = todo.pop() {
+            let node = &binary[old as usize];
+            let mut kids = vec![
+                (node.child_bounds(0), node.child[0]),
+                (node.child_bounds(1), node.child[1]),
+            ];
+            while kids.len() < BVH_WIDTH {
+                let widest = (0..kids.len())
+                    .filter(|&k| !kids[k].1.is_leaf())
+                    .max_by(|&a, &b| surface_area(&kids[a].0).total_cmp(&surface_area(&kids[b].0)));
+                let Some(k) = widest else { break };
+                let inner = &binary[kids[k].1.index as usize];
+                kids[k] = (inner.child_bounds(0), inner.child[0]);
+                kids.push((inner.child_bounds(1), inner.child[1]));
+            }
+            let new = nodes.len();
+            let mut out = WideNode::EMPTY;
+            for (c, (b, child)) in kids.iter().enumerate() {
+                out.set_child(c, b, *child);
+            }
+            nodes.push(out);
+            if let Some((p, c)) = parent {
+                nodes[p].child[c].index = new as u32;
+            }
+            for (c, (_, child)) in kids.iter().enumerate().rev() {
+                if !child.is_leaf() {
+                    todo.push((child.index, Some((new, c))));
+                }
+            }
+        }
+        (nodes, ChildRef { index: 0, count: 0 })
+    }
+
+    /// The depth of the binary tree, in edges.
+    fn binary_depth(binary: &[Node], root: ChildRef) -> u32 {
+        let mut depth = 0;
+        let mut todo = vec![(root, 0)];
+        while let Some((r, d)) = todo.pop() {
+            depth = depth.max(d);
+            if !r.is_leaf() {
+                for c in binary[r.index as usize].child {
+                    todo.push((c, d + 1));
+                }
+            }
+        }
+        depth
+    }
+
+    /// Random boxes in clusters of random sizes and spreads, so that the binary trees vary in
+    /// shape (deep chains, bushy tops, leaves of every size).
+    fn random_refs(case: u32) -> Vec<PrimRef> {
+        let mut rnd = test_random(1000 + case);
+        let n = 2 + (rnd() * 300.0) as usize;
+        let mut refs = Vec::with_capacity(n);
+        let mut centre = Vec3::ZERO;
+        for i in 0..n {
+            if rnd() < 0.1 {
+                centre = Vec3::new(rnd(), rnd(), rnd()) * 100.0;
+            }
+            let spread = 10.0 * rnd() * rnd();
+            let min = centre + Vec3::new(rnd(), rnd(), rnd()) * spread;
+            let bounds = Aabb {
+                min,
+                max: min + Vec3::new(rnd(), rnd(), rnd()) * 3.0,
+            };
+            refs.push(PrimRef {
+                bounds,
+                centroid: 0.5 * (bounds.min + bounds.max),
+                prim_idx: i as u32,
+            });
+        }
+        refs
+    }
+
+    #[test]
+    fn the_collapse_costs_no_more_than_the_greedy_one_and_says_what_it_costs() {
+        // Over random binary trees, for the generic trees (leaves costed per primitive, up to
+        // MAX_LEAF_PRIMS) and the mesh trees (per block of four, up to four): the tree the
+        // dynamic programme reads off is a valid tree whose SAH cost, measured afresh by
+        // `Bvh::stats`, is the optimum its table computed, and no worse than the greedy
+        // collapse's (which is one of the trees the programme chooses among).
+        let (mut n_better, mut n_cases) = (0, 0);
+        for case in 0..200 {
+            for leaf_block in [1, super::super::MESH_LEAF_BLOCK] {
+                let mut refs = random_refs(case);
+                let ctx = Ctx {
+                    sah_max_depth: SAH_MAX_DEPTH,
+                    leaf_block,
+                    max_leaf: if leaf_block > 1 {
+                        leaf_block as usize
+                    } else {
+                        MAX_LEAF_PRIMS
+                    },
+                };
+                let (root_bounds, binary, root) = build_binary(&mut refs, ctx);
+                let tree = |(nodes, root): (Vec<WideNode>, ChildRef)| Bvh {
+                    nodes,
+                    prim_indices: refs.iter().map(|r| r.prim_idx).collect(),
+                    root_bounds,
+                    root,
+                    leaf_block,
+                    ..Default::default()
+                };
+                let (nodes, wide_root, table_cost) = collapse(&binary, root, &root_bounds, ctx);
+                let optimal = tree((nodes, wide_root));
+                let greedy = tree(collapse_greedy(&binary, root));
+                let bounds: Vec<Aabb> = {
+                    let mut b = vec![Aabb::EMPTY; refs.len()];
+                    for r in &refs {
+                        b[r.prim_idx as usize] = r.bounds;
+                    }
+                    b
+                };
+                super::super::tests::check_structure(&optimal, &bounds);
+                let (o, g) = (optimal.stats(), greedy.stats());
+                assert!(o.max_leaf_prims <= ctx.max_leaf, "case {case}: {o:?}");
+                assert!(o.depth <= binary_depth(&binary, root), "case {case}: {o:?}");
+                // The same terms (f64 sums of f32 areas) summed in another order: equal up to
+                // a few units in the last place of the sum.
+                let close = |a: f64, b: f64| (a - b).abs() <= 1e-9 * a.abs().max(b.abs());
+                assert!(
+                    close(o.sah_cost, table_cost),
+                    "case {case}: {o:?} {table_cost}"
+                );
+                assert!(
+                    o.sah_cost <= g.sah_cost * (1.0 + 1e-9),
+                    "case {case}: {o:?} {g:?}"
+                );
+                n_better += (o.sah_cost < g.sah_cost * (1.0 - 1e-6)) as u32;
+                n_cases += 1;
+            }
+        }
+        // The greedy tree is seldom optimal, so the comparison means something.
+        assert!(
+            n_better * 2 > n_cases,
+            "{n_better} of {n_cases} cases better"
+        );
+    }
 }
