@@ -666,6 +666,42 @@ fn a_tree_asked_about_a_smaller_mesh_answers_for_that_mesh() {
     assert_eq!(hits, 64, "every ray aims at the sphere's inside");
 }
 
+/// A mesh naming a vertex beyond what the tree's `u32` byte offsets reach
+/// (`MAX_TREE_VERTICES`) gets a tree without them, and its queries, single rays and packets,
+/// search the triangles in order instead of reading through truncated offsets. (The tree is
+/// built from index triples alone, so the test needs no 4 GiB of positions: the triples are
+/// the icosphere's plus one naming vertex 2^28, and the mesh asked is the icosphere.)
+#[test]
+fn a_tree_over_too_many_vertices_for_offsets_searches_in_order() {
+    let mesh = icosphere(3);
+    let mut indices = mesh.indices.clone();
+    let mut bounds: Vec<Aabb> = (0..indices.len())
+        .map(|i| mesh.triangle_bounds(i))
+        .collect();
+    indices.push([accel::bvh::MAX_TREE_VERTICES as u32, 0, 1]);
+    bounds.push(mesh.triangle_bounds(0));
+    let tree = accel::Bvh::build_mesh(&bounds, &indices);
+    assert!(tree.stats().nodes > 0, "a tree, without offsets");
+    let rays: Vec<Ray> = (0..8)
+        .map(|k| {
+            let a = k as f32 * 0.7;
+            let origin = Vec3::new(3.0 * a.cos(), 0.2 * k as f32 - 0.7, 3.0 * a.sin());
+            Ray::new(origin, (Vec3::new(0.1, 0.05, -0.1) - origin).normalize())
+        })
+        .collect();
+    let t_max: Vec<Float> = rays.iter().map(|r| r.t_max).collect();
+    let packet = accel::bvh::packet::intersect_mesh8(&tree, &mesh, &rays, &t_max);
+    let blocked = accel::bvh::packet::occluded_mesh8(&tree, &mesh, &rays);
+    for (k, ray) in rays.iter().enumerate() {
+        let want = accel::bvh::mesh::intersect_mesh_linear(&mesh, ray, ray.t_max);
+        assert!(want.is_some(), "ray {k} aims at the sphere");
+        assert_eq!(tree.intersect_mesh(&mesh, ray, ray.t_max), want, "ray {k}");
+        assert!(tree.occluded_mesh(&mesh, ray), "ray {k}");
+        assert_eq!(packet[k], want, "ray {k} in a packet");
+        assert!(blocked & (1 << k) != 0, "ray {k} in a packet");
+    }
+}
+
 #[test]
 fn rays_with_nan_or_infinite_components_reach_nothing() {
     // Such a ray's slab distances can be NaN on every axis, which the box test ignores, so

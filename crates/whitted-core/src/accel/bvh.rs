@@ -186,16 +186,32 @@ pub struct Bvh {
     /// 1 for the generic queries, which test one primitive at a time, and [`MESH_LEAF_BLOCK`]
     /// for a mesh's own tree, whose leaves are tested four triangles at a time on SIMD lanes.
     pub(crate) leaf_block: u32,
-    /// For a mesh's tree ([`Bvh::build_mesh`]): the vertex index triple of each triangle in
-    /// leaf order, `leaf_tris[i] = mesh.indices[prim_indices[i]]`, so that a leaf reads its
-    /// triangles' vertex indices from one contiguous run instead of going through
-    /// `prim_indices` to scattered entries of the mesh's index buffer; `prim_indices` is read
-    /// only for the face number of a hit. 12 bytes per triangle. Empty for other trees.
-    pub(crate) leaf_tris: Vec<[u32; 3]>,
-    /// One more than the largest vertex index in `leaf_tris` (0 when it is empty): the mesh
-    /// queries read vertices unchecked once the mesh is known to have this many.
+    /// For a mesh's tree ([`Bvh::build_mesh`]): the vertices of each triangle in leaf order,
+    /// as byte offsets into the mesh's positions (vertex index times
+    /// [`VERTEX_STRIDE`]): `leaf_tri_offsets[i] = mesh.indices[prim_indices[i]]` times the
+    /// stride, so that a leaf reads its triangles' vertices from one contiguous run instead of
+    /// going through `prim_indices` to scattered entries of the mesh's index buffer, and adds
+    /// each offset to the positions' address without scaling it (which saved one instruction
+    /// per vertex, 1.2% of the height field's primary-ray instructions and 2.0% of the glass
+    /// dragon's reflection rays' under callgrind); `prim_indices` is read only for the face
+    /// number of a hit. 12 bytes per triangle. Empty for other trees, and for a mesh of more
+    /// vertices than the offsets can address ([`MAX_TREE_VERTICES`]), whose queries then search
+    /// the triangles in order.
+    pub(crate) leaf_tri_offsets: Vec<[u32; 3]>,
+    /// One more than the largest vertex index in `leaf_tri_offsets` (0 when it is empty,
+    /// `usize::MAX` when the mesh has too many vertices for offsets): the mesh queries read
+    /// vertices unchecked once the mesh is known to have this many.
     pub(crate) vertex_bound: usize,
 }
+
+/// Bytes between consecutive vertices of a mesh's positions, the unit of
+/// [`Bvh::leaf_tri_offsets`].
+pub(crate) const VERTEX_STRIDE: usize = std::mem::size_of::<crate::math::Point3>();
+
+/// Most vertices a mesh's tree can address by `u32` byte offsets (2^28 at 16 bytes a vertex, a
+/// mesh of 4 GiB of positions); a larger mesh gets a tree without them, and its queries search
+/// its triangles in order.
+pub const MAX_TREE_VERTICES: usize = (u32::MAX as usize + 1) / VERTEX_STRIDE;
 
 /// The leaf block of a mesh's tree: [`Bvh::intersect_mesh`] tests up to four triangles in one
 /// `TriangleRay::intersect4_kz`, which costs the same for one triangle as for four. Counting a
@@ -261,17 +277,21 @@ impl Bvh {
     pub fn build_mesh(bounds: &[Aabb], indices: &[[u32; 3]]) -> Bvh {
         assert_eq!(bounds.len(), indices.len(), "one box per triangle");
         let mut bvh = build::build(bounds, MESH_LEAF_BLOCK);
-        bvh.leaf_tris = bvh
-            .prim_indices
-            .iter()
-            .map(|&face| indices[face as usize])
-            .collect();
-        bvh.vertex_bound = bvh
-            .leaf_tris
+        let vertex_bound = indices
             .iter()
             .flatten()
             .max()
             .map_or(0, |&v| v as usize + 1);
+        if vertex_bound > MAX_TREE_VERTICES {
+            bvh.vertex_bound = usize::MAX;
+            return bvh;
+        }
+        bvh.vertex_bound = vertex_bound;
+        bvh.leaf_tri_offsets = bvh
+            .prim_indices
+            .iter()
+            .map(|&face| indices[face as usize].map(|v| v * VERTEX_STRIDE as u32))
+            .collect();
         bvh
     }
 
@@ -282,7 +302,7 @@ impl Bvh {
             unbounded: self.unbounded.len(),
             bytes: self.nodes.len() * std::mem::size_of::<WideNode>()
                 + (self.prim_indices.len() + self.unbounded.len()) * 4
-                + std::mem::size_of_val(self.leaf_tris.as_slice()),
+                + std::mem::size_of_val(self.leaf_tri_offsets.as_slice()),
             ..Default::default()
         };
         if self.prim_indices.is_empty() {
@@ -445,10 +465,10 @@ mod tests {
             .collect();
         let mesh = Bvh::build_mesh(&bounds, &indices);
         check_structure(&mesh, &bounds);
-        for (tri, &face) in mesh.leaf_tris.iter().zip(&mesh.prim_indices) {
-            assert_eq!(*tri, indices[face as usize]);
+        for (tri, &face) in mesh.leaf_tri_offsets.iter().zip(&mesh.prim_indices) {
+            assert_eq!(*tri, indices[face as usize].map(|v| 16 * v));
         }
-        assert_eq!(mesh.leaf_tris.len(), bounds.len());
+        assert_eq!(mesh.leaf_tri_offsets.len(), bounds.len());
         let (m, g) = (mesh.stats(), Bvh::build(&bounds).stats());
         assert_eq!(m.max_leaf_prims, MESH_LEAF_BLOCK as usize);
         // Leaves average more than 3.5 triangles, where the generic tree's average below 3.
@@ -457,7 +477,7 @@ mod tests {
         // Fewer nodes, and fewer bytes for nodes and face numbers (the mesh tree also holds its
         // leaf-ordered vertex index triples, 12 bytes per triangle, which the generic tree has
         // no use for).
-        let triples = std::mem::size_of_val(mesh.leaf_tris.as_slice());
+        let triples = std::mem::size_of_val(mesh.leaf_tri_offsets.as_slice());
         assert!(
             m.nodes < g.nodes && m.bytes - triples < g.bytes,
             "{m:?} {g:?}"

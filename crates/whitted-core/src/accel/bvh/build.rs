@@ -83,7 +83,7 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32, leaf_blo
         root,
         unbounded,
         leaf_block,
-        leaf_tris: Vec::new(),
+        leaf_tri_offsets: Vec::new(),
         vertex_bound: 0,
     }
 }

@@ -3,9 +3,9 @@
 //!
 //! This is how a mesh costs little more than its own buffers plus the tree: there is no
 //! per-triangle primitive and no copy of the vertices. Per triangle the tree holds its face
-//! number (`prim_indices`, read only for a hit) and its vertex index triple in leaf order
-//! (`leaf_tris`, so that a leaf's triangles are one contiguous run; 16 bytes per triangle in
-//! all). The ray's shear for the watertight test ([`TriangleRay`]) is computed once per query,
+//! number (`prim_indices`, read only for a hit) and its vertices' byte offsets into the mesh's
+//! positions in leaf order (`leaf_tri_offsets`, so that a leaf's triangles are one contiguous
+//! run; 16 bytes per triangle in all). The ray's shear for the watertight test ([`TriangleRay`]) is computed once per query,
 //! and a leaf's triangles are gathered and tested four at a time on SIMD lanes, bit for bit the
 //! scalar test.
 //!
@@ -16,7 +16,7 @@
 //! and [`super::packet`]), whatever order the traversal visits the leaves in.
 
 use super::traverse::{BoxTest, Entered, LeafAny, LeafClosest, Vec4Boxes, CULL_MARGIN};
-use super::Bvh;
+use super::{Bvh, VERTEX_STRIDE};
 use crate::math::{Float, Point3};
 use crate::ray::Ray;
 use crate::shape::mesh::{pad_lane, TriangleRay};
@@ -26,43 +26,47 @@ use crate::shape::{Mesh, ShapeHit};
 /// once per query ([`LeafVertices::new`]), so that the leaf tests read the vertices without a
 /// bounds check each: twelve checks per leaf block had cost 3.1% of the height field's
 /// primary-ray instructions and 5.4% of the glass dragon's reflection rays' (callgrind,
-/// `bvh_bench` and `rays_by_kind`).
+/// `bvh_bench` and `rays_by_kind`). The packet queries ([`super::packet`]) read them so too.
 #[derive(Clone, Copy)]
-struct LeafVertices<'a> {
+pub(super) struct LeafVertices<'a> {
     positions: &'a [Point3],
 }
 
 impl<'a> LeafVertices<'a> {
     /// The positions of `mesh`, if they hold every vertex `bvh`'s leaves name (`None` for a
-    /// tree built over another mesh's triangles).
+    /// tree built over another mesh's triangles, or without vertex offsets).
     #[inline(always)]
-    fn new(bvh: &Bvh, mesh: &'a Mesh) -> Option<LeafVertices<'a>> {
+    pub(super) fn new(bvh: &Bvh, mesh: &'a Mesh) -> Option<LeafVertices<'a>> {
         (bvh.vertex_bound <= mesh.positions.len()).then_some(LeafVertices {
             positions: &mesh.positions,
         })
     }
 
-    /// The vertices of the triangle with vertex index triple `tri`.
+    /// The vertices of the triangle whose vertices lie at the byte offsets `tri` into the
+    /// positions.
     ///
     /// # Safety
     ///
-    /// `tri` is an entry of the `leaf_tris` of the tree these positions were checked against:
-    /// its indices are then below the tree's `vertex_bound`, at most `positions.len()`.
+    /// `tri` is an entry of the `leaf_tri_offsets` of the tree these positions were checked
+    /// against: its offsets are then those of vertices below the tree's `vertex_bound`, at
+    /// most `positions.len()`.
     #[inline(always)]
     #[allow(unsafe_code)]
-    unsafe fn triangle(&self, [a, b, c]: [u32; 3]) -> [Point3; 3] {
-        debug_assert!((a.max(b).max(c) as usize) < self.positions.len());
-        // SAFETY: the indices are in bounds, by this function's contract.
+    pub(super) unsafe fn triangle(&self, [a, b, c]: [u32; 3]) -> [Point3; 3] {
+        debug_assert!((a.max(b).max(c) as usize) < self.positions.len() * VERTEX_STRIDE);
+        let base = self.positions.as_ptr();
+        // SAFETY: the offsets are those of vertices in bounds, by this function's contract,
+        // and multiples of the stride, so aligned.
         unsafe {
             [
-                *self.positions.get_unchecked(a as usize),
-                *self.positions.get_unchecked(b as usize),
-                *self.positions.get_unchecked(c as usize),
+                *base.byte_add(a as usize),
+                *base.byte_add(b as usize),
+                *base.byte_add(c as usize),
             ]
         }
     }
 
-    /// The triangles with vertex index triples `tris` (one to four), padded to four by
+    /// The triangles with vertex offsets `tris` (one to four), padded to four by
     /// [`pad_lane`]. Built lane by lane in place: filling a zeroed array and then copying the
     /// last triangle into the spare lanes made the compiler zero, write and copy the 192 bytes
     /// through memory for every leaf.
@@ -199,8 +203,8 @@ impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
     #[inline(always)]
     fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
         let start = range.start;
-        for (chunk, tris) in self.bvh.leaf_tris[range].chunks(4).enumerate() {
-            // SAFETY: `tris` are entries of `bvh.leaf_tris`, which `vertices` was checked against.
+        for (chunk, tris) in self.bvh.leaf_tri_offsets[range].chunks(4).enumerate() {
+            // SAFETY: `tris` are entries of `bvh.leaf_tri_offsets`, which `vertices` was checked against.
             #[allow(unsafe_code)]
             let block = unsafe { self.vertices.block(tris) };
             let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max0, &block);
@@ -241,8 +245,8 @@ impl<const KZ: usize> LeafAny for MeshAny<'_, KZ> {
     #[inline(always)]
     fn test(&mut self, range: std::ops::Range<usize>) -> bool {
         // A plain loop: `Iterator::any` was left out of line, outside the AVX2 copy.
-        for tris in self.bvh.leaf_tris[range].chunks(4) {
-            // SAFETY: `tris` are entries of `bvh.leaf_tris`, which `vertices` was checked against.
+        for tris in self.bvh.leaf_tri_offsets[range].chunks(4) {
+            // SAFETY: `tris` are entries of `bvh.leaf_tri_offsets`, which `vertices` was checked against.
             #[allow(unsafe_code)]
             let block = unsafe { self.vertices.block(tris) };
             let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max, &block);

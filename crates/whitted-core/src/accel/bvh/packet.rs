@@ -59,10 +59,10 @@ pub fn intersect_mesh8(
 ) -> [Option<(Float, ShapeHit)>; PACKET] {
     assert!(rays.len() <= PACKET && t_max.len() == rays.len());
     #[cfg(target_arch = "x86_64")]
-    if !rays.is_empty() && !bvh.prim_indices.is_empty() && super::simd::has_avx2() {
+    if let Some(vertices) = packet_vertices(bvh, mesh, rays) {
         // SAFETY (both calls): the CPU has AVX2 and FMA.
         if let Some(p) = unsafe { avx2::Packet::new(rays, t_max) } {
-            let mut out = unsafe { avx2::closest(bvh, mesh, &p) };
+            let mut out = unsafe { avx2::closest(bvh, vertices, &p) };
             out[rays.len()..].fill(None);
             return out;
         }
@@ -79,11 +79,11 @@ pub fn intersect_mesh8(
 pub fn occluded_mesh8(bvh: &Bvh, mesh: &Mesh, rays: &[Ray]) -> u32 {
     assert!(rays.len() <= PACKET);
     #[cfg(target_arch = "x86_64")]
-    if !rays.is_empty() && !bvh.prim_indices.is_empty() && super::simd::has_avx2() {
+    if let Some(vertices) = packet_vertices(bvh, mesh, rays) {
         let t_max: [Float; PACKET] = std::array::from_fn(|k| rays[k.min(rays.len() - 1)].t_max);
         // SAFETY (both calls): the CPU has AVX2 and FMA.
         if let Some(p) = unsafe { avx2::Packet::new(rays, &t_max[..rays.len()]) } {
-            let blocked = unsafe { avx2::any(bvh, mesh, &p) };
+            let blocked = unsafe { avx2::any(bvh, vertices, &p) };
             return blocked & ((1 << rays.len()) - 1);
         }
     }
@@ -94,9 +94,26 @@ pub fn occluded_mesh8(bvh: &Bvh, mesh: &Mesh, rays: &[Ray]) -> u32 {
     blocked
 }
 
+/// The mesh's vertices for the packet queries, when they can run: a CPU with AVX2 and FMA, rays,
+/// a tree, and a mesh that holds every vertex its leaves name (otherwise the rays go one at a
+/// time, as the single-ray queries decide).
+#[cfg(target_arch = "x86_64")]
+#[inline(always)]
+fn packet_vertices<'a>(
+    bvh: &Bvh,
+    mesh: &'a Mesh,
+    rays: &[Ray],
+) -> Option<super::mesh::LeafVertices<'a>> {
+    if rays.is_empty() || bvh.prim_indices.is_empty() || !super::simd::has_avx2() {
+        return None;
+    }
+    super::mesh::LeafVertices::new(bvh, mesh)
+}
+
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::*;
+    use crate::accel::bvh::mesh::LeafVertices;
     #[cfg(doc)]
     use crate::accel::bvh::traverse::RayBoxes;
     use crate::accel::bvh::traverse::{exit_scale, CULL_MARGIN};
@@ -444,8 +461,9 @@ mod avx2 {
 
     /// The vertices of triangle `i` (in leaf order) of the tree.
     #[inline(always)]
-    fn vertices(bvh: &Bvh, mesh: &Mesh, i: usize) -> [[Float; 3]; 3] {
-        bvh.leaf_tris[i].map(|v| mesh.positions[v as usize].to_array())
+    fn vertices(bvh: &Bvh, vertices: LeafVertices<'_>, i: usize) -> [[Float; 3]; 3] {
+        // SAFETY: an entry of `bvh.leaf_tri_offsets`, which `vertices` was checked against.
+        unsafe { vertices.triangle(bvh.leaf_tri_offsets[i]) }.map(|v| v.to_array())
     }
 
     /// Entries of the traversal stack: each level of the tree leaves at most seven siblings
@@ -457,13 +475,13 @@ mod avx2 {
     #[target_feature(enable = "avx2,fma")]
     pub(super) fn closest(
         bvh: &Bvh,
-        mesh: &Mesh,
+        vertices: LeafVertices<'_>,
         p: &Packet,
     ) -> [Option<(Float, ShapeHit)>; PACKET] {
         match p.kz {
-            0 => closest_kz::<0>(bvh, mesh, p),
-            1 => closest_kz::<1>(bvh, mesh, p),
-            _ => closest_kz::<2>(bvh, mesh, p),
+            0 => closest_kz::<0>(bvh, vertices, p),
+            1 => closest_kz::<1>(bvh, vertices, p),
+            _ => closest_kz::<2>(bvh, vertices, p),
         }
     }
 
@@ -507,7 +525,7 @@ mod avx2 {
     #[target_feature(enable = "avx2,fma")]
     fn closest_kz<const KZ: usize>(
         bvh: &Bvh,
-        mesh: &Mesh,
+        vertices: LeafVertices<'_>,
         p: &Packet,
     ) -> [Option<(Float, ShapeHit)>; PACKET] {
         let l = p.l;
@@ -528,7 +546,7 @@ mod avx2 {
             if current.is_leaf() {
                 let start = current.index as usize;
                 for i in start..start + current.count as usize {
-                    leaf_closest::<KZ>(bvh, mesh, p, &l, i, active, &mut best);
+                    leaf_closest::<KZ>(bvh, vertices, p, &l, i, active, &mut best);
                 }
                 cull_max = hmax(_mm256_mul_ps(best.t, margin));
             } else {
@@ -639,14 +657,14 @@ mod avx2 {
     #[inline]
     fn leaf_closest<const KZ: usize>(
         bvh: &Bvh,
-        mesh: &Mesh,
+        vertices: LeafVertices<'_>,
         p: &Packet,
         l: &Lanes,
         i: usize,
         active: u32,
         best: &mut Best,
     ) {
-        let tri = vertices(bvh, mesh, i);
+        let tri = self::vertices(bvh, vertices, i);
         let Some((hit, scalar, t, b1, b2)) = triangle::<KZ>(l, tri, active) else {
             return;
         };
@@ -718,16 +736,16 @@ mod avx2 {
 
     /// Which of the packet's rays are blocked (bit `k` for lane `k`).
     #[target_feature(enable = "avx2,fma")]
-    pub(super) fn any(bvh: &Bvh, mesh: &Mesh, p: &Packet) -> u32 {
+    pub(super) fn any(bvh: &Bvh, vertices: LeafVertices<'_>, p: &Packet) -> u32 {
         match p.kz {
-            0 => any_kz::<0>(bvh, mesh, p),
-            1 => any_kz::<1>(bvh, mesh, p),
-            _ => any_kz::<2>(bvh, mesh, p),
+            0 => any_kz::<0>(bvh, vertices, p),
+            1 => any_kz::<1>(bvh, vertices, p),
+            _ => any_kz::<2>(bvh, vertices, p),
         }
     }
 
     #[target_feature(enable = "avx2,fma")]
-    fn any_kz<const KZ: usize>(bvh: &Bvh, mesh: &Mesh, p: &Packet) -> u32 {
+    fn any_kz<const KZ: usize>(bvh: &Bvh, vertices: LeafVertices<'_>, p: &Packet) -> u32 {
         let l = p.l;
         let t_max = hmax(l.t_max0);
         // Lanes not yet blocked; a lane leaves the traversal when a triangle blocks it.
@@ -739,7 +757,7 @@ mod avx2 {
             if current.is_leaf() {
                 let start = current.index as usize;
                 for i in start..start + current.count as usize {
-                    let tri = vertices(bvh, mesh, i);
+                    let tri = self::vertices(bvh, vertices, i);
                     let Some((hit, scalar, ..)) = triangle::<KZ>(&l, tri, active) else {
                         continue;
                     };
