@@ -110,15 +110,23 @@ proptest! {
                 prop_assert!(again.is_none(), "re-hit at t = {:?} (scale {scale}, kind {kind}, instanced {instanced})", again.map(|h| h.t));
             } else if let Some(h) = again {
                 // Into a solid, the ray must reach another part of its surface, not the point it
-                // left: the new hit lies beyond the start's error box along the normal. (Near an
-                // edge of a box that other part can be an adjacent face a hair away, so a bound
-                // on the distance travelled would be wrong.)
-                let p2 = scene.geometry.interaction(&spawned, &h).p;
-                let separation = si.ng.dot(p2 - si.p).abs();
+                // left. Another part lies beyond the start's error box along the normal, or
+                // farther from the start than the two points' error boxes reach: a ray leaving
+                // a sphere at an angle θ to its tangent plane meets the far side a chord 2R·sin θ
+                // away but only 2R·sin²θ from the tangent plane, which for a grazing ray can be
+                // inside the error box of a point far from the origin (a case of scale 0.4 at 36
+                // units: 5.0e-5 against a box of 5.1e-5, the chord 1.1e-2 long, the boxes
+                // reaching 1.8e-4). Near an edge of a box, the other part can be an adjacent face
+                // a hair away, so the distance alone would not do either. A point re-hit through
+                // rounding is within the start's error box in both senses.
+                let si2 = scene.geometry.interaction(&spawned, &h);
+                let separation = si.ng.dot(si2.p - si.p).abs();
                 let error_box = si.ng.abs().dot(si.p_error);
+                let distance = (si2.p - si.p).length();
+                let error_reach = si.p_error.length() + si2.p_error.length();
                 prop_assert!(
-                    separation > error_box,
-                    "re-hit {separation} from the tangent plane, within the error box {error_box} (scale {scale}, kind {kind})"
+                    separation > error_box || distance > error_reach,
+                    "re-hit {separation} from the tangent plane, within the error box {error_box}, and {distance} from the start, within the error boxes' reach {error_reach} (scale {scale}, kind {kind})"
                 );
                 if kind == 1 {
                     prop_assert!(h.uv[0] != hit.uv[0], "a box re-hit on the face it left (scale {scale})");
