@@ -51,18 +51,23 @@ impl TriangleRay {
         tris: &[[Point3; 3]; 4],
     ) -> Lanes4 {
         debug_assert_eq!(self.kz(), KZ);
-        let o = self.origin.extend(0.0);
-        // Columns x, y, z (and an unused w) of vertex `v` of the four triangles, relative to the
-        // ray's origin.
+        let o = [
+            Vec4::splat(self.origin.x),
+            Vec4::splat(self.origin.y),
+            Vec4::splat(self.origin.z),
+        ];
+        // Columns x, y, z of vertex `v` of the four triangles, relative to the ray's origin: the
+        // origin subtracted after the transpose, three subtractions instead of four (the same
+        // differences).
         let gather = |v: usize| {
             let m = Mat4::from_cols(
-                tris[0][v].extend(0.0) - o,
-                tris[1][v].extend(0.0) - o,
-                tris[2][v].extend(0.0) - o,
-                tris[3][v].extend(0.0) - o,
+                tris[0][v].extend(0.0),
+                tris[1][v].extend(0.0),
+                tris[2][v].extend(0.0),
+                tris[3][v].extend(0.0),
             )
             .transpose();
-            let axes = [m.x_axis, m.y_axis, m.z_axis];
+            let axes = [m.x_axis - o[0], m.y_axis - o[1], m.z_axis - o[2]];
             // kx and ky follow kz cyclically, as `TriangleRay::new` chooses them.
             (axes[(KZ + 1) % 3], axes[(KZ + 2) % 3], axes[KZ])
         };
