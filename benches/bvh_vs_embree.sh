@@ -191,7 +191,7 @@ ROBUST_TABLE="$(rays_table Mrays/s "Embree robust" "" robust_ "")
 w1="$(head -1 "$OUT/whitted.txt")"; e1l="$(head -1 "$OUT/embree.txt")"
 MEM="| | bytes per triangle |
 |---|---|
-| whitted BVH of the mesh (nodes, leaf face numbers, leaf-ordered vertex index triples) | $(val "$w1" bvh_bytes_per_tri) |
+| whitted BVH of the mesh (nodes, leaf face numbers, leaf-ordered vertex offsets) | $(val "$w1" bvh_bytes_per_tri) |
 | whitted mesh (positions + index triples) | $(val "$w1" mesh_bytes_per_tri) |
 | whitted \`Primitive\` array (the mesh is one primitive) | $(val "$w1" prim_bytes_per_tri) |
 | whitted, everything above | $(val "$w1" total_bytes_per_tri) |

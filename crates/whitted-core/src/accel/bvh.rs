@@ -10,7 +10,7 @@
 //! takes the eight lanes in one 256-bit vector. Leaves are not nodes: a child slot refers either
 //! to another node or to a run of primitive indices. A mesh's own tree ([`Bvh::build_mesh`],
 //! searched by [`mesh`]) costs its leaves in blocks of [`MESH_LEAF_BLOCK`] triangles, the four its
-//! SIMD leaf test takes at once, and keeps each leaf's vertex index triples in leaf order.
+//! SIMD leaf test takes at once, and keeps the byte offsets of each leaf's vertices in leaf order.
 //! Collapsing takes, of all the 8-wide trees the binary tree can be read as, the one of least SAH
 //! cost (the dynamic programme of Ylitie, Karras and Laine, HPG 2017; see `build::collapse`).
 //! Packets of eight neighbouring rays can be traced through a mesh's tree at once ([`packet`]),
@@ -475,7 +475,7 @@ mod tests {
         assert!(2 * m.prims > 7 * m.leaves, "{m:?}");
         assert!(g.prims < 3 * g.leaves, "{g:?}");
         // Fewer nodes, and fewer bytes for nodes and face numbers (the mesh tree also holds its
-        // leaf-ordered vertex index triples, 12 bytes per triangle, which the generic tree has
+        // leaf-ordered vertex offsets, 12 bytes per triangle, which the generic tree has
         // no use for).
         let triples = std::mem::size_of_val(mesh.leaf_tri_offsets.as_slice());
         assert!(
