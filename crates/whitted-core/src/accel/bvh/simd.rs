@@ -74,14 +74,16 @@ mod avx2 {
         fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
             // SAFETY: called only from the functions above, which run only on a CPU with AVX2,
             // and from this module's test after it has checked for AVX2; each plane is eight
-            // contiguous floats, and so is `entries`.
+            // contiguous floats, and so is `entries`; `plane_bytes` are the offsets of two of
+            // the node's six planes, as `RayBoxes::new` alone sets them.
             unsafe {
                 let mut entry = _mm256_setzero_ps();
                 let mut exit = _mm256_set1_ps(t_max);
+                let planes = node.planes.as_ptr().cast::<u8>();
                 for axis in 0..3 {
-                    let neg = rb.neg[axis] & 1;
-                    let near = _mm256_loadu_ps(node.planes[axis + 3 * neg].as_ptr());
-                    let far = _mm256_loadu_ps(node.planes[axis + 3 - 3 * neg].as_ptr());
+                    let [near, far] = rb.plane_bytes(axis);
+                    let near = _mm256_loadu_ps(planes.add(near).cast());
+                    let far = _mm256_loadu_ps(planes.add(far).cast());
                     let o = _mm256_set1_ps(rb.origin[axis]);
                     let neg_inv = _mm256_set1_ps(-rb.inv_dir[axis]);
                     let neg_inv_far = _mm256_set1_ps(-rb.inv_dir_far[axis]);

@@ -147,6 +147,12 @@ pub(super) struct RayBoxes {
     pub(super) neg: [usize; 3],
     /// `inv_dir` times [`exit_scale`], for the exit distances.
     pub(super) inv_dir_far: [Float; 3],
+    /// Per axis, the byte offsets into a node's `planes` of the near and the far plane (the
+    /// planes `axis + 3·neg` and `axis + 3 − 3·neg`), for the AVX2 box test, which reads the
+    /// planes at these offsets: computed once per query instead of once for the root's test
+    /// and again for the traversal's. Private, so that only [`RayBoxes::new`] sets them (the
+    /// AVX2 test's reads rely on their being within `planes`).
+    plane_bytes: [[usize; 2]; 3],
     /// `origin`, `inv_dir` and `inv_dir_far` per axis, splat over four lanes.
     origin4: [Vec4; 3],
     inv_dir4: [Vec4; 3],
@@ -221,7 +227,11 @@ impl RayBoxes {
         ];
         let origin = ray.origin.to_array();
         let inv_dir_far = inv_dir.map(|inv| inv * exit_scale());
+        const PLANE: usize = std::mem::size_of::<[Float; BVH_WIDTH]>();
+        let plane_bytes =
+            std::array::from_fn(|a| [PLANE * (a + 3 * neg[a]), PLANE * (a + 3 - 3 * neg[a])]);
         RayBoxes {
+            plane_bytes,
             origin,
             inv_dir,
             neg,
@@ -230,6 +240,13 @@ impl RayBoxes {
             inv_dir_far4: inv_dir_far.map(Vec4::splat),
             inv_dir_far,
         }
+    }
+
+    /// The byte offsets into a node's `planes` of the ray's near and far plane on `axis`
+    /// (below 3): each is that of one of the six planes.
+    #[inline(always)]
+    pub(super) fn plane_bytes(&self, axis: usize) -> [usize; 2] {
+        self.plane_bytes[axis]
     }
 
     /// Entry distances of the ray into the node's lanes and the bit mask of the lanes hit (bit
