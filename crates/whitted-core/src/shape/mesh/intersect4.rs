@@ -16,7 +16,7 @@ use super::{closer, TriangleRay};
 use crate::math::{gamma, Float, Point3};
 use glam::{BVec4A, Mat4, Vec4};
 
-/// The per-lane results of [`TriangleRay::intersect4`].
+/// The per-lane results of [`TriangleRay::intersect4_kz`].
 pub(crate) struct Lanes4 {
     /// Lanes that passed the whole test against the starting `t_max`.
     hit: BVec4A,
@@ -40,8 +40,8 @@ impl TriangleRay {
         }
     }
 
-    /// [`TriangleRay::intersect4`] for a ray whose largest direction component is on axis `KZ`
-    /// (`self.kz() == KZ`): with the permutation known when compiling, the transposed vertex
+    /// `TriangleRay::intersect4` (the tests' entry) for a ray whose largest direction component
+    /// is on axis `KZ` (`self.kz() == KZ`): with the permutation known when compiling, the transposed vertex
     /// columns are picked in registers instead of through memory by run-time indices. The mesh
     /// queries choose among the three copies once per ray.
     #[inline(always)]
@@ -166,7 +166,7 @@ impl Lanes4 {
     /// Whether a lane hits is decided against `t_max0`, the bound the lanes were tested with
     /// (the query's own, which does not shrink as hits are found, so that the answer does not
     /// depend on the order the leaves are visited in). `tri_ray` is the ray
-    /// [`TriangleRay::intersect4`] was given, `tri(k)` its triangle `k`, which is asked for only
+    /// [`TriangleRay::intersect4_kz`] was given, `tri(k)` its triangle `k`, which is asked for only
     /// for the lanes decided by the scalar test (so that a caller can read it again from the
     /// mesh instead of keeping the four triangles in memory), and `face(k)` its face number.
     #[inline(always)]
