@@ -41,9 +41,9 @@ impl TriangleRay {
     }
 
     /// `TriangleRay::intersect4` (the tests' entry) for a ray whose largest direction component
-    /// is on axis `KZ` (`self.kz() == KZ`): with the permutation known when compiling, the transposed vertex
-    /// columns are picked in registers instead of through memory by run-time indices. The mesh
-    /// queries choose among the three copies once per ray.
+    /// is on axis `KZ` (`self.kz() == KZ`): with the permutation known when compiling, the
+    /// transposed vertex columns are picked in registers instead of through memory by run-time
+    /// indices. The mesh queries choose among the three copies once per ray.
     #[inline(always)]
     pub(crate) fn intersect4_kz<const KZ: usize>(
         &self,
