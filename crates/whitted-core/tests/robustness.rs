@@ -126,7 +126,9 @@ proptest! {
                 let error_reach = si.p_error.length() + si2.p_error.length();
                 prop_assert!(
                     separation > error_box || distance > error_reach,
-                    "re-hit {separation} from the tangent plane, within the error box {error_box}, and {distance} from the start, within the error boxes' reach {error_reach} (scale {scale}, kind {kind})"
+                    "re-hit {separation} from the tangent plane, within the error box \
+                     {error_box}, and {distance} from the start, within the error boxes' reach \
+                     {error_reach} (scale {scale}, kind {kind})"
                 );
                 if kind == 1 {
                     prop_assert!(h.uv[0] != hit.uv[0], "a box re-hit on the face it left (scale {scale})");

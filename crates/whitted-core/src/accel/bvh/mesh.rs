@@ -5,9 +5,9 @@
 //! per-triangle primitive and no copy of the vertices. Per triangle the tree holds its face
 //! number (`prim_indices`, read only for a hit) and its vertices' byte offsets into the mesh's
 //! positions in leaf order (`leaf_tri_offsets`, so that a leaf's triangles are one contiguous
-//! run; 16 bytes per triangle in all). The ray's shear for the watertight test ([`TriangleRay`]) is computed once per query,
-//! and a leaf's triangles are gathered and tested four at a time on SIMD lanes, bit for bit the
-//! scalar test.
+//! run; 16 bytes per triangle in all). The ray's shear for the watertight test
+//! ([`TriangleRay`]) is computed once per query, and a leaf's triangles are gathered and tested
+//! four at a time on SIMD lanes, bit for bit the scalar test.
 //!
 //! Every triangle is tested against the query's own bound, and the closest hit is the least
 //! `(t, face)` among those the ray hits (`shape::mesh::closer`), so the answers are bit
@@ -204,7 +204,8 @@ impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
     fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
         let start = range.start;
         for (chunk, tris) in self.bvh.leaf_tri_offsets[range].chunks(4).enumerate() {
-            // SAFETY: `tris` are entries of `bvh.leaf_tri_offsets`, which `vertices` was checked against.
+            // SAFETY: `tris` are entries of `bvh.leaf_tri_offsets`, which `vertices` was checked
+            // against.
             #[allow(unsafe_code)]
             let block = unsafe { self.vertices.block(tris) };
             let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max0, &block);
@@ -246,7 +247,8 @@ impl<const KZ: usize> LeafAny for MeshAny<'_, KZ> {
     fn test(&mut self, range: std::ops::Range<usize>) -> bool {
         // A plain loop: `Iterator::any` was left out of line, outside the AVX2 copy.
         for tris in self.bvh.leaf_tri_offsets[range].chunks(4) {
-            // SAFETY: `tris` are entries of `bvh.leaf_tri_offsets`, which `vertices` was checked against.
+            // SAFETY: `tris` are entries of `bvh.leaf_tri_offsets`, which `vertices` was checked
+            // against.
             #[allow(unsafe_code)]
             let block = unsafe { self.vertices.block(tris) };
             let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max, &block);
