@@ -461,7 +461,7 @@ mod avx2 {
 
     /// The vertices of triangle `i` (in leaf order) of the tree.
     #[inline(always)]
-    fn vertices(bvh: &Bvh, vertices: LeafVertices<'_>, i: usize) -> [[Float; 3]; 3] {
+    fn leaf_triangle(bvh: &Bvh, vertices: LeafVertices<'_>, i: usize) -> [[Float; 3]; 3] {
         // SAFETY: an entry of `bvh.leaf_tri_offsets`, which `vertices` was checked against.
         unsafe { vertices.triangle(bvh.leaf_tri_offsets[i]) }.map(|v| v.to_array())
     }
@@ -664,7 +664,7 @@ mod avx2 {
         active: u32,
         best: &mut Best,
     ) {
-        let tri = self::vertices(bvh, vertices, i);
+        let tri = leaf_triangle(bvh, vertices, i);
         let Some((hit, scalar, t, b1, b2)) = triangle::<KZ>(l, tri, active) else {
             return;
         };
@@ -757,7 +757,7 @@ mod avx2 {
             if current.is_leaf() {
                 let start = current.index as usize;
                 for i in start..start + current.count as usize {
-                    let tri = self::vertices(bvh, vertices, i);
+                    let tri = leaf_triangle(bvh, vertices, i);
                     let Some((hit, scalar, ..)) = triangle::<KZ>(&l, tri, active) else {
                         continue;
                     };

@@ -144,7 +144,7 @@ pub(super) struct RayBoxes {
     pub(super) origin: [Float; 3],
     pub(super) inv_dir: [Float; 3],
     /// Per axis, whether the ray runs towards −axis (it then enters through the upper plane).
-    pub(super) neg: [usize; 3],
+    neg: [usize; 3],
     /// `inv_dir` times [`exit_scale`], for the exit distances.
     pub(super) inv_dir_far: [Float; 3],
     /// Per axis, the byte offsets into a node's `planes` of the near and the far plane (the
