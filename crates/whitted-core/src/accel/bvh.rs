@@ -141,10 +141,10 @@ impl WideNode {
             [Float::NEG_INFINITY; BVH_WIDTH],
             [Float::NEG_INFINITY; BVH_WIDTH],
         ],
-        child: [ChildRef {
-            index: u32::MAX,
-            count: 0,
-        }; BVH_WIDTH],
+        // Inner node 0, the root, which every tree with a node has: whatever lane a traversal
+        // followed, the node it reads would be in bounds ([`Bvh::inner`]). (The box test never
+        // passes an unused lane of a ray that reaches the tree.)
+        child: [ChildRef { index: 0, count: 0 }; BVH_WIDTH],
     };
 
     /// The box of lane `c`.
@@ -202,6 +202,33 @@ pub struct Bvh {
     /// `usize::MAX` when the mesh has too many vertices for offsets): the mesh queries read
     /// vertices unchecked once the mesh is known to have this many.
     pub(crate) vertex_bound: usize,
+}
+
+impl Bvh {
+    /// The inner node `child` refers to, read without a bounds check: the traversals read one
+    /// per node visited, and the check cost three instructions each time and a register in
+    /// the loop. Under callgrind, without it: the height field's shadow rays 2.6% fewer
+    /// instructions, the glass dragon's reflection rays 1.1% and its shadow rays 2.0%; the
+    /// height field's primary rays the same (their loop spills another value instead).
+    ///
+    /// Every inner-node reference a tree holds is in bounds: the builder (`build`) makes the
+    /// root of a tree with nodes inner node 0 and puts in lanes only the indices of nodes it
+    /// has made, or 0 in unused lanes; the fields are crate-private and no code outside the
+    /// builder writes them. `tests::check_structure`, which every built tree in the tests goes
+    /// through, asserts it of the root and of every lane of every node, used or not.
+    ///
+    /// # Safety
+    ///
+    /// `child` must be an inner-node reference (`count == 0`) read from this tree: its root, when
+    /// the tree holds a primitive (an empty tree's root refers to no node), or a lane of one of
+    /// its nodes.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    pub(crate) unsafe fn inner(&self, child: ChildRef) -> &WideNode {
+        debug_assert!(!child.is_leaf() && (child.index as usize) < self.nodes.len());
+        // SAFETY: in bounds by the caller's contract and the builder's invariant above.
+        unsafe { self.nodes.get_unchecked(child.index as usize) }
+    }
 }
 
 /// Bytes between consecutive vertices of a mesh's positions, the unit of
@@ -382,6 +409,19 @@ mod tests {
                 }
             } else {
                 let node = &bvh.nodes[c.index as usize];
+                // Every lane's reference, used or not, is in bounds (`Bvh::inner`'s contract).
+                for k in 0..BVH_WIDTH {
+                    let r = node.child[k];
+                    assert!(
+                        if r.is_leaf() {
+                            (r.index + r.count) as usize <= bvh.prim_indices.len()
+                        } else {
+                            (r.index as usize) < bvh.nodes.len()
+                        },
+                        "lane {k} of node {} refers out of the tree: {r:?}",
+                        c.index
+                    );
+                }
                 let n_used = (0..BVH_WIDTH).filter(|&k| node.used(k)).count();
                 assert!(n_used >= 2, "an inner node with {n_used} children");
                 for k in (0..BVH_WIDTH).filter(|&k| node.used(k)) {

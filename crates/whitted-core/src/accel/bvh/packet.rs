@@ -550,7 +550,9 @@ mod avx2 {
                 }
                 cull_max = hmax(_mm256_mul_ps(best.t, margin));
             } else {
-                let node = &bvh.nodes[current.index as usize];
+                // SAFETY: the root of a tree that holds a primitive (checked on entry) or a lane of
+                // one of its nodes, an inner node.
+                let node = unsafe { bvh.inner(current) };
                 let (entries, mut mask) = frustum(&p.frustum, node, cull_max);
                 // The children some ray may hit, pushed in lane order, each moved down past
                 // those nearer, so that they lie sorted far to near with the nearest on top,
@@ -775,7 +777,9 @@ mod avx2 {
                     }
                 }
             } else {
-                let node = &bvh.nodes[current.index as usize];
+                // SAFETY: the root of a tree that holds a primitive (checked on entry) or a lane of
+                // one of its nodes, an inner node.
+                let node = unsafe { bvh.inner(current) };
                 let (_, mut mask) = frustum(&p.frustum, node, t_max);
                 let mut last = None;
                 while mask != 0 {

@@ -64,11 +64,12 @@ impl<T: Copy + Default> TraversalStack<T> {
 
     /// Moves the entries in place to the heap, under the older ones there: when `inline` is
     /// full ([`TraversalStack::push`]) or short of room ([`TraversalStack::reserve_inline`]).
-    #[cold]
-    #[inline(never)]
+    #[inline(always)]
     fn spill_inline(&mut self) {
-        self.spill
-            .extend_from_slice(&self.inline[..self.n_inline.min(INLINE_STACK)]);
+        spill_to_heap(
+            &mut self.spill,
+            &self.inline[..self.n_inline.min(INLINE_STACK)],
+        );
         self.n_inline = 0;
     }
 
@@ -90,6 +91,16 @@ impl<T: Copy + Default> TraversalStack<T> {
             self.spill_inline();
         }
     }
+}
+
+/// The out-of-line part of [`TraversalStack::spill_inline`]. It takes the heap vector and the
+/// entries, not the whole stack, so that the stack's count of entries in place never has its
+/// address taken and can live in a register: with `&mut self` handed out of line, every push and
+/// pop loaded and stored it through memory.
+#[cold]
+#[inline(never)]
+fn spill_to_heap<T: Copy>(spill: &mut Vec<T>, entries: &[T]) {
+    spill.extend_from_slice(entries);
 }
 
 impl TraversalStack<(ChildRef, Float)> {
@@ -380,6 +391,7 @@ impl Bvh {
     /// would pass, the unused ones too, and the traversal would follow their child references
     /// out of the tree. (A root that is a leaf is only tested, which such a ray cannot harm.)
     #[inline(always)]
+    #[allow(unsafe_code)] // Only `Bvh::inner`, on references read from the tree.
     pub(super) fn enter<B: BoxTest>(&self, ray: &Ray, t_box: Float) -> Option<Entered> {
         if self.prim_indices.is_empty() {
             return None;
@@ -391,7 +403,9 @@ impl Bvh {
             }
             ([0.0; BVH_WIDTH], 0)
         } else {
-            let children = B::children(&rb, &self.nodes[self.root.index as usize], t_box);
+            // SAFETY: the root of a tree that holds a primitive, an inner node.
+            let root = unsafe { self.inner(self.root) };
+            let children = B::children(&rb, root, t_box);
             // Checked only here, so that rays missing the tree do not pay for it. Finite
             // components are those of magnitude below infinity (NaN compares false).
             let finite =
@@ -424,6 +438,7 @@ impl Bvh {
     /// tests the primitives `prim_indices[range]` and lowers `t_max` to any closer hit it
     /// finds.
     #[inline(always)]
+    #[allow(unsafe_code)] // Only `Bvh::inner`, on references read from the tree.
     pub(super) fn traverse_closest<B: BoxTest>(
         &self,
         entered: &Entered,
@@ -441,7 +456,8 @@ impl Bvh {
         // Subtrees entered beyond this are culled (see `CULL_MARGIN`).
         let mut t_cull = t_max * CULL_MARGIN;
         // The inner node visited and its children hit, the root's from `enter`.
-        let mut node = &self.nodes[root.index as usize];
+        // SAFETY: the root of a tree the ray entered, so not empty; an inner node.
+        let mut node = unsafe { self.inner(root) };
         let (mut entries, mut mask) = entered.root_children;
         loop {
             // Where to go from `node`: its nearest child hit, the others pushed.
@@ -497,7 +513,8 @@ impl Bvh {
                     };
                     child = popped;
                 } else {
-                    node = &self.nodes[child.index as usize];
+                    // SAFETY: a lane of one of the tree's nodes, an inner node.
+                    node = unsafe { self.inner(child) };
                     (entries, mask) = B::children(rb, node, t_cull);
                     break;
                 }
@@ -508,6 +525,7 @@ impl Bvh {
     /// Traversal that stops as soon as `leaf(range)` reports a blocker, by a ray that reaches
     /// the tree (`entered` from [`Bvh::enter`] with `t_box = t_max`).
     #[inline(always)]
+    #[allow(unsafe_code)] // Only `Bvh::inner`, on references read from the tree.
     pub(super) fn traverse_any<B: BoxTest>(
         &self,
         entered: &Entered,
@@ -521,7 +539,8 @@ impl Bvh {
             return leaf.test(start..start + current.count as usize);
         }
         let mut stack = TraversalStack::<ChildRef>::new();
-        let mut node = &self.nodes[current.index as usize];
+        // SAFETY: the root of a tree the ray entered, so not empty; an inner node.
+        let mut node = unsafe { self.inner(current) };
         let mut mask = entered.root_children.1;
         loop {
             if mask != 0 {
@@ -553,7 +572,8 @@ impl Bvh {
                         None => return false,
                     }
                 } else {
-                    node = &self.nodes[current.index as usize];
+                    // SAFETY: a lane of one of the tree's nodes, an inner node.
+                    node = unsafe { self.inner(current) };
                     mask = B::children(rb, node, t_max).1;
                     break;
                 }
