@@ -20,32 +20,36 @@ use crate::accel::Aabb;
 use crate::math::{gamma, Float, Vec3};
 use crate::ray::Ray;
 use glam::Vec4;
+use std::mem::MaybeUninit;
 
 /// Entries of the traversal stack kept on the machine stack. Each level of an 8-wide tree pushes
 /// at most seven siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never
-/// spills would need 7·MAX_DEPTH + 1 entries. The array is zeroed for every ray (there is no
-/// uninitialised array without `unsafe`), and zeroing 64 entries was a `memset` call costing
-/// 2.7% of the benchmark's traversal instructions; 32 entries are zeroed with a few inline
-/// vector stores. A ray needs more only where it hits most siblings of five or more levels on
-/// its way down; those entries spill to a heap vector.
+/// spills would need 7·MAX_DEPTH + 1 entries. A ray needs more than 32 only where it hits most
+/// siblings of five or more levels on its way down; those entries spill to a heap vector. (The
+/// array is left uninitialised: zeroing it for every ray took 8 to 16 vector stores, and
+/// without them the height field's primary rays take 2.8% fewer instructions under callgrind
+/// and the glass dragon's reflection rays 1.0% fewer; zeroing 64 entries was a `memset` call
+/// costing 2.7%. The array is written `[const { MaybeUninit::uninit() }; _]`: the repeat of a
+/// copied `MaybeUninit::uninit()` value was still zeroed in the any-hit traversal.)
 const INLINE_STACK: usize = 32;
 const _: () = assert!(INLINE_STACK.is_power_of_two());
 
 /// A LIFO stack of `INLINE_STACK` entries in place, then on the heap (which `Vec::new` does not
 /// touch until the first spill).
-struct TraversalStack<T: Copy + Default> {
-    inline: [T; INLINE_STACK],
+struct TraversalStack<T: Copy> {
+    /// `inline[..n_inline]` are initialised: `push` writes an entry before it counts it.
+    inline: [MaybeUninit<T>; INLINE_STACK],
     n_inline: usize,
     /// Entries older than all of `inline`'s: when `inline` is full, its whole content moves
     /// here, so that `pop` looks at the heap only when `inline` is empty, not on every pop.
     spill: Vec<T>,
 }
 
-impl<T: Copy + Default> TraversalStack<T> {
+impl<T: Copy> TraversalStack<T> {
     #[inline(always)]
     fn new() -> Self {
         TraversalStack {
-            inline: [T::default(); INLINE_STACK],
+            inline: [const { MaybeUninit::uninit() }; INLINE_STACK],
             n_inline: 0,
             spill: Vec::new(),
         }
@@ -58,18 +62,25 @@ impl<T: Copy + Default> TraversalStack<T> {
         }
         // `n_inline < INLINE_STACK` here, a power of two: the mask states it to the compiler,
         // which cannot see it through the out-of-line spill, and drops the bounds check.
-        self.inline[self.n_inline & (INLINE_STACK - 1)] = v;
+        self.inline[self.n_inline & (INLINE_STACK - 1)] = MaybeUninit::new(v);
         self.n_inline += 1;
+    }
+
+    /// Entry `i` in place, which must be below `n_inline`.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    fn get(&self, i: usize) -> T {
+        debug_assert!(i < self.n_inline);
+        // SAFETY: the entries below `n_inline` are initialised (see `inline`), and every
+        // caller reads one of them.
+        unsafe { self.inline[i & (INLINE_STACK - 1)].assume_init() }
     }
 
     /// Moves the entries in place to the heap, under the older ones there: when `inline` is
     /// full ([`TraversalStack::push`]) or short of room ([`TraversalStack::reserve_inline`]).
     #[inline(always)]
     fn spill_inline(&mut self) {
-        spill_to_heap(
-            &mut self.spill,
-            &self.inline[..self.n_inline.min(INLINE_STACK)],
-        );
+        spill_to_heap(&mut self.spill, &self.inline, self.n_inline);
         self.n_inline = 0;
     }
 
@@ -78,8 +89,9 @@ impl<T: Copy + Default> TraversalStack<T> {
         if self.n_inline == 0 {
             return self.spill.pop();
         }
+        let v = self.get(self.n_inline - 1);
         self.n_inline -= 1;
-        Some(self.inline[self.n_inline & (INLINE_STACK - 1)])
+        Some(v)
     }
 
     /// Makes room for `n` pushes without a spill (at most `INLINE_STACK`), so that they can be
@@ -93,14 +105,18 @@ impl<T: Copy + Default> TraversalStack<T> {
     }
 }
 
-/// The out-of-line part of [`TraversalStack::spill_inline`]. It takes the heap vector and the
-/// entries, not the whole stack, so that the stack's count of entries in place never has its
-/// address taken and can live in a register: with `&mut self` handed out of line, every push and
-/// pop loaded and stored it through memory.
+/// The out-of-line part of [`TraversalStack::spill_inline`]: appends the first `n` of `inline`,
+/// which must be initialised, to `spill`. It takes the heap vector and the entries, not the
+/// whole stack, so that the stack's count of entries in place never has its address taken and
+/// can live in a register: with `&mut self` handed out of line, every push and pop loaded and
+/// stored it through memory.
 #[cold]
 #[inline(never)]
-fn spill_to_heap<T: Copy>(spill: &mut Vec<T>, entries: &[T]) {
-    spill.extend_from_slice(entries);
+#[allow(unsafe_code)]
+fn spill_to_heap<T: Copy>(spill: &mut Vec<T>, inline: &[MaybeUninit<T>; INLINE_STACK], n: usize) {
+    // SAFETY: the caller, `spill_inline`, passes the stack's count of entries in place, which
+    // are initialised (see `TraversalStack::inline`).
+    spill.extend(inline[..n].iter().map(|v| unsafe { v.assume_init() }));
 }
 
 impl TraversalStack<(ChildRef, Float)> {
@@ -114,11 +130,12 @@ impl TraversalStack<(ChildRef, Float)> {
         // The masks (`INLINE_STACK` is a power of two) drop the bounds checks.
         const MASK: usize = INLINE_STACK - 1;
         let mut k = self.n_inline;
-        while k > base && self.inline[(k - 1) & MASK].1 < entry.1 {
-            self.inline[k & MASK] = self.inline[(k - 1) & MASK];
+        // `k − 1 < n_inline` wherever `get` reads.
+        while k > base && self.get(k - 1).1 < entry.1 {
+            self.inline[k & MASK] = MaybeUninit::new(self.get(k - 1));
             k -= 1;
         }
-        self.inline[k & MASK] = entry;
+        self.inline[k & MASK] = MaybeUninit::new(entry);
         self.n_inline += 1;
     }
 }
