@@ -12,7 +12,7 @@
 
 use crate::accel::bvh::mesh::{intersect_mesh_linear, occluded_mesh_linear};
 use crate::accel::bvh::packet::{self, PACKET};
-use crate::accel::{linear_intersect, linear_occluded, Aabb, Accel};
+use crate::accel::{linear_intersect, Aabb, Accel};
 use crate::camera::Camera;
 use crate::color::Rgb;
 use crate::environment::Environment;
@@ -356,16 +356,27 @@ impl Geometry {
     /// The closest hit along `ray` in `(0, ray.t_max)`.
     pub fn intersect(&self, ray: &Ray) -> Option<Hit> {
         let root = &self.root;
-        let n = root.prims.len();
-        // Each branch gets its own closure so that each is inlined (see `linear_intersect`).
-        let (t, hit) = match &root.accel {
+        match &root.accel {
             Accel::Linear => {
-                linear_intersect(n, ray, |i, ray, t_max| self.root_prim_hit(i, ray, t_max))
+                // `linear_intersect` written out over the primitives themselves, keeping the
+                // `Hit` alone (it holds its `t`): no bounds check per primitive and one copy
+                // of the hit fewer.
+                let mut t_max = ray.t_max;
+                let mut closest = None;
+                for (prim_idx, prim) in root.prims.iter().enumerate() {
+                    if let Some(hit) = self.prim_hit(prim_idx as u32, prim, ray, t_max) {
+                        t_max = hit.t;
+                        closest = Some(hit);
+                    }
+                }
+                closest
             }
-            accel => accel.intersect(n, ray, |i, ray, t_max| self.root_prim_hit(i, ray, t_max)),
-        }?;
-        debug_assert_eq!(t, hit.t);
-        Some(hit)
+            accel => accel
+                .intersect(root.prims.len(), ray, |i, ray, t_max| {
+                    self.root_prim_hit(i, ray, t_max)
+                })
+                .map(|(_, hit)| hit),
+        }
     }
 
     /// The closest hits of up to [`PACKET`] rays at once (answer `k` for `rays[k]`, `None`
@@ -491,7 +502,7 @@ impl Geometry {
         }
         let all = (1u32 << rays.len()) - 1;
         let mut blocked = 0;
-        for (prim_idx, prim) in root.prims.iter().enumerate() {
+        for prim in &root.prims {
             if blocked == all {
                 break;
             }
@@ -509,7 +520,7 @@ impl Geometry {
                 }
                 Shape::Instance(_) => {
                     for (k, ray) in rays.iter().enumerate() {
-                        if blocked & (1 << k) == 0 && self.root_prim_blocks(prim_idx as u32, ray) {
+                        if blocked & (1 << k) == 0 && self.prim_blocks(prim, ray) {
                             blocked |= 1 << k;
                         }
                     }
@@ -550,20 +561,22 @@ impl Geometry {
     /// Intersects top-level primitive `prim_idx` (descending into it if it is an instance).
     #[inline(always)]
     fn root_prim_hit(&self, prim_idx: u32, ray: &Ray, t_max: Float) -> Option<(Float, Hit)> {
-        let root = &self.root;
-        match &root.prims[prim_idx as usize].shape {
+        self.prim_hit(prim_idx, &self.root.prims[prim_idx as usize], ray, t_max)
+            .map(|hit| (hit.t, hit))
+    }
+
+    /// Intersects `prim`, top-level primitive `prim_idx`. The hit alone, which holds its `t`:
+    /// returned with it as a pair, the hit was built and then copied into the caller's.
+    #[inline(always)]
+    fn prim_hit(&self, prim_idx: u32, prim: &Primitive, ray: &Ray, t_max: Float) -> Option<Hit> {
+        match &prim.shape {
             Shape::Instance(inst) => self.instance_hit(prim_idx, inst, ray, t_max),
-            shape => shape.intersect(self, ray, t_max).map(|(t, h)| {
-                (
-                    t,
-                    Hit {
-                        t,
-                        prim_idx,
-                        instance_idx: Hit::NO_INSTANCE,
-                        uv: h.uv,
-                        face: h.face,
-                    },
-                )
+            shape => shape.intersect(self, ray, t_max).map(|(t, h)| Hit {
+                t,
+                prim_idx,
+                instance_idx: Hit::NO_INSTANCE,
+                uv: h.uv,
+                face: h.face,
             }),
         }
     }
@@ -573,31 +586,21 @@ impl Geometry {
     // and ray transform (three divisions, six splats) were hoisted in front of the loop over
     // the top-level primitives and so paid by every ray of scenes that have no instance at all.
     #[inline(never)]
-    fn instance_hit(
-        &self,
-        prim_idx: u32,
-        inst: &Instance,
-        ray: &Ray,
-        t_max: Float,
-    ) -> Option<(Float, Hit)> {
+    fn instance_hit(&self, prim_idx: u32, inst: &Instance, ray: &Ray, t_max: Float) -> Option<Hit> {
         if !inst.may_hit(ray, t_max) {
             return None;
         }
         let mut local = inst.ray_to_object(ray);
         local.t_max = t_max;
         let group = &self.groups[inst.group.0 as usize];
-        self.intersect_group(group, &local).map(|(t, (inner, h))| {
-            (
+        self.intersect_group(group, &local)
+            .map(|(t, (inner, h))| Hit {
                 t,
-                Hit {
-                    t,
-                    prim_idx: inner,
-                    instance_idx: prim_idx,
-                    uv: h.uv,
-                    face: h.face,
-                },
-            )
-        })
+                prim_idx: inner,
+                instance_idx: prim_idx,
+                uv: h.uv,
+                face: h.face,
+            })
     }
 
     /// Whether anything blocks `ray` in `(0, ray.t_max)`.
@@ -606,18 +609,19 @@ impl Geometry {
     #[inline(always)]
     pub fn occluded(&self, ray: &Ray) -> bool {
         let root = &self.root;
-        let n = root.prims.len();
         match &root.accel {
-            Accel::Linear => linear_occluded(n, ray, |i, ray| self.root_prim_blocks(i, ray)),
-            accel => accel.occluded(n, ray, |i, ray| self.root_prim_blocks(i, ray)),
+            // Over the primitives themselves, without a bounds check per primitive.
+            Accel::Linear => root.prims.iter().any(|prim| self.prim_blocks(prim, ray)),
+            accel => accel.occluded(root.prims.len(), ray, |i, ray| {
+                self.prim_blocks(&root.prims[i as usize], ray)
+            }),
         }
     }
 
-    /// Whether top-level primitive `prim_idx` blocks `ray`.
+    /// Whether top-level primitive `prim` blocks `ray`.
     #[inline(always)]
-    fn root_prim_blocks(&self, prim_idx: u32, ray: &Ray) -> bool {
-        let root = &self.root;
-        match &root.prims[prim_idx as usize].shape {
+    fn prim_blocks(&self, prim: &Primitive, ray: &Ray) -> bool {
+        match &prim.shape {
             Shape::Instance(inst) => self.instance_blocks(inst, ray),
             shape => shape.occludes(self, ray),
         }
