@@ -566,19 +566,26 @@ impl Geometry {
     }
 
     /// Intersects `prim`, top-level primitive `prim_idx`. The hit alone, which holds its `t`:
-    /// returned with it as a pair, the hit was built and then copied into the caller's.
+    /// returned with it as a pair, the hit was built and then copied into the caller's. A mesh
+    /// goes straight to its query rather than through [`Shape::intersect`], whose frame (set up
+    /// for the shapes it inlines) cost every mesh query 1.5% of the height field's primary-ray
+    /// instructions under callgrind (0.4% of the glass dragon's reflection rays); the extra
+    /// branch costs scenes of spheres and planes 0.8% (whitted_1980's camera rays) to 1.2%
+    /// (its reflection rays).
     #[inline(always)]
     fn prim_hit(&self, prim_idx: u32, prim: &Primitive, ray: &Ray, t_max: Float) -> Option<Hit> {
-        match &prim.shape {
-            Shape::Instance(inst) => self.instance_hit(prim_idx, inst, ray, t_max),
-            shape => shape.intersect(self, ray, t_max).map(|(t, h)| Hit {
-                t,
-                prim_idx,
-                instance_idx: Hit::NO_INSTANCE,
-                uv: h.uv,
-                face: h.face,
-            }),
-        }
+        let hit = match &prim.shape {
+            Shape::Instance(inst) => return self.instance_hit(prim_idx, inst, ray, t_max),
+            Shape::Mesh(m) => self.intersect_mesh(m.mesh, ray, t_max),
+            shape => shape.intersect(self, ray, t_max),
+        };
+        hit.map(|(t, h)| Hit {
+            t,
+            prim_idx,
+            instance_idx: Hit::NO_INSTANCE,
+            uv: h.uv,
+            face: h.face,
+        })
     }
 
     /// The closest hit in `(0, t_max)` inside instance `inst`, top-level primitive `prim_idx`.
