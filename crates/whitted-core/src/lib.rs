@@ -36,8 +36,9 @@
 // Denied, not forbidden: `accel::bvh::simd` and `accel::bvh::packet` allow it to call their
 // AVX2 code after checking that the CPU has AVX2, and `accel::bvh::mesh` to read a mesh's
 // vertices unchecked once the mesh is known to hold every vertex its tree names
-// (`LeafVertices`), and the traversals (`accel::bvh::traverse`, `accel::bvh::packet`) to read
-// the nodes their trees refer to unchecked (`Bvh::inner`). Nothing else may use it.
+// (`LeafVertices`), the traversals (`accel::bvh::traverse`, `accel::bvh::packet`) to read the
+// nodes their trees refer to unchecked (`Bvh::inner`), and `accel::bvh::traverse` to leave its
+// stack uninitialised above the entries pushed (`TraversalStack`). Nothing else may use it.
 #![deny(unsafe_code)]
 
 pub mod accel;
