@@ -73,14 +73,18 @@ impl<'a> LeafVertices<'a> {
     ///
     /// # Safety
     ///
-    /// As for [`LeafVertices::triangle`], for each of `tris`.
+    /// `tris` holds one to four triples, and each is as for [`LeafVertices::triangle`].
     #[inline(always)]
     #[allow(unsafe_code)]
     unsafe fn block(&self, tris: &[[u32; 3]]) -> [[Point3; 3]; 4] {
+        let n = tris.len();
+        debug_assert!((1..=4).contains(&n));
         // An array literal rather than `std::array::from_fn`, which was left out of line (and so
-        // outside the AVX2 copy).
-        // SAFETY: each triple is one of `tris`, by this function's contract.
-        let tri = |k: usize| unsafe { self.triangle(tris[pad_lane(k, tris.len())]) };
+        // outside the AVX2 copy). Unchecked: `pad_lane(k, n)` is at most `n − 1` for `n ≥ 1`,
+        // which the compiler could not see (two bounds checks per block).
+        // SAFETY: `pad_lane(k, n) < n`, as `n ≥ 1` by this function's contract, and each triple
+        // is one of `tris`, also by its contract.
+        let tri = |k: usize| unsafe { self.triangle(*tris.get_unchecked(pad_lane(k, n))) };
         [tri(0), tri(1), tri(2), tri(3)]
     }
 }
@@ -204,8 +208,8 @@ impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
     fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
         let start = range.start;
         for (chunk, tris) in self.bvh.leaf_tri_offsets[range].chunks(4).enumerate() {
-            // SAFETY: `tris` are entries of `bvh.leaf_tri_offsets`, which `vertices` was checked
-            // against.
+            // SAFETY: `tris` are one to four (a chunk) entries of `bvh.leaf_tri_offsets`, which
+            // `vertices` was checked against.
             #[allow(unsafe_code)]
             let block = unsafe { self.vertices.block(tris) };
             let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max0, &block);
@@ -247,8 +251,8 @@ impl<const KZ: usize> LeafAny for MeshAny<'_, KZ> {
     fn test(&mut self, range: std::ops::Range<usize>) -> bool {
         // A plain loop: `Iterator::any` was left out of line, outside the AVX2 copy.
         for tris in self.bvh.leaf_tri_offsets[range].chunks(4) {
-            // SAFETY: `tris` are entries of `bvh.leaf_tri_offsets`, which `vertices` was checked
-            // against.
+            // SAFETY: `tris` are one to four (a chunk) entries of `bvh.leaf_tri_offsets`, which
+            // `vertices` was checked against.
             #[allow(unsafe_code)]
             let block = unsafe { self.vertices.block(tris) };
             let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max, &block);
