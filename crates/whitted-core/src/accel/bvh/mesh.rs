@@ -135,7 +135,7 @@ impl Bvh {
     #[inline(always)]
     fn closest_kz<B: BoxTest, const KZ: usize>(
         &self,
-        entered: &Entered,
+        entered: &Entered<B>,
         vertices: LeafVertices<'_>,
         tri_ray: TriangleRay,
         t_max: Float,
@@ -172,7 +172,7 @@ impl Bvh {
     #[inline(always)]
     fn any_kz<B: BoxTest, const KZ: usize>(
         &self,
-        entered: &Entered,
+        entered: &Entered<B>,
         vertices: LeafVertices<'_>,
         tri_ray: TriangleRay,
         t_max: Float,

@@ -61,6 +61,25 @@ mod avx2 {
     const _: () = assert!(BVH_WIDTH == 8, "one 256-bit vector holds eight lanes");
 
     impl BoxTest for Avx2Boxes {
+        /// The nine splats the test takes, per axis: the origin, `−inv_dir` and `−inv_dir_far`,
+        /// made once per query and read by the test from memory (as memory operands, or
+        /// loads, where the traversal had reloaded its own spilled copies). Made in the test,
+        /// they were made for the root's test and again, hoisted and spilled, in front of the
+        /// traversal's loop: 1.9% of the height field's primary-ray instructions under
+        /// callgrind, 1.4% of its shadow rays', 1.3% of the glass dragon's reflection rays'.
+        type Prepared = [[Float; BVH_WIDTH]; 9];
+
+        #[inline(always)]
+        fn prepare(rb: &RayBoxes) -> Self::Prepared {
+            let mut p = [[0.0; BVH_WIDTH]; 9];
+            for axis in 0..3 {
+                p[3 * axis] = [rb.origin[axis]; BVH_WIDTH];
+                p[3 * axis + 1] = [-rb.inv_dir[axis]; BVH_WIDTH];
+                p[3 * axis + 2] = [-rb.inv_dir_far[axis]; BVH_WIDTH];
+            }
+            p
+        }
+
         /// [`RayBoxes::children`] lane for lane: each distance `(p − o)·inv` computed as
         /// `(o − p)·(−inv)`, which is the same number bit for bit (negation is exact and
         /// rounding symmetric) but lets the plane be the memory operand of the subtraction, no
@@ -71,11 +90,16 @@ mod avx2 {
         /// was left out of line and cost shadow rays 27% more instructions. Forced inline into
         /// the functions above, it is compiled with their AVX2.
         #[inline(always)]
-        fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
+        fn children(
+            rb: &RayBoxes,
+            prepared: &Self::Prepared,
+            node: &WideNode,
+            t_max: Float,
+        ) -> ([Float; BVH_WIDTH], u32) {
             // SAFETY: called only from the functions above, which run only on a CPU with AVX2,
             // and from this module's test after it has checked for AVX2; each plane is eight
-            // contiguous floats, and so is `entries`; `plane_bytes` are the offsets of two of
-            // the node's six planes, as `RayBoxes::new` alone sets them.
+            // contiguous floats, and so is `entries` and each of `prepared`; `plane_bytes` are
+            // the offsets of two of the node's six planes, as `RayBoxes::new` alone sets them.
             unsafe {
                 let mut entry = _mm256_setzero_ps();
                 let mut exit = _mm256_set1_ps(t_max);
@@ -84,9 +108,9 @@ mod avx2 {
                     let [near, far] = rb.plane_bytes(axis);
                     let near = _mm256_loadu_ps(planes.add(near).cast());
                     let far = _mm256_loadu_ps(planes.add(far).cast());
-                    let o = _mm256_set1_ps(rb.origin[axis]);
-                    let neg_inv = _mm256_set1_ps(-rb.inv_dir[axis]);
-                    let neg_inv_far = _mm256_set1_ps(-rb.inv_dir_far[axis]);
+                    let o = _mm256_loadu_ps(prepared[3 * axis].as_ptr());
+                    let neg_inv = _mm256_loadu_ps(prepared[3 * axis + 1].as_ptr());
+                    let neg_inv_far = _mm256_loadu_ps(prepared[3 * axis + 2].as_ptr());
                     let t_near = _mm256_mul_ps(_mm256_sub_ps(o, near), neg_inv);
                     let t_far = _mm256_mul_ps(_mm256_sub_ps(o, far), neg_inv_far);
                     entry = _mm256_max_ps(t_near, entry);
@@ -291,8 +315,9 @@ mod tests {
             let Some((node, rb, t_max)) = random_box_case(case, &mut rnd) else {
                 continue;
             };
-            let (entries, mask) = avx2::Avx2Boxes::children(&rb, &node, t_max);
-            let (expected, expected_mask) = Vec4Boxes::children(&rb, &node, t_max);
+            let prepared = avx2::Avx2Boxes::prepare(&rb);
+            let (entries, mask) = avx2::Avx2Boxes::children(&rb, &prepared, &node, t_max);
+            let (expected, expected_mask) = Vec4Boxes::children(&rb, &(), &node, t_max);
             assert_eq!(mask, expected_mask, "case {case}");
             for k in (0..BVH_WIDTH).filter(|k| mask & (1 << k) != 0) {
                 assert_eq!(entries[k].to_bits(), expected[k].to_bits(), "case {case}");

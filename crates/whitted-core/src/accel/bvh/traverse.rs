@@ -191,17 +191,28 @@ pub(super) struct RayBoxes {
 /// can put its own, on 256-bit vectors, in the traversal ([`super::simd`]), whose answers are
 /// bit for bit the same.
 pub(super) trait BoxTest {
+    /// What the test needs of a ray beyond its [`RayBoxes`], made once per query.
+    type Prepared;
+    fn prepare(rb: &RayBoxes) -> Self::Prepared;
     /// Entry distances of the ray into the node's lanes and the bit mask of the lanes hit (bit
     /// `k` for lane `k`); the entries of lanes not hit are meaningless.
-    fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32);
+    fn children(
+        rb: &RayBoxes,
+        prepared: &Self::Prepared,
+        node: &WideNode,
+        t_max: Float,
+    ) -> ([Float; BVH_WIDTH], u32);
 }
 
 /// [`RayBoxes::children`], on the SSE2 every x86-64 has (and portable code elsewhere).
 pub(super) struct Vec4Boxes;
 
 impl BoxTest for Vec4Boxes {
+    type Prepared = ();
     #[inline(always)]
-    fn children(rb: &RayBoxes, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
+    fn prepare(_: &RayBoxes) {}
+    #[inline(always)]
+    fn children(rb: &RayBoxes, _: &(), node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
         rb.children(node, t_max)
     }
 }
@@ -409,11 +420,12 @@ impl Bvh {
     /// out of the tree. (A root that is a leaf is only tested, which such a ray cannot harm.)
     #[inline(always)]
     #[allow(unsafe_code)] // Only `Bvh::inner`, on references read from the tree.
-    pub(super) fn enter<B: BoxTest>(&self, ray: &Ray, t_box: Float) -> Option<Entered> {
+    pub(super) fn enter<B: BoxTest>(&self, ray: &Ray, t_box: Float) -> Option<Entered<B>> {
         if self.prim_indices.is_empty() {
             return None;
         }
         let rb = RayBoxes::new(ray);
+        let prepared = B::prepare(&rb);
         let root_children = if self.root.is_leaf() {
             if rb.single(&self.root_bounds, t_box) == Float::INFINITY {
                 return None;
@@ -422,7 +434,7 @@ impl Bvh {
         } else {
             // SAFETY: the root of a tree that holds a primitive, an inner node.
             let root = unsafe { self.inner(self.root) };
-            let children = B::children(&rb, root, t_box);
+            let children = B::children(&rb, &prepared, root, t_box);
             // Checked only here, so that rays missing the tree do not pay for it. Finite
             // components are those of magnitude below infinity (NaN compares false).
             let finite =
@@ -432,7 +444,11 @@ impl Bvh {
             }
             children
         };
-        Some(Entered { rb, root_children })
+        Some(Entered {
+            rb,
+            prepared,
+            root_children,
+        })
     }
 
     /// The next subtree on `stack` that the ray enters within `t_cull`, or `None` when the
@@ -458,7 +474,7 @@ impl Bvh {
     #[allow(unsafe_code)] // Only `Bvh::inner`, on references read from the tree.
     pub(super) fn traverse_closest<B: BoxTest>(
         &self,
-        entered: &Entered,
+        entered: &Entered<B>,
         mut t_max: Float,
         leaf: &mut impl LeafClosest,
     ) {
@@ -532,7 +548,7 @@ impl Bvh {
                 } else {
                     // SAFETY: a lane of one of the tree's nodes, an inner node.
                     node = unsafe { self.inner(child) };
-                    (entries, mask) = B::children(rb, node, t_cull);
+                    (entries, mask) = B::children(rb, &entered.prepared, node, t_cull);
                     break;
                 }
             }
@@ -545,7 +561,7 @@ impl Bvh {
     #[allow(unsafe_code)] // Only `Bvh::inner`, on references read from the tree.
     pub(super) fn traverse_any<B: BoxTest>(
         &self,
-        entered: &Entered,
+        entered: &Entered<B>,
         t_max: Float,
         mut leaf: impl LeafAny,
     ) -> bool {
@@ -591,7 +607,7 @@ impl Bvh {
                 } else {
                     // SAFETY: a lane of one of the tree's nodes, an inner node.
                     node = unsafe { self.inner(current) };
-                    mask = B::children(rb, node, t_max).1;
+                    mask = B::children(rb, &entered.prepared, node, t_max).1;
                     break;
                 }
             }
@@ -600,8 +616,9 @@ impl Bvh {
 }
 
 /// A ray that reaches a tree ([`Bvh::enter`]).
-pub(super) struct Entered {
+pub(super) struct Entered<B: BoxTest> {
     rb: RayBoxes,
+    prepared: B::Prepared,
     /// When the root is an inner node, the entries into its children and the mask of those
     /// hit (never empty).
     root_children: ([Float; BVH_WIDTH], u32),
