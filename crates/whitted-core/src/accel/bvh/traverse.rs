@@ -416,8 +416,9 @@ impl Bvh {
     ///
     /// A ray with a NaN or infinite component in its origin or direction reaches nothing: its
     /// slab distances can be NaN on every axis, which the box test ignores, so that every lane
-    /// would pass, the unused ones too, and the traversal would follow their child references
-    /// out of the tree. (A root that is a leaf is only tested, which such a ray cannot harm.)
+    /// would pass, the unused ones too, and the traversal would follow their child references,
+    /// which lead back to the root (node 0), without end. (A root that is a leaf is only tested,
+    /// which such a ray cannot harm.)
     #[inline(always)]
     #[allow(unsafe_code)] // Only `Bvh::inner`, on references read from the tree.
     pub(super) fn enter<B: BoxTest>(&self, ray: &Ray, t_box: Float) -> Option<Entered<B>> {
