@@ -254,23 +254,52 @@ fn min_keep(acc: Float, t: Float) -> Float {
     }
 }
 
+/// `RayBoxes::neg` for each combination of sign bits (bit `axis` set for a ray running towards
+/// −axis).
+const SIGN_NEG: [[usize; 3]; 8] = {
+    let mut t = [[0; 3]; 8];
+    let mut signs = 0;
+    while signs < 8 {
+        let mut axis = 0;
+        while axis < 3 {
+            t[signs][axis] = (signs >> axis) & 1;
+            axis += 1;
+        }
+        signs += 1;
+    }
+    t
+};
+
+/// `RayBoxes::plane_bytes` for each combination of sign bits, as [`SIGN_NEG`].
+const SIGN_PLANE_BYTES: [[[usize; 2]; 3]; 8] = {
+    const PLANE: usize = std::mem::size_of::<[Float; BVH_WIDTH]>();
+    let mut t = [[[0; 2]; 3]; 8];
+    let mut signs = 0;
+    while signs < 8 {
+        let mut axis = 0;
+        while axis < 3 {
+            let neg = SIGN_NEG[signs][axis];
+            t[signs][axis] = [PLANE * (axis + 3 * neg), PLANE * (axis + 3 - 3 * neg)];
+            axis += 1;
+        }
+        signs += 1;
+    }
+    t
+};
+
 impl RayBoxes {
     #[inline]
     pub(super) fn new(ray: &Ray) -> RayBoxes {
         let inv = Vec3::ONE / ray.dir;
         let inv_dir = inv.to_array();
-        let neg = [
-            inv_dir[0].is_sign_negative() as usize,
-            inv_dir[1].is_sign_negative() as usize,
-            inv_dir[2].is_sign_negative() as usize,
-        ];
+        // The three sign bits at once (one `movmskps`), and what follows from them looked up:
+        // computed axis by axis they took 24 instructions per query.
+        let signs = (inv.is_negative_bitmask() & 7) as usize;
+        let neg = SIGN_NEG[signs];
         let origin = ray.origin.to_array();
         let inv_dir_far = inv_dir.map(|inv| inv * exit_scale());
-        const PLANE: usize = std::mem::size_of::<[Float; BVH_WIDTH]>();
-        let plane_bytes =
-            std::array::from_fn(|a| [PLANE * (a + 3 * neg[a]), PLANE * (a + 3 - 3 * neg[a])]);
         RayBoxes {
-            plane_bytes,
+            plane_bytes: SIGN_PLANE_BYTES[signs],
             origin,
             inv_dir,
             neg,
@@ -713,6 +742,28 @@ mod tests {
             n_hit * 10 > n_lanes && n_hit * 10 < 9 * n_lanes,
             "{n_hit} of {n_lanes}"
         );
+    }
+
+    #[test]
+    fn the_sign_tables_give_each_axis_its_near_and_far_plane() {
+        // Every combination of signs, zeros of both signs and infinities among them: the tables
+        // looked up by the sign bits against the definition axis by axis.
+        let values = [2.5, -0.75, 0.0, -0.0, Float::INFINITY, Float::NEG_INFINITY];
+        const PLANE: usize = std::mem::size_of::<[Float; BVH_WIDTH]>();
+        for &x in &values {
+            for &y in &values {
+                for &z in &values {
+                    let ray = Ray::new(Vec3::ZERO, Vec3::new(x, y, z));
+                    let rb = RayBoxes::new(&ray);
+                    for axis in 0..3 {
+                        let neg = rb.inv_dir[axis].is_sign_negative() as usize;
+                        assert_eq!(rb.neg[axis], neg, "dir ({x}, {y}, {z}) axis {axis}");
+                        let (near, far) = (axis + 3 * neg, axis + 3 - 3 * neg);
+                        assert_eq!(rb.plane_bytes(axis), [PLANE * near, PLANE * far]);
+                    }
+                }
+            }
+        }
     }
 
     #[test]
