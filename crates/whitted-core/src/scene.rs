@@ -371,12 +371,27 @@ impl Geometry {
                 }
                 closest
             }
-            accel => accel
-                .intersect(root.prims.len(), ray, |i, ray, t_max| {
-                    self.root_prim_hit(i, ray, t_max)
-                })
-                .map(|(_, hit)| hit),
+            accel => self.intersect_root_accel(accel, ray),
         }
+    }
+
+    /// [`Geometry::intersect`] for a top level searched by its own tree. Out of line: inlined,
+    /// the tree's traversal made `Geometry::intersect` set up its frame (six saved registers
+    /// and 824 bytes of stack) for every query, also those of a top level searched in order.
+    /// Under callgrind, one thread: the height field's primary rays 2.2% fewer instructions,
+    /// whitted_1980's camera rays 7.3% and its reflection rays 6.2% fewer, and the camera rays
+    /// of `procedural`, whose top level has a tree, fewer too. (The same split of
+    /// [`Geometry::occluded`] let the bench's loop, into which that function is inlined,
+    /// hoist the ray setup of the spheres' and planes' tests in front of the loop over the
+    /// primitives, paid by every ray of a scene that has none: the height field's shadow rays
+    /// took 4.4% more instructions, the glass dragon's 3.9% more.)
+    #[inline(never)]
+    fn intersect_root_accel(&self, accel: &Accel, ray: &Ray) -> Option<Hit> {
+        accel
+            .intersect(self.root.prims.len(), ray, |i, ray, t_max| {
+                self.root_prim_hit(i, ray, t_max)
+            })
+            .map(|(_, hit)| hit)
     }
 
     /// The closest hits of up to [`PACKET`] rays at once (answer `k` for `rays[k]`, `None`
