@@ -259,7 +259,7 @@ impl Geometry {
         }
         let built: Vec<(Accel, Aabb)> = self
             .meshes
-            .par_iter()
+            .par_iter_mut()
             .zip(&used)
             .map(|(mesh, &used)| {
                 if !used {
@@ -269,7 +269,12 @@ impl Geometry {
                     .map(|i| mesh.triangle_bounds(i))
                     .collect();
                 let all = bounds.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
-                (Accel::build_mesh(&bounds, &mesh.indices), all)
+                let mut accel = Accel::build_mesh(&bounds, &mesh.indices);
+                if let Accel::Bvh(bvh) = &mut accel {
+                    mesh.renumber_vertices(bvh.leaf_faces());
+                    bvh.set_leaf_vertices(&mesh.indices);
+                }
+                (accel, all)
             })
             .collect();
         (self.mesh_accels, self.mesh_boxes) = built.into_iter().unzip();

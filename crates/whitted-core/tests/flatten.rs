@@ -98,9 +98,17 @@ fn only_meshes_used_once_leave_their_instance() {
         .prims
         .iter()
         .all(|p| matches!(p.shape, Shape::Instance(_))));
+    // Not moved: every triangle has its own vertices where they were. (Compared triangle by
+    // triangle: building the tree renumbers the mesh's vertices in leaf order.)
+    let corners = |m: &Mesh| -> Vec<[Vec3; 3]> {
+        m.indices
+            .iter()
+            .map(|t| t.map(|v| m.positions[v as usize]))
+            .collect()
+    };
     assert_eq!(
-        twice.meshes[0].positions,
-        octahedron().positions,
+        corners(&twice.meshes[0]),
+        corners(&octahedron()),
         "a shared mesh is not moved"
     );
 }

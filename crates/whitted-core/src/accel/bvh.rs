@@ -304,22 +304,35 @@ impl Bvh {
     pub fn build_mesh(bounds: &[Aabb], indices: &[[u32; 3]]) -> Bvh {
         assert_eq!(bounds.len(), indices.len(), "one box per triangle");
         let mut bvh = build::build(bounds, MESH_LEAF_BLOCK);
+        bvh.set_leaf_vertices(indices);
+        bvh
+    }
+
+    /// The triangles (primitives) in the order the leaves hold them.
+    pub fn leaf_faces(&self) -> &[u32] {
+        &self.prim_indices
+    }
+
+    /// Sets a mesh tree's vertex offsets ([`Bvh::leaf_tri_offsets`]) from the mesh's index
+    /// triples: when the tree is built, and again after the mesh's vertices are renumbered
+    /// (`Mesh::renumber_vertices`), which leaves the triangles as they were.
+    pub fn set_leaf_vertices(&mut self, indices: &[[u32; 3]]) {
         let vertex_bound = indices
             .iter()
             .flatten()
             .max()
             .map_or(0, |&v| v as usize + 1);
         if vertex_bound > MAX_TREE_VERTICES {
-            bvh.vertex_bound = usize::MAX;
-            return bvh;
+            self.vertex_bound = usize::MAX;
+            self.leaf_tri_offsets = Vec::new();
+            return;
         }
-        bvh.vertex_bound = vertex_bound;
-        bvh.leaf_tri_offsets = bvh
+        self.vertex_bound = vertex_bound;
+        self.leaf_tri_offsets = self
             .prim_indices
             .iter()
             .map(|&face| indices[face as usize].map(|v| v * VERTEX_STRIDE as u32))
             .collect();
-        bvh
     }
 
     /// Counts and costs of the tree.

@@ -187,6 +187,44 @@ impl Mesh {
         }
     }
 
+    /// Renumbers the vertices in the order the triangles `faces` (a permutation of the
+    /// triangles, or part of one) first name them, the vertices no listed triangle names
+    /// keeping their order after those: positions, normals and UVs move together and the index
+    /// triples are rewritten, so that every triangle has the same vertices as before, in the
+    /// same order, and the triangles keep their numbers. [`Geometry::build_accel`] passes a
+    /// mesh tree's leaf order, which puts the vertices of a leaf's triangles next to one
+    /// another in memory: the traversal reads them leaf by leaf.
+    ///
+    /// [`Geometry::build_accel`]: crate::scene::Geometry::build_accel
+    pub fn renumber_vertices(&mut self, faces: &[u32]) {
+        const UNSEEN: u32 = u32::MAX;
+        let n = self.positions.len();
+        // new_of[old] is the vertex's new number; old_of is the inverse.
+        let mut new_of = vec![UNSEEN; n];
+        let mut old_of = Vec::with_capacity(n);
+        let faces = faces.iter().map(|&f| f as usize);
+        for v in faces.flat_map(|f| self.indices[f]).chain(0..n as u32) {
+            if new_of[v as usize] == UNSEEN {
+                new_of[v as usize] = old_of.len() as u32;
+                old_of.push(v);
+            }
+        }
+        debug_assert_eq!(old_of.len(), n);
+        let gather = |attr: &mut Vec<_>| {
+            if !attr.is_empty() {
+                *attr = old_of.iter().map(|&v| attr[v as usize]).collect();
+            }
+        };
+        gather(&mut self.positions);
+        gather(&mut self.normals);
+        if !self.uvs.is_empty() {
+            self.uvs = old_of.iter().map(|&v| self.uvs[v as usize]).collect();
+        }
+        for tri in &mut self.indices {
+            *tri = tri.map(|v| new_of[v as usize]);
+        }
+    }
+
     /// The box of triangle `index` (which must exist).
     #[inline]
     pub fn triangle_bounds(&self, index: usize) -> Aabb {
@@ -438,5 +476,85 @@ impl TriangleRay {
             return None;
         }
         Some((t, b1, b2))
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A mesh of `n_tris` triangles over `n_vertices` vertices named at random (some vertices
+    /// unnamed), with normals and UVs that identify each vertex.
+    fn random_mesh(n_vertices: u32, n_tris: usize, seed: u64) -> Mesh {
+        let mut state = seed;
+        let mut next = move |n: u32| {
+            // A 64-bit LCG (Knuth's MMIX constants); the high bits are the better ones.
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            ((state >> 33) % n as u64) as u32
+        };
+        let v = |i: u32| i as Float;
+        Mesh {
+            positions: (0..n_vertices)
+                .map(|i| Vec3::new(v(i), 2.0 * v(i), -v(i)))
+                .collect(),
+            normals: (0..n_vertices).map(|i| Vec3::new(0.0, v(i), 1.0)).collect(),
+            uvs: (0..n_vertices).map(|i| [v(i), 0.5]).collect(),
+            indices: (0..n_tris)
+                .map(|_| [next(n_vertices), next(n_vertices), next(n_vertices)])
+                .collect(),
+            face_materials: Vec::new(),
+        }
+    }
+
+    #[test]
+    fn renumbered_vertices_follow_the_faces_and_every_triangle_keeps_its_own() {
+        for seed in 0..20 {
+            let before = random_mesh(60, 40, seed);
+            // Some faces in a shuffled order, the rest left out.
+            let faces: Vec<u32> = (0..40)
+                .map(|f| (f * 7 + seed as u32) % 40)
+                .take(30)
+                .collect();
+            let mut after = before.clone();
+            after.renumber_vertices(&faces);
+            assert_eq!(after.positions.len(), before.positions.len());
+            assert_eq!(after.indices.len(), before.indices.len());
+            // Every triangle names the same vertices (position, normal, UV), in the same order.
+            for (f, (a, b)) in after.indices.iter().zip(&before.indices).enumerate() {
+                for k in 0..3 {
+                    let (va, vb) = (a[k] as usize, b[k] as usize);
+                    assert_eq!(after.positions[va], before.positions[vb], "face {f}");
+                    assert_eq!(after.normals[va], before.normals[vb], "face {f}");
+                    assert_eq!(after.uvs[va], before.uvs[vb], "face {f}");
+                }
+            }
+            // Every vertex is kept once: the positions are a permutation of the old ones.
+            let key = |p: &Point3| p.x.to_bits();
+            let mut old: Vec<u32> = before.positions.iter().map(key).collect();
+            let mut new: Vec<u32> = after.positions.iter().map(key).collect();
+            old.sort_unstable();
+            new.sort_unstable();
+            assert_eq!(old, new);
+            // The listed faces name vertices in order of first use: 0, 1, 2, … with no gaps.
+            let mut next_new = 0;
+            for &f in &faces {
+                for v in after.indices[f as usize] {
+                    assert!(v <= next_new, "vertex {v} named before {next_new}");
+                    if v == next_new {
+                        next_new += 1;
+                    }
+                }
+            }
+            // The vertices no listed face names keep their relative order after those.
+            let rest: Vec<u32> = after.positions[next_new as usize..]
+                .iter()
+                .map(key)
+                .collect();
+            assert!(rest
+                .windows(2)
+                .all(|w| f32::from_bits(w[0]) < f32::from_bits(w[1])));
+        }
     }
 }
