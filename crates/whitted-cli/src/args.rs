@@ -303,6 +303,8 @@ pub(crate) struct CompareAaArgs {
     #[arg(long, value_name = "W", default_value_t = 320)]
     pub(crate) panel_width: u32,
     /// The adaptive panel's THRESHOLD[:MAXDEPTH].
+    // The text is also the `--help` line, where brackets are plain text, not a doc link.
+    #[allow(rustdoc::broken_intra_doc_links)]
     #[arg(long, value_name = "THRESHOLD[:MAXDEPTH]", value_parser = parse_adaptive, default_value = "0.1:2")]
     pub(crate) adaptive: whitted_core::Adaptive,
     /// Samples per pixel of the reference the errors are measured against (0: no reference).

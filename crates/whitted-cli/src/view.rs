@@ -13,7 +13,7 @@
 //! - `GET /scene/PATH`: a file of the scene's folder, nothing outside it (`..`, absolute paths
 //!   and symbolic links that leave it get 403).
 //!
-//! - `GET /api/surfaces`: the scene's surfaces as triangles ([`whitted_core::tessellate`]), for
+//! - `GET /api/surfaces`: the scene's surfaces as triangles ([`whitted_core::tessellate()`]), for
 //!   the 3-D view, which rasterises them on a plain 2-D canvas (no WebGL).
 //!
 //! OPTIONS are `max_depth=N`, `fresnel=none|schlick|exact|scene`, `sampler=center|grid|random|

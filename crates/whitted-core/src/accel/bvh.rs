@@ -313,7 +313,7 @@ impl Bvh {
         &self.prim_indices
     }
 
-    /// Sets a mesh tree's vertex offsets ([`Bvh::leaf_tri_offsets`]) from the mesh's index
+    /// Sets a mesh tree's vertex offsets (`Bvh::leaf_tri_offsets`) from the mesh's index
     /// triples: when the tree is built, and again after the mesh's vertices are renumbered
     /// (`Mesh::renumber_vertices`), which leaves the triangles as they were.
     pub fn set_leaf_vertices(&mut self, indices: &[[u32; 3]]) {
