@@ -315,7 +315,7 @@ mod avx2 {
     }
 
     /// The mask of the eight rays that hit child `c` of `node` within their `t_max`:
-    /// [`RayBoxes::children`]' arithmetic for one lane of the node and eight rays, the same
+    /// `Vec4Boxes::children`' arithmetic for one lane of the node and eight rays, the same
     /// operations in the same order.
     #[target_feature(enable = "avx2,fma")]
     #[inline]

@@ -80,7 +80,7 @@ mod avx2 {
             p
         }
 
-        /// [`RayBoxes::children`] lane for lane: each distance `(p − o)·inv` computed as
+        /// [`Vec4Boxes::children`](crate::accel::bvh::traverse::Vec4Boxes::children) lane for lane: each distance `(p − o)·inv` computed as
         /// `(o − p)·(−inv)`, which is the same number bit for bit (negation is exact and
         /// rounding symmetric) but lets the plane be the memory operand of the subtraction, no
         /// fused multiply-add, `maxps`/`minps` with the running value second (the value kept
@@ -317,7 +317,8 @@ mod tests {
             };
             let prepared = avx2::Avx2Boxes::prepare(&rb);
             let (entries, mask) = avx2::Avx2Boxes::children(&rb, &prepared, &node, t_max);
-            let (expected, expected_mask) = Vec4Boxes::children(&rb, &(), &node, t_max);
+            let (expected, expected_mask) =
+                Vec4Boxes::children(&rb, &Vec4Boxes::prepare(&rb), &node, t_max);
             assert_eq!(mask, expected_mask, "case {case}");
             for k in (0..BVH_WIDTH).filter(|k| mask & (1 << k) != 0) {
                 assert_eq!(entries[k].to_bits(), expected[k].to_bits(), "case {case}");

@@ -181,15 +181,12 @@ pub(super) struct RayBoxes {
     /// and again for the traversal's. Private, so that only [`RayBoxes::new`] sets them (the
     /// AVX2 test's reads rely on their being within `planes`).
     plane_bytes: [[usize; 2]; 3],
-    /// `origin`, `inv_dir` and `inv_dir_far` per axis, splat over four lanes.
-    origin4: [Vec4; 3],
-    inv_dir4: [Vec4; 3],
-    inv_dir_far4: [Vec4; 3],
 }
 
-/// The box test of one node, [`RayBoxes::children`]: a trait so that the mesh queries' AVX2 copy
-/// can put its own, on 256-bit vectors, in the traversal ([`super::simd`]), whose answers are
-/// bit for bit the same.
+/// The box test of one node: a trait so that the mesh queries' AVX2 copy can put its own, on
+/// 256-bit vectors, in the traversal ([`super::simd`]), in place of the baseline one
+/// ([`Vec4Boxes`]); their answers are bit for bit the same. Each test makes what it needs of a
+/// ray beyond its [`RayBoxes`] (its splats) in [`BoxTest::prepare`], once per query.
 pub(super) trait BoxTest {
     /// What the test needs of a ray beyond its [`RayBoxes`], made once per query.
     type Prepared;
@@ -204,16 +201,76 @@ pub(super) trait BoxTest {
     ) -> ([Float; BVH_WIDTH], u32);
 }
 
-/// [`RayBoxes::children`], on the SSE2 every x86-64 has (and portable code elsewhere).
+/// The box test on `Vec4` lanes, four at a time: on the SSE2 every x86-64 has (and portable
+/// code elsewhere).
 pub(super) struct Vec4Boxes;
 
+/// What [`Vec4Boxes`] prepares of a ray: its `origin`, `inv_dir` and `inv_dir_far` per axis,
+/// splat over four lanes.
+pub(super) struct Vec4Splats {
+    origin: [Vec4; 3],
+    inv_dir: [Vec4; 3],
+    inv_dir_far: [Vec4; 3],
+}
+
 impl BoxTest for Vec4Boxes {
-    type Prepared = ();
+    type Prepared = Vec4Splats;
+
     #[inline(always)]
-    fn prepare(_: &RayBoxes) {}
+    fn prepare(rb: &RayBoxes) -> Vec4Splats {
+        Vec4Splats {
+            origin: rb.origin.map(Vec4::splat),
+            inv_dir: rb.inv_dir.map(Vec4::splat),
+            inv_dir_far: rb.inv_dir_far.map(Vec4::splat),
+        }
+    }
+
+    /// Entry distances of the ray into the node's lanes and the bit mask of the lanes hit (bit
+    /// `k` for lane `k`), from one `movmskps` per four lanes, so that the traversal visits only
+    /// the lanes hit instead of branching on each; the entries of lanes not hit are
+    /// meaningless. A lane is hit when its entry is at most its exit and finite (an infinite
+    /// entry comes from a ray parallel to a slab it lies outside of), and unused lanes, whose
+    /// inverted boxes give an exit of −∞, never are. `t.max(acc)` is `maxps`, which returns `t`
+    /// only if `t > acc`, exactly [`max_keep`]`(acc, t)` (and `min` likewise [`min_keep`]), so
+    /// the lanes are bit for bit the scalar slab test ([`RayBoxes::single`]). (Loops over plain
+    /// arrays, left to the compiler to vectorise, came out as a jumble of scalar and vector
+    /// code.)
     #[inline(always)]
-    fn children(rb: &RayBoxes, _: &(), node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
-        rb.children(node, t_max)
+    fn children(
+        rb: &RayBoxes,
+        splats: &Vec4Splats,
+        node: &WideNode,
+        t_max: Float,
+    ) -> ([Float; BVH_WIDTH], u32) {
+        const QUADS: usize = BVH_WIDTH / 4;
+        let mut entry = [Vec4::ZERO; QUADS];
+        let mut exit = [Vec4::splat(t_max); QUADS];
+        for axis in 0..3 {
+            // The near plane is the upper one for a ray running towards −axis. `& 1` lets the
+            // compiler see both indices are below 6, so no bounds checks remain.
+            let neg = rb.neg[axis] & 1;
+            let near = &node.planes[axis + 3 * neg];
+            let far = &node.planes[axis + 3 - 3 * neg];
+            let (o, inv, inv_far) = (
+                splats.origin[axis],
+                splats.inv_dir[axis],
+                splats.inv_dir_far[axis],
+            );
+            for q in 0..QUADS {
+                let t_near = (Vec4::from_slice(&near[4 * q..4 * q + 4]) - o) * inv;
+                let t_far = (Vec4::from_slice(&far[4 * q..4 * q + 4]) - o) * inv_far;
+                entry[q] = t_near.max(entry[q]);
+                exit[q] = t_far.min(exit[q]);
+            }
+        }
+        let mut hit = 0;
+        let mut entries = [0.0; BVH_WIDTH];
+        for q in 0..QUADS {
+            let lanes = entry[q].cmple(exit[q]) & entry[q].cmpne(Vec4::INFINITY);
+            hit |= lanes.bitmask() << (4 * q);
+            entry[q].write_to_slice(&mut entries[4 * q..4 * q + 4]);
+        }
+        (entries, hit)
     }
 }
 
@@ -303,9 +360,6 @@ impl RayBoxes {
             origin,
             inv_dir,
             neg,
-            origin4: origin.map(Vec4::splat),
-            inv_dir4: inv_dir.map(Vec4::splat),
-            inv_dir_far4: inv_dir_far.map(Vec4::splat),
             inv_dir_far,
         }
     }
@@ -315,49 +369,6 @@ impl RayBoxes {
     #[inline(always)]
     pub(super) fn plane_bytes(&self, axis: usize) -> [usize; 2] {
         self.plane_bytes[axis]
-    }
-
-    /// Entry distances of the ray into the node's lanes and the bit mask of the lanes hit (bit
-    /// `k` for lane `k`), from one `movmskps` per four lanes, so that the traversal visits only
-    /// the lanes hit instead of branching on each; the entries of lanes not hit are
-    /// meaningless. A lane is hit when its entry is at most its exit and finite (an infinite
-    /// entry comes from a ray parallel to a slab it lies outside of), and unused lanes, whose
-    /// inverted boxes give an exit of −∞, never are. On `Vec4` lanes, four at a time:
-    /// `t.max(acc)` is `maxps`, which returns `t` only if `t > acc`, exactly
-    /// [`max_keep`]`(acc, t)` (and `min` likewise [`min_keep`]), so the lanes are bit for bit
-    /// the scalar slab test. (Loops over plain arrays, left to the compiler to vectorise, came
-    /// out as a jumble of scalar and vector code.)
-    #[inline(always)]
-    fn children(&self, node: &WideNode, t_max: Float) -> ([Float; BVH_WIDTH], u32) {
-        const QUADS: usize = BVH_WIDTH / 4;
-        let mut entry = [Vec4::ZERO; QUADS];
-        let mut exit = [Vec4::splat(t_max); QUADS];
-        for axis in 0..3 {
-            // The near plane is the upper one for a ray running towards −axis. `& 1` lets the
-            // compiler see both indices are below 6, so no bounds checks remain.
-            let neg = self.neg[axis] & 1;
-            let near = &node.planes[axis + 3 * neg];
-            let far = &node.planes[axis + 3 - 3 * neg];
-            let (o, inv, inv_far) = (
-                self.origin4[axis],
-                self.inv_dir4[axis],
-                self.inv_dir_far4[axis],
-            );
-            for q in 0..QUADS {
-                let t_near = (Vec4::from_slice(&near[4 * q..4 * q + 4]) - o) * inv;
-                let t_far = (Vec4::from_slice(&far[4 * q..4 * q + 4]) - o) * inv_far;
-                entry[q] = t_near.max(entry[q]);
-                exit[q] = t_far.min(exit[q]);
-            }
-        }
-        let mut hit = 0;
-        let mut entries = [0.0; BVH_WIDTH];
-        for q in 0..QUADS {
-            let lanes = entry[q].cmple(exit[q]) & entry[q].cmpne(Vec4::INFINITY);
-            hit |= lanes.bitmask() << (4 * q);
-            entry[q].write_to_slice(&mut entries[4 * q..4 * q + 4]);
-        }
-        (entries, hit)
     }
 
     /// Entry distance into one box, `INFINITY` for a miss.
@@ -721,7 +732,7 @@ mod tests {
             let Some((node, rb, t_max)) = random_box_case(case, &mut rnd) else {
                 continue;
             };
-            let (entries, mask) = rb.children(&node, t_max);
+            let (entries, mask) = Vec4Boxes::children(&rb, &Vec4Boxes::prepare(&rb), &node, t_max);
             for (c, entry) in entries.iter().enumerate() {
                 let expected = if node.used(c) {
                     rb.single(&node.child_bounds(c), t_max)
