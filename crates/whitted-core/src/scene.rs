@@ -365,7 +365,9 @@ impl Geometry {
             Accel::Linear => {
                 // `linear_intersect` written out over the primitives themselves, keeping the
                 // `Hit` alone (it holds its `t`): no bounds check per primitive and one copy
-                // of the hit fewer.
+                // of the hit fewer. (`linear_intersect` over a slice of primitives, returning
+                // `(t, hit)` pairs, was tried for both levels: whitted_1980's camera rays took
+                // 6.4% more instructions under callgrind, the height field's primary rays 1.7%.)
                 let mut t_max = ray.t_max;
                 let mut closest = None;
                 for (prim_idx, prim) in root.prims.iter().enumerate() {
