@@ -12,6 +12,7 @@ pub use bvh::{Bvh, BvhStats};
 
 use crate::math::Float;
 use crate::ray::Ray;
+use crate::shape::Mesh;
 
 /// An acceleration structure over the primitives of one group.
 #[derive(Clone, Debug, Default)]
@@ -38,13 +39,14 @@ impl Accel {
         }
     }
 
-    /// The structure for the triangles of one mesh, with the given boxes and vertex index
-    /// triples: like [`Accel::build`], but a tree is a mesh tree ([`Bvh::build_mesh`]).
-    pub fn build_mesh(bounds: &[Aabb], indices: &[[u32; 3]]) -> Accel {
+    /// The structure for the triangles of `mesh`, with the given boxes: like
+    /// [`Accel::build`], but a tree is a mesh tree, for which the mesh's vertices are renumbered
+    /// in leaf order ([`Bvh::build_mesh_in_leaf_order`]).
+    pub fn build_mesh(bounds: &[Aabb], mesh: &mut Mesh) -> Accel {
         if bounds.len() <= LINEAR_MAX_PRIMS {
             Accel::Linear
         } else {
-            Accel::Bvh(Bvh::build_mesh(bounds, indices))
+            Accel::Bvh(Bvh::build_mesh_in_leaf_order(bounds, mesh))
         }
     }
 

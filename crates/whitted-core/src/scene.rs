@@ -269,12 +269,7 @@ impl Geometry {
                     .map(|i| mesh.triangle_bounds(i))
                     .collect();
                 let all = bounds.iter().fold(Aabb::EMPTY, |a, b| a.union(b));
-                let mut accel = Accel::build_mesh(&bounds, &mesh.indices);
-                if let Accel::Bvh(bvh) = &mut accel {
-                    mesh.renumber_vertices(bvh.leaf_faces());
-                    bvh.set_leaf_vertices(&mesh.indices);
-                }
-                (accel, all)
+                (Accel::build_mesh(&bounds, mesh), all)
             })
             .collect();
         (self.mesh_accels, self.mesh_boxes) = built.into_iter().unzip();

@@ -39,6 +39,7 @@ mod traverse;
 
 use crate::accel::Aabb;
 use crate::math::{Float, Vec3};
+use crate::shape::Mesh;
 
 /// Cost of visiting one node, relative to [`SAH_INTERSECTION_COST`].
 pub const SAH_TRAVERSAL_COST: Float = 1.0;
@@ -308,15 +309,21 @@ impl Bvh {
         bvh
     }
 
-    /// The triangles (primitives) in the order the leaves hold them.
-    pub fn leaf_faces(&self) -> &[u32] {
-        &self.prim_indices
+    /// [`Bvh::build_mesh`] over the triangles of `mesh`, whose vertices are renumbered in the
+    /// order the tree's leaves first name them ([`Mesh::renumber_vertices`]) before the tree
+    /// takes their offsets, so that a leaf's vertices lie next to one another in memory. The
+    /// triangles keep their numbers and their vertices. What `Geometry::build_accel` builds.
+    pub fn build_mesh_in_leaf_order(bounds: &[Aabb], mesh: &mut Mesh) -> Bvh {
+        assert_eq!(bounds.len(), mesh.indices.len(), "one box per triangle");
+        let mut bvh = build::build(bounds, MESH_LEAF_BLOCK);
+        mesh.renumber_vertices(&bvh.prim_indices);
+        bvh.set_leaf_vertices(&mesh.indices);
+        bvh
     }
 
-    /// Sets a mesh tree's vertex offsets (`Bvh::leaf_tri_offsets`) from the mesh's index
-    /// triples: when the tree is built, and again after the mesh's vertices are renumbered
-    /// (`Mesh::renumber_vertices`), which leaves the triangles as they were.
-    pub fn set_leaf_vertices(&mut self, indices: &[[u32; 3]]) {
+    /// Sets a mesh tree's vertex offsets (`Bvh::leaf_tri_offsets`) and bound from the mesh's
+    /// index triples.
+    fn set_leaf_vertices(&mut self, indices: &[[u32; 3]]) {
         let vertex_bound = indices
             .iter()
             .flatten()

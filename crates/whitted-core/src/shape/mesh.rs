@@ -191,11 +191,11 @@ impl Mesh {
     /// triangles, or part of one) first name them, the vertices no listed triangle names
     /// keeping their order after those: positions, normals and UVs move together and the index
     /// triples are rewritten, so that every triangle has the same vertices as before, in the
-    /// same order, and the triangles keep their numbers. [`Geometry::build_accel`] passes a
-    /// mesh tree's leaf order, which puts the vertices of a leaf's triangles next to one
-    /// another in memory: the traversal reads them leaf by leaf.
+    /// same order, and the triangles keep their numbers. [`Bvh::build_mesh_in_leaf_order`]
+    /// passes a mesh tree's leaf order, which puts the vertices of a leaf's triangles next to
+    /// one another in memory: the traversal reads them leaf by leaf.
     ///
-    /// [`Geometry::build_accel`]: crate::scene::Geometry::build_accel
+    /// [`Bvh::build_mesh_in_leaf_order`]: crate::accel::Bvh::build_mesh_in_leaf_order
     pub fn renumber_vertices(&mut self, faces: &[u32]) {
         const UNSEEN: u32 = u32::MAX;
         let n = self.positions.len();
@@ -210,16 +210,15 @@ impl Mesh {
             }
         }
         debug_assert_eq!(old_of.len(), n);
-        let gather = |attr: &mut Vec<_>| {
+        // Each attribute in the new order; absent ones (empty) stay absent.
+        fn permute<T: Copy>(attr: &mut Vec<T>, old_of: &[u32]) {
             if !attr.is_empty() {
                 *attr = old_of.iter().map(|&v| attr[v as usize]).collect();
             }
-        };
-        gather(&mut self.positions);
-        gather(&mut self.normals);
-        if !self.uvs.is_empty() {
-            self.uvs = old_of.iter().map(|&v| self.uvs[v as usize]).collect();
         }
+        permute(&mut self.positions, &old_of);
+        permute(&mut self.normals, &old_of);
+        permute(&mut self.uvs, &old_of);
         for tri in &mut self.indices {
             *tri = tri.map(|v| new_of[v as usize]);
         }
