@@ -80,11 +80,12 @@ mod avx2 {
             p
         }
 
-        /// [`Vec4Boxes::children`](crate::accel::bvh::traverse::Vec4Boxes::children) lane for lane: each distance `(p − o)·inv` computed as
-        /// `(o − p)·(−inv)`, which is the same number bit for bit (negation is exact and
-        /// rounding symmetric) but lets the plane be the memory operand of the subtraction, no
-        /// fused multiply-add, `maxps`/`minps` with the running value second (the value kept
-        /// against a NaN), and the same two comparisons for the mask.
+        /// [`Vec4Boxes::children`](crate::accel::bvh::traverse::Vec4Boxes::children) lane for
+        /// lane: each distance `(p − o)·inv` computed as `(o − p)·(−inv)`, which is the same
+        /// number bit for bit (negation is exact and rounding symmetric) but lets the plane be
+        /// the memory operand of the subtraction, no fused multiply-add, `maxps`/`minps` with
+        /// the running value second (the value kept against a NaN), and the same two
+        /// comparisons for the mask.
         /// Not a `#[target_feature]` function of its own, which cannot be forced inline: called
         /// from two places (the root's test in `Bvh::enter` and the traversal), such a function
         /// was left out of line and cost shadow rays 27% more instructions. Forced inline into

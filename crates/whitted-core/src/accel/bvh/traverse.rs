@@ -311,23 +311,8 @@ fn min_keep(acc: Float, t: Float) -> Float {
     }
 }
 
-/// `RayBoxes::neg` for each combination of sign bits (bit `axis` set for a ray running towards
-/// −axis).
-const SIGN_NEG: [[usize; 3]; 8] = {
-    let mut t = [[0; 3]; 8];
-    let mut signs = 0;
-    while signs < 8 {
-        let mut axis = 0;
-        while axis < 3 {
-            t[signs][axis] = (signs >> axis) & 1;
-            axis += 1;
-        }
-        signs += 1;
-    }
-    t
-};
-
-/// `RayBoxes::plane_bytes` for each combination of sign bits, as [`SIGN_NEG`].
+/// `RayBoxes::plane_bytes` for each combination of sign bits (bit `axis` set for a ray running
+/// towards −axis).
 const SIGN_PLANE_BYTES: [[[usize; 2]; 3]; 8] = {
     const PLANE: usize = std::mem::size_of::<[Float; BVH_WIDTH]>();
     let mut t = [[[0; 2]; 3]; 8];
@@ -335,7 +320,7 @@ const SIGN_PLANE_BYTES: [[[usize; 2]; 3]; 8] = {
     while signs < 8 {
         let mut axis = 0;
         while axis < 3 {
-            let neg = SIGN_NEG[signs][axis];
+            let neg = (signs >> axis) & 1;
             t[signs][axis] = [PLANE * (axis + 3 * neg), PLANE * (axis + 3 - 3 * neg)];
             axis += 1;
         }
@@ -349,10 +334,11 @@ impl RayBoxes {
     pub(super) fn new(ray: &Ray) -> RayBoxes {
         let inv = Vec3::ONE / ray.dir;
         let inv_dir = inv.to_array();
-        // The three sign bits at once (one `movmskps`), and what follows from them looked up:
-        // computed axis by axis they took 24 instructions per query.
+        // The three sign bits at once (one `movmskps`), and the plane offsets looked up by
+        // them: computed axis by axis from each component's sign they took 24 instructions per
+        // query.
         let signs = (inv.is_negative_bitmask() & 7) as usize;
-        let neg = SIGN_NEG[signs];
+        let neg = [signs & 1, (signs >> 1) & 1, (signs >> 2) & 1];
         let origin = ray.origin.to_array();
         let inv_dir_far = inv_dir.map(|inv| inv * exit_scale());
         RayBoxes {
