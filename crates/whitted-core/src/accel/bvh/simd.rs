@@ -84,8 +84,8 @@ mod avx2 {
         /// lane: each distance `(p − o)·inv` computed as `(o − p)·(−inv)`, which is the same
         /// number bit for bit (negation is exact and rounding symmetric) but lets the plane be
         /// the memory operand of the subtraction, no fused multiply-add, `maxps`/`minps` with
-        /// the running value second (the value kept against a NaN), and the same two
-        /// comparisons for the mask.
+        /// the running value second (the value kept against a NaN), and the same comparison
+        /// for the mask.
         /// Not a `#[target_feature]` function of its own, which cannot be forced inline: called
         /// from two places (the root's test in `Bvh::enter` and the traversal), such a function
         /// was left out of line and cost shadow rays 27% more instructions. Forced inline into
@@ -117,10 +117,7 @@ mod avx2 {
                     entry = _mm256_max_ps(t_near, entry);
                     exit = _mm256_min_ps(t_far, exit);
                 }
-                let hit = _mm256_and_ps(
-                    _mm256_cmp_ps::<_CMP_LE_OS>(entry, exit),
-                    _mm256_cmp_ps::<_CMP_NEQ_UQ>(entry, _mm256_set1_ps(Float::INFINITY)),
-                );
+                let hit = _mm256_cmp_ps::<_CMP_LE_OS>(entry, exit);
                 let mut entries = [0.0; BVH_WIDTH];
                 _mm256_storeu_ps(entries.as_mut_ptr(), entry);
                 (entries, _mm256_movemask_ps(hit) as u32)
@@ -305,7 +302,9 @@ mod tests {
     #[cfg(target_arch = "x86_64")]
     #[test]
     fn the_avx2_box_test_is_the_baseline_test_bit_for_bit() {
-        use crate::accel::bvh::traverse::{random_box_case, test_random, BoxTest, Vec4Boxes};
+        use crate::accel::bvh::traverse::{
+            box_bound, random_box_case, test_random, BoxTest, Vec4Boxes,
+        };
         use crate::accel::bvh::BVH_WIDTH;
         if !std::arch::is_x86_feature_detected!("avx2") {
             return;
@@ -316,10 +315,11 @@ mod tests {
             let Some((node, rb, t_max)) = random_box_case(case, &mut rnd) else {
                 continue;
             };
+            let t_box = box_bound(t_max);
             let prepared = avx2::Avx2Boxes::prepare(&rb);
-            let (entries, mask) = avx2::Avx2Boxes::children(&rb, &prepared, &node, t_max);
+            let (entries, mask) = avx2::Avx2Boxes::children(&rb, &prepared, &node, t_box);
             let (expected, expected_mask) =
-                Vec4Boxes::children(&rb, &Vec4Boxes::prepare(&rb), &node, t_max);
+                Vec4Boxes::children(&rb, &Vec4Boxes::prepare(&rb), &node, t_box);
             assert_eq!(mask, expected_mask, "case {case}");
             for k in (0..BVH_WIDTH).filter(|k| mask & (1 << k) != 0) {
                 assert_eq!(entries[k].to_bits(), expected[k].to_bits(), "case {case}");

@@ -192,7 +192,9 @@ pub(super) trait BoxTest {
     type Prepared;
     fn prepare(rb: &RayBoxes) -> Self::Prepared;
     /// Entry distances of the ray into the node's lanes and the bit mask of the lanes hit (bit
-    /// `k` for lane `k`); the entries of lanes not hit are meaningless.
+    /// `k` for lane `k`) within `(0, t_max)`; the entries of lanes not hit are meaningless.
+    /// `t_max` is finite or NaN, as [`box_bound`] makes it: no lane whose entry is infinite
+    /// can then pass.
     fn children(
         rb: &RayBoxes,
         prepared: &Self::Prepared,
@@ -228,9 +230,9 @@ impl BoxTest for Vec4Boxes {
     /// Entry distances of the ray into the node's lanes and the bit mask of the lanes hit (bit
     /// `k` for lane `k`), from one `movmskps` per four lanes, so that the traversal visits only
     /// the lanes hit instead of branching on each; the entries of lanes not hit are
-    /// meaningless. A lane is hit when its entry is at most its exit and finite (an infinite
-    /// entry comes from a ray parallel to a slab it lies outside of), and unused lanes, whose
-    /// inverted boxes give an exit of −∞, never are. `t.max(acc)` is `maxps`, which returns `t`
+    /// meaningless. A lane is hit when its entry is at most its exit, which is at most the
+    /// finite `t_max` ([`box_bound`]): an infinite entry (from a ray parallel to a slab it lies
+    /// outside of) never is, and nor are unused lanes, whose inverted boxes give an exit of −∞. `t.max(acc)` is `maxps`, which returns `t`
     /// only if `t > acc`, exactly [`max_keep`]`(acc, t)` (and `min` likewise [`min_keep`]), so
     /// the lanes are bit for bit the scalar slab test ([`RayBoxes::single`]). (Loops over plain
     /// arrays, left to the compiler to vectorise, came out as a jumble of scalar and vector
@@ -266,7 +268,7 @@ impl BoxTest for Vec4Boxes {
         let mut hit = 0;
         let mut entries = [0.0; BVH_WIDTH];
         for q in 0..QUADS {
-            let lanes = entry[q].cmple(exit[q]) & entry[q].cmpne(Vec4::INFINITY);
+            let lanes = entry[q].cmple(exit[q]);
             hit |= lanes.bitmask() << (4 * q);
             entry[q].write_to_slice(&mut entries[4 * q..4 * q + 4]);
         }
@@ -283,6 +285,19 @@ impl BoxTest for Vec4Boxes {
 /// relative margin far above those roundings (a few units in the last place of either
 /// distance) visits such boxes; it costs the subtrees entered in the sliver behind the hit.
 pub(super) const CULL_MARGIN: Float = 1.0 + 1.0 / 4096.0;
+
+/// The bound the box tests take for a query bound `t`: `t` with an infinity lowered to the
+/// largest finite float, a NaN kept. Against a finite bound, a lane whose entry is infinite (a
+/// ray parallel to a slab it lies outside of) fails `entry ≤ exit` by itself, so the tests
+/// need no second comparison to drop it: against an infinite bound they had one, `entry ≠ ∞`
+/// (three instructions per node). Every lane with a finite entry passes against the lowered
+/// bound exactly when it passed against `∞`: its exit is the lesser of the bound and its far
+/// distances, and at least its entry either way. Done once per query and per leaf reached,
+/// not per node.
+#[inline(always)]
+pub(super) fn box_bound(t: Float) -> Float {
+    min_keep(t, Float::MAX)
+}
 
 /// Factor by which slab exit distances are enlarged to absorb rounding.
 #[inline]
@@ -451,6 +466,7 @@ impl Bvh {
         if self.prim_indices.is_empty() {
             return None;
         }
+        let t_box = box_bound(t_box);
         let rb = RayBoxes::new(ray);
         let prepared = B::prepare(&rb);
         let root_children = if self.root.is_leaf() {
@@ -514,7 +530,7 @@ impl Bvh {
         }
         let mut stack = TraversalStack::<(ChildRef, Float)>::new();
         // Subtrees entered beyond this are culled (see `CULL_MARGIN`).
-        let mut t_cull = t_max * CULL_MARGIN;
+        let mut t_cull = box_bound(t_max * CULL_MARGIN);
         // The inner node visited and its children hit, the root's from `enter`.
         // SAFETY: the root of a tree the ray entered, so not empty; an inner node.
         let mut node = unsafe { self.inner(root) };
@@ -566,7 +582,7 @@ impl Bvh {
                 if child.is_leaf() {
                     let start = child.index as usize;
                     leaf.test(start..start + child.count as usize, &mut t_max);
-                    t_cull = t_max * CULL_MARGIN;
+                    t_cull = box_bound(t_max * CULL_MARGIN);
                     // Pop the next subtree that may still hold something closer.
                     let Some(popped) = Self::pop_within(&mut stack, t_cull) else {
                         return;
@@ -599,6 +615,7 @@ impl Bvh {
             return leaf.test(start..start + current.count as usize);
         }
         let mut stack = TraversalStack::<ChildRef>::new();
+        let t_box = box_bound(t_max);
         // SAFETY: the root of a tree the ray entered, so not empty; an inner node.
         let mut node = unsafe { self.inner(current) };
         let mut mask = entered.root_children.1;
@@ -634,7 +651,7 @@ impl Bvh {
                 } else {
                     // SAFETY: a lane of one of the tree's nodes, an inner node.
                     node = unsafe { self.inner(current) };
-                    mask = B::children(rb, &entered.prepared, node, t_max).1;
+                    mask = B::children(rb, &entered.prepared, node, t_box).1;
                     break;
                 }
             }
@@ -718,7 +735,8 @@ mod tests {
             let Some((node, rb, t_max)) = random_box_case(case, &mut rnd) else {
                 continue;
             };
-            let (entries, mask) = Vec4Boxes::children(&rb, &Vec4Boxes::prepare(&rb), &node, t_max);
+            let t_box = box_bound(t_max);
+            let (entries, mask) = Vec4Boxes::children(&rb, &Vec4Boxes::prepare(&rb), &node, t_box);
             for (c, entry) in entries.iter().enumerate() {
                 let expected = if node.used(c) {
                     rb.single(&node.child_bounds(c), t_max)
