@@ -64,10 +64,12 @@ pub const MAX_DEPTH: u32 = SAH_MAX_DEPTH + 33;
 /// Aligned to its size, eight bytes: the traversal then reads a child's two words into
 /// general registers, where it tests and scales them. With the alignment of a `u32` it read
 /// the pair into a vector register and extracted each word from there, two instructions more
-/// on the path from one node's box test to the next node's, and a traversal stack entry of
-/// 12 bytes became one of 16. On one thread the height field's shadow rays ran 13% faster
-/// and its primary rays 3% (median of five runs of `bvh_bench` each, against 1% and 0.1%
-/// fewer instructions under callgrind), the glass dragon's rays about 5% faster.
+/// on the path from one node's box test to the next node's. (A closest-hit traversal stack
+/// entry is 16 bytes instead of 12.) On one thread the height field's shadow rays ran 13%
+/// faster and its primary rays 3% (median of five runs of `bvh_bench` each, against 1% and
+/// 0.1% fewer instructions under callgrind), the glass dragon's rays about 5% faster.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Default)]
+#[repr(C, align(8))]
 pub(crate) struct ChildRef {
     pub(crate) index: u32,
     pub(crate) count: u32,
