@@ -666,6 +666,36 @@ fn a_tree_asked_about_a_smaller_mesh_answers_for_that_mesh() {
     assert_eq!(hits, 64, "every ray aims at the sphere's inside");
 }
 
+/// A generic tree (`Bvh::build`, built from boxes alone, without the vertex offsets of a mesh's
+/// tree) asked a mesh query answers by searching the mesh in order, single rays and packets,
+/// instead of slicing offsets it does not have.
+#[test]
+fn a_generic_tree_asked_a_mesh_query_searches_in_order() {
+    let mesh = icosphere(2);
+    let bounds: Vec<Aabb> = (0..mesh.indices.len())
+        .map(|i| mesh.triangle_bounds(i))
+        .collect();
+    let tree = accel::Bvh::build(&bounds);
+    let rays: Vec<Ray> = (0..8)
+        .map(|k| {
+            let a = k as f32 * 0.7;
+            let origin = Vec3::new(3.0 * a.cos(), 0.2 * k as f32 - 0.7, 3.0 * a.sin());
+            Ray::new(origin, (Vec3::new(0.1, 0.05, -0.1) - origin).normalize())
+        })
+        .collect();
+    let t_max: Vec<Float> = rays.iter().map(|r| r.t_max).collect();
+    let packet = accel::bvh::packet::intersect_mesh8(&tree, &mesh, &rays, &t_max);
+    let blocked = accel::bvh::packet::occluded_mesh8(&tree, &mesh, &rays);
+    for (k, ray) in rays.iter().enumerate() {
+        let want = accel::bvh::mesh::intersect_mesh_linear(&mesh, ray, ray.t_max);
+        assert!(want.is_some(), "ray {k} aims at the sphere");
+        assert_eq!(tree.intersect_mesh(&mesh, ray, ray.t_max), want, "ray {k}");
+        assert!(tree.occluded_mesh(&mesh, ray), "ray {k}");
+        assert_eq!(packet[k], want, "ray {k} in a packet");
+        assert!(blocked & (1 << k) != 0, "ray {k} in a packet");
+    }
+}
+
 /// A mesh naming a vertex beyond what the tree's `u32` byte offsets reach
 /// (`MAX_TREE_VERTICES`) gets a tree without them, and its queries, single rays and packets,
 /// search the triangles in order instead of reading through truncated offsets. (The tree is

@@ -208,9 +208,10 @@ pub struct Bvh {
     /// vertices than the offsets can address ([`MAX_TREE_VERTICES`]), whose queries then search
     /// the triangles in order.
     pub(crate) leaf_tri_offsets: Vec<[u32; 3]>,
-    /// One more than the largest vertex index the tree's triangles name (0 for other trees,
-    /// `usize::MAX` when the mesh has too many vertices for offsets): the mesh queries read
-    /// vertices unchecked once the mesh is known to have this many.
+    /// One more than the largest vertex index the tree's triangles name, and `usize::MAX` for a
+    /// tree without offsets (a generic tree, or a mesh with too many vertices for them): the
+    /// mesh queries read vertices unchecked once the mesh is known to have this many, and
+    /// search the mesh in order when it cannot have.
     pub(crate) vertex_bound: usize,
 }
 

@@ -67,6 +67,7 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32, leaf_blo
             root_bounds: Aabb::EMPTY,
             unbounded,
             leaf_block,
+            vertex_bound: usize::MAX,
             ..Default::default()
         };
     }
@@ -84,7 +85,9 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32, leaf_blo
         unbounded,
         leaf_block,
         leaf_tri_offsets: Vec::new(),
-        vertex_bound: 0,
+        // No offsets until `Bvh::build_mesh` takes them: until then no mesh has the vertices
+        // this bound asks for, and the mesh queries search in order.
+        vertex_bound: usize::MAX,
     }
 }
 
