@@ -666,6 +666,30 @@ fn a_tree_asked_about_a_smaller_mesh_answers_for_that_mesh() {
     assert_eq!(hits, 64, "every ray aims at the sphere's inside");
 }
 
+/// Eight rays aimed at `mesh` (a sphere about the origin) from around it: `tree`'s mesh
+/// queries, single rays and packets, give the answers of the search in order, and every ray
+/// hits.
+fn assert_mesh_queries_answer_as_in_order(tree: &accel::Bvh, mesh: &Mesh) {
+    let rays: Vec<Ray> = (0..8)
+        .map(|k| {
+            let a = k as f32 * 0.7;
+            let origin = Vec3::new(3.0 * a.cos(), 0.2 * k as f32 - 0.7, 3.0 * a.sin());
+            Ray::new(origin, (Vec3::new(0.1, 0.05, -0.1) - origin).normalize())
+        })
+        .collect();
+    let t_max: Vec<Float> = rays.iter().map(|r| r.t_max).collect();
+    let packet = accel::bvh::packet::intersect_mesh8(tree, mesh, &rays, &t_max);
+    let blocked = accel::bvh::packet::occluded_mesh8(tree, mesh, &rays);
+    for (k, ray) in rays.iter().enumerate() {
+        let want = accel::bvh::mesh::intersect_mesh_linear(mesh, ray, ray.t_max);
+        assert!(want.is_some(), "ray {k} aims at the sphere");
+        assert_eq!(tree.intersect_mesh(mesh, ray, ray.t_max), want, "ray {k}");
+        assert!(tree.occluded_mesh(mesh, ray), "ray {k}");
+        assert_eq!(packet[k], want, "ray {k} in a packet");
+        assert!(blocked & (1 << k) != 0, "ray {k} in a packet");
+    }
+}
+
 /// A generic tree (`Bvh::build`, built from boxes alone, without the vertex offsets of a mesh's
 /// tree) asked a mesh query answers by searching the mesh in order, single rays and packets,
 /// instead of slicing offsets it does not have.
@@ -676,24 +700,7 @@ fn a_generic_tree_asked_a_mesh_query_searches_in_order() {
         .map(|i| mesh.triangle_bounds(i))
         .collect();
     let tree = accel::Bvh::build(&bounds);
-    let rays: Vec<Ray> = (0..8)
-        .map(|k| {
-            let a = k as f32 * 0.7;
-            let origin = Vec3::new(3.0 * a.cos(), 0.2 * k as f32 - 0.7, 3.0 * a.sin());
-            Ray::new(origin, (Vec3::new(0.1, 0.05, -0.1) - origin).normalize())
-        })
-        .collect();
-    let t_max: Vec<Float> = rays.iter().map(|r| r.t_max).collect();
-    let packet = accel::bvh::packet::intersect_mesh8(&tree, &mesh, &rays, &t_max);
-    let blocked = accel::bvh::packet::occluded_mesh8(&tree, &mesh, &rays);
-    for (k, ray) in rays.iter().enumerate() {
-        let want = accel::bvh::mesh::intersect_mesh_linear(&mesh, ray, ray.t_max);
-        assert!(want.is_some(), "ray {k} aims at the sphere");
-        assert_eq!(tree.intersect_mesh(&mesh, ray, ray.t_max), want, "ray {k}");
-        assert!(tree.occluded_mesh(&mesh, ray), "ray {k}");
-        assert_eq!(packet[k], want, "ray {k} in a packet");
-        assert!(blocked & (1 << k) != 0, "ray {k} in a packet");
-    }
+    assert_mesh_queries_answer_as_in_order(&tree, &mesh);
 }
 
 /// A mesh naming a vertex beyond what the tree's `u32` byte offsets reach
@@ -712,24 +719,7 @@ fn a_tree_over_too_many_vertices_for_offsets_searches_in_order() {
     bounds.push(mesh.triangle_bounds(0));
     let tree = accel::Bvh::build_mesh(&bounds, &indices);
     assert!(tree.stats().nodes > 0, "a tree, without offsets");
-    let rays: Vec<Ray> = (0..8)
-        .map(|k| {
-            let a = k as f32 * 0.7;
-            let origin = Vec3::new(3.0 * a.cos(), 0.2 * k as f32 - 0.7, 3.0 * a.sin());
-            Ray::new(origin, (Vec3::new(0.1, 0.05, -0.1) - origin).normalize())
-        })
-        .collect();
-    let t_max: Vec<Float> = rays.iter().map(|r| r.t_max).collect();
-    let packet = accel::bvh::packet::intersect_mesh8(&tree, &mesh, &rays, &t_max);
-    let blocked = accel::bvh::packet::occluded_mesh8(&tree, &mesh, &rays);
-    for (k, ray) in rays.iter().enumerate() {
-        let want = accel::bvh::mesh::intersect_mesh_linear(&mesh, ray, ray.t_max);
-        assert!(want.is_some(), "ray {k} aims at the sphere");
-        assert_eq!(tree.intersect_mesh(&mesh, ray, ray.t_max), want, "ray {k}");
-        assert!(tree.occluded_mesh(&mesh, ray), "ray {k}");
-        assert_eq!(packet[k], want, "ray {k} in a packet");
-        assert!(blocked & (1 << k) != 0, "ray {k} in a packet");
-    }
+    assert_mesh_queries_answer_as_in_order(&tree, &mesh);
 }
 
 #[test]
