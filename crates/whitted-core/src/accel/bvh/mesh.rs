@@ -86,10 +86,11 @@ impl<'a> LeafVertices<'a> {
         // is one of `tris`, also by its contract.
         let tri = |k: usize| unsafe { self.triangle(*tris.get_unchecked(pad_lane(k, n))) };
         if n == 4 {
-            // A full block, the commonest (97% of the height field's): lane k is triangle k.
-            // With `n` known, `pad_lane` is gone and the twelve offsets are read at constant
-            // distances from the block's start, instead of after the index arithmetic of
-            // padding, on the way from the leaf to its vertices.
+            // A full block, the commonest (97% of the height field's). The same expression as
+            // below, deliberately: in this arm the compiler knows `n = 4`, so `pad_lane(k, 4)`
+            // folds to `k` and the twelve offsets are read at constant distances from the
+            // block's start, instead of after the index arithmetic of padding, on the way from
+            // the leaf to its vertices (measured in d93c412's message).
             return [tri(0), tri(1), tri(2), tri(3)];
         }
         [tri(0), tri(1), tri(2), tri(3)]
