@@ -4,7 +4,7 @@
 set -euo pipefail
 cd "$(dirname "$0")/.."
 cargo build --release --locked -p whitted-cli
-w=target/release/whitted
+w="${CARGO_TARGET_DIR:-target}/release/whitted"
 out=docs/gallery
 mkdir -p "$out"
 $w render scenes/whitted_1980.toml          -o $out/whitted_1980.png --size 640x360
