@@ -391,6 +391,11 @@ fn malformed_obj_file_names_the_mesh() {
         e.contains("bad.toml:22:") && e.contains("cannot load mesh `broken.obj`"),
         "{e}"
     );
+    // And where in the mesh file: the face's third index.
+    assert!(
+        e.contains("broken.obj:4:7: expected a vertex position index"),
+        "{e}"
+    );
     assert!(!t.path("out.png").exists());
 }
 

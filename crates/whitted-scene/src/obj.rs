@@ -9,7 +9,10 @@ use crate::error::LoadError;
 use crate::mtl::MtlMaterial;
 use std::cell::RefCell;
 use std::path::Path;
+use whitted_core::shape::MeshError;
 use whitted_core::{Mesh, Vec3};
+
+mod locate;
 
 /// An OBJ mesh with the materials of its MTL libraries.
 #[derive(Clone, Debug, Default)]
@@ -88,7 +91,7 @@ pub fn load_obj_mtl(path: &Path) -> Result<ObjMesh, LoadError> {
     };
     let (models, _) =
         tobj::load_obj_buf(&mut std::io::BufReader::new(file), &options, load_library)
-            .map_err(|e| obj_error(path, e))?;
+            .map_err(|e| located(path).unwrap_or_else(|| obj_error(path, e)))?;
     if let Some(e) = mtl_error.into_inner() {
         return Err(e);
     }
@@ -140,14 +143,29 @@ pub fn load_obj_mtl(path: &Path) -> Result<ObjMesh, LoadError> {
     if mesh.indices.is_empty() {
         return Err(LoadError::file(path, "the OBJ file has no faces"));
     }
-    mesh.validate()
-        .map_err(|e| LoadError::file(path, format!("bad mesh: {e}")))?;
+    mesh.validate().map_err(|e| {
+        // A NaN or infinity that tobj read as a number: its vertex number is tobj's, after
+        // merging, so the file is read again for the line.
+        let at = matches!(e, MeshError::NotFinite { .. }).then(|| located(path));
+        at.flatten()
+            .unwrap_or_else(|| LoadError::file(path, format!("bad mesh: {e}")))
+    })?;
     Ok(ObjMesh {
         mesh,
         face_materials,
         materials,
         warnings: warnings.into_inner(),
     })
+}
+
+/// The first fault of the OBJ file at `path` with its line and column ([`locate`]), for a file
+/// that failed to load; `None` when none is found (or the file cannot be read again), and the
+/// caller says what it knows without a place.
+fn located(path: &Path) -> Option<LoadError> {
+    let bytes = std::fs::read(path).ok()?;
+    let src = String::from_utf8_lossy(&bytes);
+    let (span, message) = locate::first_fault(&src)?;
+    Some(LoadError::at(path, &src, span, message))
 }
 
 fn obj_error(path: &Path, e: tobj::LoadError) -> LoadError {
