@@ -106,6 +106,25 @@ struct Element {
     properties: Vec<Property>,
 }
 
+impl Element {
+    /// How many of this element's `count` the `remaining` bytes of data can hold at most: the
+    /// room to reserve for them. Each takes at least its fixed-size properties' bytes (a list
+    /// its count's) in binary, and a character and a separator per property in ASCII. A header
+    /// may claim any count; reserving it unchecked aborted on four billion vertices, where the
+    /// read below now stops at the truncated data with its place.
+    fn plausible_count(&self, remaining: usize, format: Format) -> usize {
+        let min_bytes: usize = self
+            .properties
+            .iter()
+            .map(|p| match format {
+                Format::Ascii => 2,
+                _ => p.list.unwrap_or(p.value).size(),
+            })
+            .sum();
+        self.count.min(remaining / min_bytes.max(1))
+    }
+}
+
 /// Where a value was read, for error messages.
 #[derive(Clone, Copy, Debug)]
 enum At {
@@ -242,7 +261,8 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Mesh, LoadError> {
                     (Some(a), Some(b)) => Some([a, b]),
                     _ => None,
                 };
-                mesh.positions.reserve(el.count);
+                let room = el.plausible_count(values.data.len().saturating_sub(values.pos), format);
+                mesh.positions.reserve(room);
                 let mut row = vec![0.0f64; el.properties.len()];
                 for i in 0..el.count {
                     let row_start = values.pos;
@@ -301,7 +321,8 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Mesh, LoadError> {
                         "the face property `vertex_indices` must be a list of integers",
                     ));
                 }
-                mesh.indices.reserve(el.count);
+                let room = el.plausible_count(values.data.len().saturating_sub(values.pos), format);
+                mesh.indices.reserve(room);
                 for i in 0..el.count {
                     for (k, p) in el.properties.iter().enumerate() {
                         if k != list {

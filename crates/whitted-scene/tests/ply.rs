@@ -151,6 +151,32 @@ fn truncated_binary_data_names_the_byte_offset_and_element() {
 }
 
 #[test]
+fn a_header_claiming_billions_of_elements_is_refused_at_the_missing_data() {
+    // The five-vertex file whose header claims four billion vertices, then faces: reserving
+    // room for them all (64 GB) aborted the process; the read must stop where the data ends,
+    // as for any truncated file, in both encodings.
+    let claim = |s: &[u8]| {
+        let text =
+            String::from_utf8_lossy(s).replace("element vertex 5\n", "element vertex 4000000000\n");
+        text.into_bytes()
+    };
+    let binary = binary_ply(false);
+    let header_len = header("binary_little_endian").len();
+    let mut huge = claim(&binary[..header_len]);
+    huge.extend_from_slice(&binary[header_len..]);
+    let e = parse_ply(&huge, p()).unwrap_err();
+    assert!(e.message.contains("truncated"), "{e}");
+    // Five vertices of 33 bytes, then the faces' 30 bytes read as vertices: the sixth, vertex
+    // 5, is the first that does not fit.
+    assert!(e.message.contains("vertex 5:"), "{e}");
+    let e = parse_ply(&claim(ascii_ply().as_bytes()), p()).unwrap_err();
+    assert!(
+        e.message.contains("ends before all elements were read"),
+        "{e}"
+    );
+}
+
+#[test]
 fn a_bad_binary_index_names_the_byte_offset() {
     let mut data = binary_ply(false);
     let n = data.len();
