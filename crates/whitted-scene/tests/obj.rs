@@ -16,33 +16,54 @@ fn error_of(src: &str) -> (Option<usize>, Option<usize>, String) {
     (e.line(), e.column(), e.message)
 }
 
+/// Asserts that loading `src` fails at `line` and `column` with a message containing `says`.
+fn assert_fault(src: &str, line: usize, column: usize, says: &str) {
+    let (l, c, msg) = error_of(src);
+    assert_eq!((l, c), (Some(line), Some(column)), "{msg}");
+    assert!(msg.contains(says), "{msg}");
+}
+
 #[test]
 fn a_face_index_past_the_vertices_names_its_line_and_column() {
-    let (line, col, msg) = error_of(&format!("{TRI}f 1 2 3\nf 1 3 7\n"));
-    assert_eq!((line, col), (Some(5), Some(7)), "{msg}");
-    assert!(msg.contains("index 7 is out of range"), "{msg}");
+    assert_fault(
+        &format!("{TRI}f 1 2 3\nf 1 3 7\n"),
+        5,
+        7,
+        "index 7 is out of range",
+    );
     // Relative indices reaching before the first vertex, and index 0.
-    assert_eq!(error_of(&format!("{TRI}f -1 -2 -4\n")).1, Some(9));
-    assert_eq!(error_of(&format!("{TRI}f 0 1 2\n")).1, Some(3));
+    assert_fault(
+        &format!("{TRI}f -1 -2 -4\n"),
+        4,
+        9,
+        "index -4 is out of range",
+    );
+    assert_fault(
+        &format!("{TRI}f 0 1 2\n"),
+        4,
+        3,
+        "index 0: OBJ indices start at 1",
+    );
 }
 
 #[test]
 fn a_nan_coordinate_names_its_line_and_column() {
     // tobj reads `nan` as a number; the mesh refuses it, and the file is read again for where.
-    let (line, col, msg) = error_of("v 0 0 0\nv 1 0 0\nv 0 1 nan\nf 1 2 3\n");
-    assert_eq!((line, col), (Some(3), Some(7)), "{msg}");
-    assert!(msg.contains("`nan` is not a finite number"), "{msg}");
-    let (line, col, _) = error_of(&format!("{TRI}vn 0 0 1\nvn inf 0 1\nf 1//1 2//2 3//1\n"));
-    assert_eq!((line, col), (Some(5), Some(4)));
+    let nan = "v 0 0 0\nv 1 0 0\nv 0 1 nan\nf 1 2 3\n";
+    assert_fault(nan, 3, 7, "`nan` is not a finite number");
+    let inf_normal = format!("{TRI}vn 0 0 1\nvn inf 0 1\nf 1//1 2//2 3//1\n");
+    assert_fault(&inf_normal, 5, 4, "`inf` is not a finite number");
 }
 
 #[test]
 fn a_malformed_number_or_index_names_its_line_and_column() {
-    let (line, col, msg) = error_of("v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n");
-    assert_eq!((line, col), (Some(2), Some(5)), "{msg}");
-    assert!(msg.contains("found `zero`"), "{msg}");
-    let (line, col, msg) = error_of(&format!("{TRI}f 1 2 x\n"));
-    assert_eq!((line, col), (Some(4), Some(7)), "{msg}");
+    assert_fault(
+        "v 0 0 0\nv 1 zero 0\nv 0 1 0\nf 1 2 3\n",
+        2,
+        5,
+        "found `zero`",
+    );
+    assert_fault(&format!("{TRI}f 1 2 x\n"), 4, 7, "found `x`");
 }
 
 #[test]
