@@ -89,9 +89,27 @@ pub fn load_obj_mtl(path: &Path) -> Result<ObjMesh, LoadError> {
             }
         }
     };
-    let (models, _) =
-        tobj::load_obj_buf(&mut std::io::BufReader::new(file), &options, load_library)
-            .map_err(|e| located(path).unwrap_or_else(|| obj_error(path, e)))?;
+    let mut loaded = tobj::load_obj_buf(&mut std::io::BufReader::new(file), &options, load_library);
+    if matches!(loaded, Err(tobj::LoadError::ReadError)) {
+        // tobj reads lines as UTF-8 and stops at the first that is not. Files from older
+        // exporters carry Latin-1 names and comments; they are read again with each invalid
+        // sequence replaced by U+FFFD (which no number or index contains, so the geometry is
+        // that of the file), with a warning saying where the first one is.
+        if let Some((text, warning)) = lossy_text(path) {
+            materials.borrow_mut().clear();
+            *mtl_error.borrow_mut() = None;
+            let mut w = warnings.borrow_mut();
+            w.clear();
+            w.push(warning);
+            drop(w);
+            loaded = tobj::load_obj_buf(
+                &mut std::io::Cursor::new(text.as_bytes()),
+                &options,
+                load_library,
+            );
+        }
+    }
+    let (models, _) = loaded.map_err(|e| located(path).unwrap_or_else(|| obj_error(path, e)))?;
     if let Some(e) = mtl_error.into_inner() {
         return Err(e);
     }
@@ -166,6 +184,31 @@ fn located(path: &Path) -> Option<LoadError> {
     let src = String::from_utf8_lossy(&bytes);
     let (span, message) = locate::first_fault(&src)?;
     Some(LoadError::at(path, &src, span, message))
+}
+
+/// The text of the OBJ file at `path` with its invalid UTF-8 replaced, and a warning naming the
+/// line and column of the first invalid byte; `None` when the file cannot be read again or is
+/// valid UTF-8 (its read error is then another).
+fn lossy_text(path: &Path) -> Option<(String, String)> {
+    let bytes = std::fs::read(path).ok()?;
+    let bad = std::str::from_utf8(&bytes).err()?.valid_up_to();
+    let line = 1 + bytes[..bad].iter().filter(|&&b| b == b'\n').count();
+    let line_start = bytes[..bad]
+        .iter()
+        .rposition(|&b| b == b'\n')
+        .map_or(0, |i| i + 1);
+    // The column in characters, as the other readers count it; the prefix is valid UTF-8.
+    let column = 1 + String::from_utf8_lossy(&bytes[line_start..bad])
+        .chars()
+        .count();
+    let warning = format!(
+        "{}:{line}:{column}: the file is not UTF-8 text (byte 0x{:02x}); read with such bytes \
+         replaced by U+FFFD, so names containing them (groups, materials, libraries) differ \
+         from the file's",
+        path.display(),
+        bytes[bad]
+    );
+    Some((String::from_utf8_lossy(&bytes).into_owned(), warning))
 }
 
 fn obj_error(path: &Path, e: tobj::LoadError) -> LoadError {

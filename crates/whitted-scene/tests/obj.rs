@@ -75,3 +75,34 @@ fn the_error_shows_the_line_with_a_caret() {
     assert!(shown.contains(":4:7: vertex position index 9"), "{shown}");
     assert!(shown.contains("4 | f 1 2 9\n  |       ^"), "{shown}");
 }
+
+#[test]
+fn a_file_that_is_not_utf8_loads_with_a_warning_naming_the_first_bad_byte() {
+    // A Latin-1 comment, as older exporters write them ("Créé", é = 0xE9), then a triangle.
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("latin1.obj");
+    let mut bytes = b"# Cr\xe9\xe9 par un vieil export\n".to_vec();
+    bytes.extend_from_slice(format!("{TRI}f 1 2 3\n").as_bytes());
+    std::fs::write(&path, &bytes).unwrap();
+    let o = whitted_scene::obj::load_obj_mtl(&path).unwrap();
+    assert_eq!(o.mesh.indices, vec![[0, 1, 2]]);
+    assert_eq!(o.mesh.positions[1], whitted_core::Vec3::new(1.0, 0.0, 0.0));
+    assert_eq!(o.warnings.len(), 1, "{:?}", o.warnings);
+    let w = &o.warnings[0];
+    assert!(
+        w.contains("latin1.obj:1:5: the file is not UTF-8 text (byte 0xe9)"),
+        "{w}"
+    );
+}
+
+#[test]
+fn a_fault_after_bytes_that_are_not_utf8_is_still_placed() {
+    let mut bytes = b"# Cr\xe9\xe9\n".to_vec();
+    bytes.extend_from_slice(format!("{TRI}f 1 2 9\n").as_bytes());
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("m.obj");
+    std::fs::write(&path, &bytes).unwrap();
+    let e = load_obj(&path).unwrap_err();
+    assert_eq!((e.line(), e.column()), (Some(5), Some(7)), "{e}");
+    assert!(e.message.contains("index 9 is out of range"), "{e}");
+}
