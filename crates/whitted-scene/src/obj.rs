@@ -5,7 +5,7 @@
 //! the file names (`mtllib`) are read with [`crate::mtl`], and each triangle remembers the
 //! material its face was given with `usemtl`.
 
-use crate::error::LoadError;
+use crate::error::{LoadError, Location};
 use crate::mtl::MtlMaterial;
 use std::cell::RefCell;
 use std::path::Path;
@@ -96,12 +96,10 @@ pub fn load_obj_mtl(path: &Path) -> Result<ObjMesh, LoadError> {
         // sequence replaced by U+FFFD (which no number or index contains, so the geometry is
         // that of the file), with a warning saying where the first one is.
         if let Some((text, warning)) = lossy_text(path) {
+            // What the first reading gathered before it stopped is gathered again.
             materials.borrow_mut().clear();
             *mtl_error.borrow_mut() = None;
-            let mut w = warnings.borrow_mut();
-            w.clear();
-            w.push(warning);
-            drop(w);
+            *warnings.borrow_mut() = vec![warning];
             loaded = tobj::load_obj_buf(
                 &mut std::io::Cursor::new(text.as_bytes()),
                 &options,
@@ -192,23 +190,19 @@ fn located(path: &Path) -> Option<LoadError> {
 fn lossy_text(path: &Path) -> Option<(String, String)> {
     let bytes = std::fs::read(path).ok()?;
     let bad = std::str::from_utf8(&bytes).err()?.valid_up_to();
-    let line = 1 + bytes[..bad].iter().filter(|&&b| b == b'\n').count();
-    let line_start = bytes[..bad]
-        .iter()
-        .rposition(|&b| b == b'\n')
-        .map_or(0, |i| i + 1);
-    // The column in characters, as the other readers count it; the prefix is valid UTF-8.
-    let column = 1 + String::from_utf8_lossy(&bytes[line_start..bad])
-        .chars()
-        .count();
+    let text = String::from_utf8_lossy(&bytes).into_owned();
+    // The text up to `bad` is the file's, so the place is the same in both.
+    let at = Location::from_span(&text, bad..bad + 1);
     let warning = format!(
-        "{}:{line}:{column}: the file is not UTF-8 text (byte 0x{:02x}); read with such bytes \
+        "{}:{}:{}: the file is not UTF-8 text (byte 0x{:02x}); read with such bytes \
          replaced by U+FFFD, so names containing them (groups, materials, libraries) differ \
          from the file's",
         path.display(),
+        at.line,
+        at.column,
         bytes[bad]
     );
-    Some((String::from_utf8_lossy(&bytes).into_owned(), warning))
+    Some((text, warning))
 }
 
 fn obj_error(path: &Path, e: tobj::LoadError) -> LoadError {
