@@ -89,6 +89,21 @@ impl Scalar {
     fn is_integer(self) -> bool {
         !matches!(self, Scalar::F32 | Scalar::F64)
     }
+
+    /// The type's name as PLY headers spell it (the older of the two spellings, which most
+    /// exporters write).
+    fn name(self) -> &'static str {
+        match self {
+            Scalar::I8 => "char",
+            Scalar::U8 => "uchar",
+            Scalar::I16 => "short",
+            Scalar::U16 => "ushort",
+            Scalar::I32 => "int",
+            Scalar::U32 => "uint",
+            Scalar::F32 => "float",
+            Scalar::F64 => "double",
+        }
+    }
 }
 
 #[derive(Clone, Debug)]
@@ -142,7 +157,8 @@ struct Values<'a> {
 }
 
 impl Values<'_> {
-    /// The next value of type `ty`, as f64, and where it was.
+    /// The next value of type `ty`, as f64, and where it was. After an error `pos` is where
+    /// the value that could not be read starts (or the end of the data).
     fn next(&mut self, ty: Scalar) -> Result<(f64, At), String> {
         match self.format {
             Format::Ascii => {
@@ -156,15 +172,28 @@ impl Values<'_> {
                 if start == self.pos {
                     return Err("the file ends before all elements were read".into());
                 }
-                let token = std::str::from_utf8(&self.data[start..self.pos]).unwrap_or("");
+                // Lossy, so that a token with a byte that is not UTF-8 is shown as it is (with
+                // U+FFFD for that byte) rather than as nothing.
+                let token = String::from_utf8_lossy(&self.data[start..self.pos]);
                 let value = if ty.is_integer() {
                     token.parse::<i64>().map(|v| v as f64).ok()
                 } else {
                     token.parse::<f64>().ok()
                 };
-                value
-                    .map(|v| (v, At::Text(start, self.pos)))
-                    .ok_or_else(|| format!("`{token}` is not a number of type {ty:?}"))
+                let Some(v) = value else {
+                    // Back to the token, so that the error's place (`pos`) is where it starts.
+                    self.pos = start;
+                    let kind = if ty.is_integer() {
+                        "an integer"
+                    } else {
+                        "a number"
+                    };
+                    return Err(format!(
+                        "`{token}` is not {kind} (the header's type `{}`)",
+                        ty.name()
+                    ));
+                };
+                Ok((v, At::Text(start, self.pos)))
             }
             Format::BinaryLittleEndian | Format::BinaryBigEndian => {
                 let start = self.pos;
@@ -201,11 +230,21 @@ impl Values<'_> {
 /// Parses PLY data; `path` names the file in errors.
 pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Mesh, LoadError> {
     let (format, elements, data_start) = parse_header(bytes, path)?;
-    let text = || String::from_utf8_lossy(bytes).into_owned();
+    // The data as text, for an error's place: lossy, so the span `s..e` of the bytes is moved
+    // to the text, where each byte before it that is not UTF-8 has become three (U+FFFD). The
+    // spans start at a token or at the end, after ASCII, so the prefix decodes as in the whole.
+    let text_span = |s: usize, e: usize| {
+        let s = s.min(bytes.len());
+        let e = e.clamp(s, bytes.len());
+        let a = String::from_utf8_lossy(&bytes[..s]).len();
+        let b = a + String::from_utf8_lossy(&bytes[s..e]).len();
+        (String::from_utf8_lossy(bytes).into_owned(), a..b)
+    };
     let err_at = |at: At, element: &str, index: usize, msg: String| -> LoadError {
         match at {
             At::Text(s, e) => {
-                LoadError::at(path, &text(), s..e, format!("{element} {index}: {msg}"))
+                let (text, span) = text_span(s, e);
+                LoadError::at(path, &text, span, format!("{element} {index}: {msg}"))
             }
             At::Byte(b) => {
                 LoadError::file(path, format!("{element} {index} (byte offset {b}): {msg}"))
@@ -215,13 +254,8 @@ pub fn parse_ply(bytes: &[u8], path: &Path) -> Result<Mesh, LoadError> {
     let err_plain = |pos: usize, element: &str, index: usize, msg: String| -> LoadError {
         match format {
             Format::Ascii => {
-                let t = text();
-                LoadError::at(
-                    path,
-                    &t,
-                    pos.min(t.len())..pos.min(t.len()),
-                    format!("{element} {index}: {msg}"),
-                )
+                let (text, span) = text_span(pos, pos);
+                LoadError::at(path, &text, span, format!("{element} {index}: {msg}"))
             }
             _ => LoadError::file(path, format!("{element} {index}: {msg}")),
         }
@@ -491,13 +525,10 @@ fn parse_header(bytes: &[u8], path: &Path) -> Result<(Format, Vec<Element>, usiz
 /// Reads an OFF file (`OFF`, counts, vertices, then faces as `n i0 i1 …`).
 pub fn load_off(path: &Path) -> Result<Mesh, LoadError> {
     let bytes = read_maybe_gzipped(path)?;
-    let src = String::from_utf8(bytes).map_err(|_| {
-        LoadError::file(
-            path,
-            "the OFF file is not text (binary OFF is not supported)",
-        )
-    })?;
-    parse_off(&src, path)
+    // Lossy: what OFF text means is numbers, so bytes that are not UTF-8 (in comments, as older
+    // exporters write them in Latin-1) change nothing, and one inside a number is reported at
+    // its line and column by the parser, like any other malformed number.
+    parse_off(&String::from_utf8_lossy(&bytes), path)
 }
 
 /// Parses OFF text; `path` names the file in errors. Comments (`#` to end of line) are skipped;
@@ -519,7 +550,17 @@ pub fn parse_off(src: &str, path: &Path) -> Result<Mesh, LoadError> {
     let mut k = 0;
     let end = src.len()..src.len();
     match tokens.first() {
-        Some((w, _, _)) if *w == "OFF" => k += 1,
+        Some((w, _, _)) if *w == "OFF" => {
+            k += 1;
+            if let Some((w, span, _)) = tokens.get(1).filter(|t| t.0 == "BINARY") {
+                return Err(LoadError::at(
+                    path,
+                    src,
+                    span.clone(),
+                    format!("`OFF {w}`: binary OFF is not supported (write text OFF, or PLY)"),
+                ));
+            }
+        }
         Some((w, span, _)) => {
             return Err(LoadError::at(
                 path,

@@ -137,6 +137,34 @@ fn a_nan_coordinate_in_ascii_names_vertex_and_line() {
 }
 
 #[test]
+fn a_malformed_ascii_value_is_shown_with_the_headers_type() {
+    // A fraction where the header declares `int` indices, and a Latin-1 byte inside a float:
+    // the token is shown as written (the byte as U+FFFD), at its line and column.
+    let src = ascii_ply().replace("3 0 1 4\n", "3 0 1.5 4\n");
+    let e = parse_ply(src.as_bytes(), p()).unwrap_err();
+    assert_eq!((e.line(), e.column()), (Some(23), Some(5)), "{e}");
+    assert!(
+        e.message
+            .contains("`1.5` is not an integer (the header's type `int`)"),
+        "{e}"
+    );
+    // A Latin-1 byte in the header's comment too: it must not shift the place of the later
+    // one (it is three bytes in the text the place is read from).
+    let mut bytes = ascii_ply().replace("made by", "mad\u{0} by").into_bytes();
+    let nul = bytes.iter().position(|&b| b == 0).unwrap();
+    bytes[nul] = 0xe9;
+    let at = bytes.windows(5).position(|w| w == b"0.5 1").unwrap() + 1;
+    bytes[at] = 0xe9;
+    let e = parse_ply(&bytes, p()).unwrap_err();
+    assert_eq!((e.line(), e.column()), (Some(21), Some(5)), "{e}");
+    assert!(
+        e.message
+            .contains("`0\u{fffd}5` is not a number (the header's type `float`)"),
+        "{e}"
+    );
+}
+
+#[test]
 fn truncated_binary_data_names_the_byte_offset_and_element() {
     let full = binary_ply(false);
     let cut = &full[..full.len() - 2];
@@ -210,6 +238,35 @@ fn off_polygons_are_triangulated_and_face_colours_ignored() {
     let bad = src.replace("3 0 1 4", "3 0 1 5");
     let e = parse_off(&bad, Path::new("t.off")).unwrap_err();
     assert_eq!((e.line(), e.column()), (Some(10), Some(7)), "{e}");
+}
+
+#[test]
+fn off_that_is_not_utf8_loads_and_a_bad_byte_in_a_number_is_placed() {
+    let dir = tempfile::tempdir().unwrap();
+    let path = dir.path().join("t.off");
+    // A Latin-1 comment (`é` as the single byte 0xe9), as older exporters write them.
+    let src = b"OFF\n# mod\xe9le\n3 1 0\n0 0 0\n1 0 0\n0 1 0\n3 0 1 2\n".to_vec();
+    std::fs::write(&path, &src).unwrap();
+    let m = load_off(&path).unwrap();
+    assert_eq!(
+        (m.positions.len(), m.indices, m.positions[1]),
+        (3, vec![[0, 1, 2]], Vec3::X)
+    );
+    // The same byte inside a coordinate is an error at that coordinate.
+    let mut bad = src.clone();
+    let at = bad.windows(5).position(|w| w == b"1 0 0").unwrap() + 2;
+    bad[at] = 0xe9;
+    std::fs::write(&path, &bad).unwrap();
+    let e = load_off(&path).unwrap_err();
+    assert_eq!((e.line(), e.column()), (Some(5), Some(3)), "{e}");
+    assert!(e.message.contains("expected a vertex coordinate"), "{e}");
+}
+
+#[test]
+fn binary_off_is_refused_at_its_header() {
+    let e = parse_off("OFF BINARY\n\u{0}\u{0}", Path::new("b.off")).unwrap_err();
+    assert_eq!((e.line(), e.column()), (Some(1), Some(5)), "{e}");
+    assert!(e.message.contains("binary OFF is not supported"), "{e}");
 }
 
 fn shared(rel: &str) -> Option<PathBuf> {
