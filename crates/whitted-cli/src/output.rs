@@ -600,6 +600,14 @@ fn write_io_reason(e: &io::Error, dir: &Path) -> String {
             format!("directory {} is on a read-only file system", dir.display())
         }
         io::ErrorKind::StorageFull => "the disk is full".to_string(),
+        // A directory that exists but where files cannot be created (such as /proc) also
+        // answers "not found".
+        io::ErrorKind::NotFound if dir.is_dir() => {
+            format!(
+                "files cannot be created in directory {} ({e})",
+                dir.display()
+            )
+        }
         io::ErrorKind::NotFound => format!("directory {} does not exist", dir.display()),
         _ => e.to_string(),
     }
@@ -1572,6 +1580,29 @@ mod tests {
             );
             previous = y;
         }
+    }
+
+    /// A directory that exists but takes no new files is not called missing (Linux's /proc
+    /// answers "not found" to creating one).
+    #[cfg(target_os = "linux")]
+    #[test]
+    fn a_directory_that_takes_no_files_is_not_called_missing() {
+        let path = Path::new("/proc/whitted-test.png");
+        let data = [0.5f32; 3];
+        let img = RgbImage {
+            width: 1,
+            height: 1,
+            data: &data,
+        };
+        let msg = write_color(path, &img, &OutputOptions::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            msg.contains("files cannot be created in directory /proc"),
+            "{msg}"
+        );
+        assert!(!msg.contains("does not exist"), "{msg}");
+        assert!(!path.exists());
     }
 
     #[test]
