@@ -99,6 +99,15 @@ def test_settings_change_the_image_and_bad_ones_are_refused(scene):
         scene.render(width=8, height=8, filter="tent:wide")
     with pytest.raises(ValueError, match="threshold"):
         scene.render(width=8, height=8, adaptive=True)
+    # A value of the wrong type or range keeps Python's exception type and names the setting.
+    with pytest.raises(OverflowError, match='render setting "max_depth"'):
+        scene.render(width=8, height=8, max_depth=-1)
+    with pytest.raises(OverflowError, match='render setting "spp"'):
+        scene.render(width=8, height=8, spp=-4)
+    with pytest.raises(TypeError, match='render setting "width"'):
+        scene.render(width=8.5, height=8)
+    with pytest.raises(TypeError, match='render setting "adaptive"'):
+        scene.render(width=8, height=8, adaptive=(0.1, 2))
     # The defaults are the scene's (one centre sample, box filter): the same bytes.
     assert scene.render(width=32, height=18, spp=1, sampler="center",
                         filter="box").tobytes() == base.tobytes()

@@ -31,19 +31,20 @@ pub(crate) fn apply(
     let (mut spp, mut sampler) = (None, None);
     for (key, value) in kwargs.iter() {
         let key: String = key.extract()?;
+        let key = key.as_str();
         if value.is_none() {
             continue;
         }
-        match key.as_str() {
-            "width" => cfg.width = value.extract()?,
-            "height" => cfg.height = value.extract()?,
-            "max_depth" => cfg.max_depth = value.extract()?,
-            "min_weight" => cfg.min_weight = value.extract()?,
-            "seed" => cfg.seed = value.extract()?,
-            "threads" => cfg.threads = Some(value.extract()?),
-            "tile_size" => cfg.tile_size = value.extract()?,
+        match key {
+            "width" => cfg.width = setting(key, &value)?,
+            "height" => cfg.height = setting(key, &value)?,
+            "max_depth" => cfg.max_depth = setting(key, &value)?,
+            "min_weight" => cfg.min_weight = setting(key, &value)?,
+            "seed" => cfg.seed = setting(key, &value)?,
+            "threads" => cfg.threads = Some(setting(key, &value)?),
+            "tile_size" => cfg.tile_size = setting(key, &value)?,
             "fresnel" => {
-                let s: String = value.extract()?;
+                let s: String = setting(key, &value)?;
                 cfg.force_fresnel = Some(match s.as_str() {
                     "none" => Fresnel::None,
                     "schlick" => Fresnel::Schlick,
@@ -56,7 +57,7 @@ pub(crate) fn apply(
                 });
             }
             "shadows" => {
-                let s: String = value.extract()?;
+                let s: String = setting(key, &value)?;
                 cfg.shadows = match s.as_str() {
                     "opaque" => ShadowMode::Opaque,
                     "tinted" => ShadowMode::Tinted,
@@ -70,7 +71,7 @@ pub(crate) fn apply(
                 };
             }
             "aovs" => {
-                let names: Vec<String> = value.extract()?;
+                let names: Vec<String> = setting(key, &value)?;
                 for name in names {
                     match name.as_str() {
                         "depth" => cfg.aovs.depth = true,
@@ -87,9 +88,9 @@ pub(crate) fn apply(
                     }
                 }
             }
-            "spp" => spp = Some(value.extract::<u32>()?),
+            "spp" => spp = Some(setting::<u32>(key, &value)?),
             "sampler" => {
-                let s: String = value.extract()?;
+                let s: String = setting(key, &value)?;
                 sampler = Some(SamplerKind::from_name(&s).ok_or_else(|| {
                     value_error(format!(
                         "unknown sampler {s:?}; expected center, grid, random, jittered, halton or sobol"
@@ -97,7 +98,7 @@ pub(crate) fn apply(
                 })?);
             }
             "filter" => {
-                let s: String = value.extract()?;
+                let s: String = setting(key, &value)?;
                 cfg.filter = flags::parse_filter(&s).map_err(value_error)?;
             }
             "adaptive" => {
@@ -113,7 +114,7 @@ pub(crate) fn apply(
                 } else if let Ok(t) = value.extract::<f64>() {
                     t.to_string()
                 } else {
-                    value.extract::<String>()?
+                    setting::<String>(key, &value)?
                 };
                 cfg.adaptive = Some(flags::parse_adaptive(&spec).map_err(value_error)?);
             }
@@ -123,6 +124,23 @@ pub(crate) fn apply(
     flags::apply_sampler(&mut cfg, spp, sampler);
     cfg.validate().map_err(value_error)?;
     Ok(cfg)
+}
+
+/// `value` as the setting `key`'s type. PyO3's error (a `TypeError` or `OverflowError`) is kept,
+/// with the setting named: its own message alone, such as "out of range integral type conversion
+/// attempted" for `max_depth=-1`, does not say which of the keyword arguments was wrong.
+fn setting<'a, 'py, T>(key: &str, value: &'a Bound<'py, PyAny>) -> PyResult<T>
+where
+    T: FromPyObject<'a, 'py>,
+    T::Error: Into<PyErr>,
+{
+    value.extract::<T>().map_err(|e| {
+        let (e, py) = (e.into(), value.py());
+        PyErr::from_type(
+            e.get_type(py),
+            format!("render setting {key:?}: {}", e.value(py)),
+        )
+    })
 }
 
 /// The settings of `cfg` as a dict that [`apply`] accepts (for `Scene.settings` and the CLI's
