@@ -293,7 +293,7 @@ pub(crate) fn config(a: &CourseArgs, width: u32, height: u32) -> RenderConfig {
 pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
     let a = parse_args(args).map_err(Failure::Input)?;
     if a.help || args.is_empty() {
-        print!("{USAGE}");
+        crate::print_out(format_args!("{USAGE}"))?;
         return Ok(());
     }
     let input = a
@@ -379,7 +379,7 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
     write(&a, &result)?;
     if a.stats {
         let s = result.stats;
-        println!(
+        outln!(
             "{}x{} in {:.3} s: {} rays (camera {}, shadow {}, reflection {}, refraction {})",
             width,
             height,
@@ -389,7 +389,7 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
             s.shadow,
             s.reflection,
             s.refraction
-        );
+        )?;
     }
     Ok(())
 }

@@ -41,12 +41,12 @@ pub(crate) fn run(args: &DiffArgs) -> Result<(), Failure> {
     } else {
         -20.0 * rmse.log10()
     };
-    println!("size            {w}x{h}");
-    println!("rmse            {rmse:.6}");
-    println!("max abs diff    {max_abs:.6}");
-    println!("psnr            {psnr:.2} dB");
-    println!("pixels > 1/255  {:.4}%", frac(1.0 / 255.0) * 100.0);
-    println!("pixels > 8/255  {:.4}%", frac(8.0 / 255.0) * 100.0);
+    outln!("size            {w}x{h}")?;
+    outln!("rmse            {rmse:.6}")?;
+    outln!("max abs diff    {max_abs:.6}")?;
+    outln!("psnr            {psnr:.2} dB")?;
+    outln!("pixels > 1/255  {:.4}%", frac(1.0 / 255.0) * 100.0)?;
+    outln!("pixels > 8/255  {:.4}%", frac(8.0 / 255.0) * 100.0)?;
     if let Some(map) = &args.heatmap {
         // Rays AOVs are drawn as heat maps normalised by their maximum; the same mapping serves
         // differences, so the largest difference is the bright end.

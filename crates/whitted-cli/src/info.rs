@@ -12,30 +12,37 @@ pub(crate) fn run(args: &InfoArgs) -> Result<(), Failure> {
     }
     let s = scene.stats();
     let cfg = &loaded.config;
-    println!("scene      {}", args.scene.display());
-    println!(
+    outln!("scene      {}", args.scene.display())?;
+    outln!(
         "image      {}x{}, max depth {}, min weight {}",
-        cfg.width, cfg.height, cfg.max_depth, cfg.min_weight
-    );
-    println!(
+        cfg.width,
+        cfg.height,
+        cfg.max_depth,
+        cfg.min_weight
+    )?;
+    outln!(
         "objects    {} analytic, {} triangles, {} instances",
-        s.analytic_shapes, s.triangles, s.instances
-    );
+        s.analytic_shapes,
+        s.triangles,
+        s.instances
+    )?;
     if s.instances > 0 {
-        println!(
+        outln!(
             "instanced  {} triangles, {} analytic shapes",
-            s.instanced_triangles, s.instanced_shapes
-        );
+            s.instanced_triangles,
+            s.instanced_shapes
+        )?;
     }
-    println!(
+    outln!(
         "meshes     {} ({} unique triangles)",
-        s.meshes, s.unique_triangles
-    );
+        s.meshes,
+        s.unique_triangles
+    )?;
     let bvh = scene.geometry.bvh_stats();
     if bvh.nodes + bvh.leaves == 0 {
-        println!("bvh        none (few enough primitives for a linear search)");
+        outln!("bvh        none (few enough primitives for a linear search)")?;
     } else {
-        println!(
+        outln!(
             "bvh        {} nodes, {} leaves (at most {} primitives), depth {}, SAH cost {:.2}, {:.1} KiB",
             bvh.nodes,
             bvh.leaves,
@@ -43,22 +50,27 @@ pub(crate) fn run(args: &InfoArgs) -> Result<(), Failure> {
             bvh.depth,
             bvh.sah_cost,
             bvh.bytes as f64 / 1024.0
-        );
+        )?;
     }
-    println!("lights     {}", s.lights);
-    println!(
+    outln!("lights     {}", s.lights)?;
+    outln!(
         "materials  {} ({})",
         s.materials,
         loaded.material_names.join(", ")
-    );
+    )?;
     if s.bounds.is_empty() {
-        println!("bounds     none (only unbounded shapes)");
+        outln!("bounds     none (only unbounded shapes)")?;
     } else {
         let (a, b) = (s.bounds.min, s.bounds.max);
-        println!(
+        outln!(
             "bounds     [{:.4}, {:.4}, {:.4}] .. [{:.4}, {:.4}, {:.4}] (planes excluded)",
-            a.x, a.y, a.z, b.x, b.y, b.z
-        );
+            a.x,
+            a.y,
+            a.z,
+            b.x,
+            b.y,
+            b.z
+        )?;
     }
     Ok(())
 }

@@ -8,6 +8,13 @@
 //! Exit codes: 0 success; 2 a bad scene or bad arguments (nothing written); 1 any other failure,
 //! such as an output file that cannot be written.
 
+/// `println!` for the reports on standard output, as a `Result<(), Failure>`: see [`print_out`].
+macro_rules! outln {
+    ($($arg:tt)*) => {
+        $crate::print_out(format_args!("{}\n", format_args!($($arg)*)))
+    };
+}
+
 // The MIT 6.837 course's command line and image files.
 mod course;
 mod tga;
@@ -120,6 +127,21 @@ where
         args::Command::View(a) => view::run(&a),
     };
     exit_code(result)
+}
+
+/// Writes `text` to standard output (through [`outln!`]). A reader that has gone away, as in
+/// `whitted info s.toml | head -3`, is not a failure: the rest of the report is dropped, and the
+/// command still does the rest of its work (a heat map, a `--fail-above` check) and exits as it
+/// would have. (`println!` panicked there.) Any other failure to write, such as a full disk
+/// under a redirection, is one.
+pub(crate) fn print_out(text: std::fmt::Arguments<'_>) -> Result<(), Failure> {
+    use std::io::Write;
+    match std::io::stdout().lock().write_fmt(text) {
+        Err(e) if e.kind() != std::io::ErrorKind::BrokenPipe => Err(Failure::Other(format!(
+            "cannot write to standard output: {e}"
+        ))),
+        _ => Ok(()),
+    }
 }
 
 /// Prints the failure, if any, and returns the exit code it deserves.

@@ -172,7 +172,7 @@ pub(crate) fn run(args: &TreeArgs) -> Result<(), Failure> {
     } else {
         print(&l, &trees, std::io::stdout().is_terminal())
     };
-    println!("{text}");
+    outln!("{text}")?;
     Ok(())
 }
 

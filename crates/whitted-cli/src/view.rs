@@ -101,7 +101,7 @@ pub(crate) fn run(args: &ViewArgs) -> Result<(), Failure> {
         .server_addr()
         .to_ip()
         .ok_or_else(|| Failure::Other("the server has no IP address".into()))?;
-    println!("whitted view: http://{addr}/");
+    outln!("whitted view: http://{addr}/")?;
     let _ = std::io::stdout().flush();
     let mut state = State {
         loaded,

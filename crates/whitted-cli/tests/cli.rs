@@ -156,6 +156,52 @@ fn info_counts_the_scene() {
     );
 }
 
+/// The reports on standard output (`info`, `diff`) to a reader that has gone away, as in
+/// `whitted info s.toml | head -1`: no panic (`println!` panicked), and the command still does
+/// the rest of its work and exits as it would have. The pipe's reading end is closed before the
+/// command starts, so every write to it fails.
+#[test]
+fn a_closed_standard_output_is_not_a_panic() {
+    let t = TestDir::new();
+    t.write("s.toml", GOOD);
+    let run = |args: &[&str]| {
+        let (reader, writer) = std::io::pipe().expect("pipe");
+        drop(reader);
+        Command::new(env!("CARGO_BIN_EXE_whitted"))
+            .current_dir(t.dir.path())
+            .args(args)
+            .stdout(writer)
+            .output()
+            .expect("run whitted")
+    };
+    let o = run(&["info", "s.toml"]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    // Two images that differ: the sphere red, then green.
+    t.write(
+        "g.toml",
+        &GOOD.replace("[0.8, 0.1, 0.1]", "[0.1, 0.8, 0.1]"),
+    );
+    for (scene, out) in [("s.toml", "a.png"), ("g.toml", "b.png")] {
+        let o = t.whitted(&["render", scene, "--size", "8x6", "-o", out]);
+        assert!(o.status.success(), "{}", stderr(&o));
+    }
+    // The heat map is still written and the limit still checked (the images differ).
+    let o = run(&[
+        "diff",
+        "a.png",
+        "b.png",
+        "--heatmap",
+        "h.png",
+        "--fail-above",
+        "0",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(stderr(&o).contains("above the limit"), "{}", stderr(&o));
+    assert!(!stderr(&o).contains("panicked"), "{}", stderr(&o));
+    assert!(t.path("h.png").is_file());
+}
+
 #[test]
 fn help_has_an_example_for_every_subcommand() {
     let t = TestDir::new();
