@@ -806,7 +806,10 @@ pub(crate) fn encode_png(
         return Err("internal error: PNG sample buffer has the wrong size".to_string());
     }
     let mut out = Vec::new();
-    PngEncoder::new_with_quality(&mut out, CompressionType::Fast, FilterType::Adaptive)
+    // Deflate at zlib's usual level (6), as libpng writes by default, rather than the `image`
+    // crate's default, `Fast`: at 1920x1080 the files of the example scenes are 1.3 to 2.9 times
+    // smaller (the flat ones most), for up to about 0.1 s more per image.
+    PngEncoder::new_with_quality(&mut out, CompressionType::Default, FilterType::Adaptive)
         .write_image(samples, width, height, color)
         .map_err(|e| format!("PNG encoding failed: {e}"))?;
     if srgb_tagged {
@@ -1204,6 +1207,40 @@ mod tests {
     }
 
     /// Lists the names of all entries in `dir`, sorted.
+    /// PNGs are deflated at zlib's usual level, not the `image` crate's fastest: on a picture
+    /// like a render's (a shaded ball over a sky gradient) the file is clearly smaller than the
+    /// fast setting's (13,126 against 19,308 bytes when this was written, a ratio of 1.47).
+    #[test]
+    fn png_output_is_deflated_at_the_usual_level() {
+        let (w, h) = (256u32, 256u32);
+        // A shaded ball (Lambert, light from the upper left) over a vertical sky gradient,
+        // both through the sRGB curve.
+        let srgb = |v: f32| (255.0 * v.clamp(0.0, 1.0).powf(1.0 / 2.2)).round() as u8;
+        let samples: Vec<u8> = (0..h)
+            .flat_map(|y| (0..w).map(move |x| (x as f32, y as f32)))
+            .flat_map(|(x, y)| {
+                let (dx, dy) = ((x - 128.0) / 80.0, (y - 128.0) / 80.0);
+                let r2 = dx * dx + dy * dy;
+                let c = if r2 < 1.0 {
+                    let nz = (1.0 - r2).sqrt();
+                    let lambert = (-0.5 * dx - 0.5 * dy + 0.7 * nz).max(0.0);
+                    [0.8 * lambert, 0.2 * lambert, 0.1 * lambert]
+                } else {
+                    let t = y / 256.0;
+                    [0.3 + 0.2 * t, 0.4 + 0.2 * t, 0.8 - 0.1 * t]
+                };
+                c.map(srgb)
+            })
+            .collect();
+        let png = encode_png(&samples, w, h, ExtendedColorType::Rgb8, false).unwrap();
+        let mut fast = Vec::new();
+        PngEncoder::new_with_quality(&mut fast, CompressionType::Fast, FilterType::Adaptive)
+            .write_image(&samples, w, h, ExtendedColorType::Rgb8)
+            .unwrap();
+        let ratio = fast.len() as f64 / png.len() as f64;
+        assert!(ratio > 1.3, "{} against {} bytes", png.len(), fast.len());
+    }
+
     fn entries(dir: &Path) -> Vec<String> {
         let mut names: Vec<String> = fs::read_dir(dir)
             .unwrap()
