@@ -113,6 +113,21 @@ def test_settings_change_the_image_and_bad_ones_are_refused(scene):
                         filter="box").tobytes() == base.tobytes()
 
 
+def test_a_size_the_machine_cannot_hold_raises_memory_error(scene):
+    # 32768 x 32768 needs 47 GB at the render's peak (44 bytes per pixel); the Python process
+    # was killed by the system's out-of-memory killer before this was refused.
+    need = 32768 * 32768 * 44
+    try:
+        with open("/proc/meminfo") as f:
+            info = {l.split(":")[0]: int(l.split()[1]) * 1024 for l in f if l.strip()}
+    except OSError:
+        pytest.skip("no /proc/meminfo: the available memory is unknown here")
+    if info["MemAvailable"] + info.get("SwapFree", 0) >= need:
+        pytest.skip("this machine could hold the render")
+    with pytest.raises(MemoryError, match="needs about 47.2 GB of memory"):
+        scene.render(width=32768, height=32768)
+
+
 def test_spp_sampler_and_filter_take_effect_as_the_cli_flags_do(scene, whitted_scene_path, tmp_path):
     size = dict(width=64, height=36)
     base = scene.render(**size)

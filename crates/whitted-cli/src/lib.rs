@@ -24,6 +24,7 @@ mod compare_aa;
 mod diff;
 pub mod image_io;
 mod info;
+mod memory;
 mod merge;
 mod output;
 pub mod partial;
@@ -59,6 +60,7 @@ pub fn tree_json(
 /// The render flags other front ends share, parsed and applied exactly as `whitted render` does.
 pub mod flags {
     pub use crate::args::{parse_adaptive, parse_filter};
+    pub use crate::memory::check as check_memory;
     pub use crate::render::apply_sampler;
 }
 

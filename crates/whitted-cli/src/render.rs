@@ -35,6 +35,7 @@ pub(crate) fn run(args: &RenderArgs, hook: Option<RenderHook<'_>>) -> Result<(),
     };
     check_output(&out)?;
     check_pictures(args, &cfg)?;
+    crate::memory::check(&cfg).map_err(Failure::Other)?;
     let opts = output_options(args.png16, args.exr_float);
 
     let result = match hook {

@@ -202,6 +202,42 @@ fn a_closed_standard_output_is_not_a_panic() {
     assert!(t.path("h.png").is_file());
 }
 
+/// The memory this machine may still give a process (`MemAvailable + SwapFree`), if known.
+fn available_memory() -> Option<u64> {
+    let text = std::fs::read_to_string("/proc/meminfo").ok()?;
+    let kb = |name: &str| -> Option<u64> {
+        let line = text.lines().find(|l| l.starts_with(name))?;
+        line.split_whitespace().nth(1)?.parse().ok()
+    };
+    Some((kb("MemAvailable:")? + kb("SwapFree:").unwrap_or(0)) * 1024)
+}
+
+/// A size whose film does not fit is refused before any work (it had been ended by the
+/// kernel's out-of-memory killer, with no message, after a minute of rendering), and nothing is
+/// written. 32768×32768 needs 47 GB; on a machine with more the test says so and checks nothing.
+#[test]
+fn a_size_the_machine_cannot_hold_is_refused_before_rendering() {
+    let need = 32768u64 * 32768 * 44;
+    match available_memory() {
+        Some(have) if have < need => {}
+        other => {
+            eprintln!("skipped: {other:?} bytes available, {need} needed to refuse");
+            return;
+        }
+    }
+    let t = TestDir::new();
+    t.write("s.toml", GOOD);
+    let o = t.whitted(&["render", "s.toml", "--size", "32768x32768", "-o", "big.png"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    let err = stderr(&o);
+    assert!(
+        err.contains("a 32768x32768 render needs about 47.2 GB of memory (44 bytes per pixel)"),
+        "{err}"
+    );
+    assert!(err.contains("render it at a smaller --size"), "{err}");
+    assert!(!t.path("big.png").exists());
+}
+
 #[test]
 fn help_has_an_example_for_every_subcommand() {
     let t = TestDir::new();

@@ -6,9 +6,10 @@
 //!
 //! *Invariant:* every pixel is a pure function of (scene, config, seed). Every sample's position
 //! is a function of (seed, pixel, sample index) (see [`crate::sampling`]); tiles share nothing while
-//! they render; each tile's film covers its pixels plus the filter's reach, and [`assemble`] adds
-//! the tiles' sums exactly (see [`crate::film`]). So the image is identical, byte for byte, for
-//! any thread count, tile size and tile order.
+//! they render; each tile's film covers its pixels plus the filter's reach, and its sums are added
+//! exactly into the image's film (see [`crate::film`]): by [`render`] as each tile finishes, by
+//! [`assemble`] for tiles rendered elsewhere. So the image is identical, byte for byte, for any
+//! thread count, tile size and tile order.
 
 pub mod adaptive;
 pub mod supersample;
@@ -26,6 +27,7 @@ use crate::sampling::PixelSampler;
 use crate::scene::Scene;
 use rayon::prelude::*;
 use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::{Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
 /// How shadow rays treat transparent occluders.
@@ -151,6 +153,32 @@ impl Default for RenderConfig {
 pub const MAX_IMAGE_SIDE: u32 = 1 << 15;
 
 impl RenderConfig {
+    /// The bytes a render of this size holds at its peak, when [`render`] develops the film: the
+    /// whole image's fixed-point sums, the developed colour and the output variables, per pixel
+    /// (the tiles in flight, the scene and the program come on top, a few megabytes). Front ends
+    /// compare it with the machine's memory before they start, so that a size the machine cannot
+    /// hold is refused with a message rather than ended by the system.
+    pub fn peak_memory(&self) -> u64 {
+        use std::mem::size_of;
+        let a = self.aovs;
+        let per_pixel = size_of::<[i64; 3]>()
+            + size_of::<i64>()
+            + size_of::<Rgb>()
+            + [
+                (a.depth, size_of::<f32>()),
+                (a.normal, size_of::<Vec3>()),
+                (a.albedo, size_of::<Rgb>()),
+                (a.rays, size_of::<u32>()),
+                (a.samples, size_of::<f32>()),
+                (a.ao, size_of::<f32>()),
+            ]
+            .iter()
+            .filter(|(on, _)| *on)
+            .map(|(_, bytes)| bytes)
+            .sum::<usize>();
+        u64::from(self.width) * u64::from(self.height) * per_pixel as u64
+    }
+
     /// Checks the numbers, returning a sentence about the first bad one.
     pub fn validate(&self) -> Result<(), String> {
         if self.width == 0 || self.height == 0 {
@@ -483,11 +511,16 @@ pub struct RenderOutput {
 /// Assembles tiles (in any order, any tiling) into an image: their sums are added (exactly; see
 /// [`crate::film`]) and then divided.
 pub fn assemble(cfg: &RenderConfig, tiles: &[FilmTile]) -> (Image, RayStats) {
-    let aovs = cfg.aovs;
-    let mut film = FilmTile::whole_image(cfg.width, cfg.height, aovs);
+    let mut film = FilmTile::whole_image(cfg.width, cfg.height, cfg.aovs);
     for tile in tiles {
         film.merge(tile);
     }
+    develop(cfg, film)
+}
+
+/// The image of a whole-image `film` (its sums divided) and its ray counts.
+fn develop(cfg: &RenderConfig, film: FilmTile) -> (Image, RayStats) {
+    let aovs = cfg.aovs;
     let image = Image {
         width: cfg.width,
         height: cfg.height,
@@ -533,19 +566,28 @@ pub fn render(
     let rects = tiles(&cfg);
     let total = cfg.width as u64 * cfg.height as u64;
     let done = AtomicU64::new(0);
-    let work = || -> Vec<FilmTile> {
-        rects
-            .par_iter()
-            .map(|&rect| {
-                let tile = render_tile(scene, &cfg, rect);
-                let d = done.fetch_add(rect.area() as u64, Ordering::Relaxed) + rect.area() as u64;
-                progress(d, total);
-                tile
-            })
-            .collect()
+    // Each tile is added to the whole image's film as soon as it is traced, and dropped. The
+    // sums are integers, so the order the tiles finish in changes no bit (as for [`assemble`]),
+    // and the render holds one film the size of the image instead of every tile's, padding
+    // included, until the last is done: 4096×4096 took 1.26 GB at its peak that way, 77 bytes
+    // per pixel.
+    let film = Mutex::new(FilmTile::whole_image(cfg.width, cfg.height, cfg.aovs));
+    let work = || {
+        rects.par_iter().for_each(|&rect| {
+            let tile = render_tile(scene, &cfg, rect);
+            // A thread that panicked while merging leaves nothing half-done that matters here:
+            // the render is lost with that panic anyway.
+            film.lock()
+                .unwrap_or_else(PoisonError::into_inner)
+                .merge(&tile);
+            drop(tile);
+            let d = done.fetch_add(rect.area() as u64, Ordering::Relaxed) + rect.area() as u64;
+            progress(d, total);
+        })
     };
-    let film_tiles = in_pool(&cfg, work);
-    let (image, stats) = assemble(&cfg, &film_tiles);
+    in_pool(&cfg, work);
+    let film = film.into_inner().unwrap_or_else(PoisonError::into_inner);
+    let (image, stats) = develop(&cfg, film);
     RenderOutput {
         image,
         stats,

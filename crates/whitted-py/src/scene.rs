@@ -174,6 +174,9 @@ impl PyScene {
         progress: Option<Py<PyAny>>,
     ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>, Bound<'py, PyDict>)> {
         let cfg = config::apply(&self.loaded.config, settings)?;
+        // A size the machine cannot hold is refused here, as `whitted render` refuses it, rather
+        // than ended by the system's out-of-memory killer along with the Python process.
+        whitted_cli::flags::check_memory(&cfg).map_err(pyo3::exceptions::PyMemoryError::new_err)?;
         let failure: Mutex<Option<PyErr>> = Mutex::new(None);
         let out = py.detach(|| {
             whitted_core::render(&self.loaded.scene, &cfg, &|done, total| {
