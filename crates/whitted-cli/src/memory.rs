@@ -17,12 +17,24 @@ use whitted_core::RenderConfig;
 /// `Err` with a sentence when a render under `cfg` cannot fit in the memory the process may
 /// still take; `Ok` when it fits or that memory is unknown.
 pub fn check(cfg: &RenderConfig) -> Result<(), String> {
-    check_against(cfg, available())
+    check_against(cfg, "render", 0, available())
 }
 
-/// [`check`] against `available` bytes (`None`: unknown).
-fn check_against(cfg: &RenderConfig, available: Option<u64>) -> Result<(), String> {
-    let need = cfg.peak_memory();
+/// [`check`] for `whitted merge`, which holds the parts' tiles (about `parts_bytes`, the size of
+/// their files) besides the film.
+pub(crate) fn check_merge(cfg: &RenderConfig, parts_bytes: u64) -> Result<(), String> {
+    check_against(cfg, "merge", parts_bytes, available())
+}
+
+/// [`check`] of the `what` ("render", "merge") of an image under `cfg`, needing `extra` bytes
+/// besides the film, against `available` bytes (`None`: unknown).
+fn check_against(
+    cfg: &RenderConfig,
+    what: &str,
+    extra: u64,
+    available: Option<u64>,
+) -> Result<(), String> {
+    let need = cfg.peak_memory() + extra;
     let a = cfg.aovs;
     let aovs = [a.depth, a.normal, a.albedo, a.rays, a.samples, a.ao]
         .iter()
@@ -30,7 +42,7 @@ fn check_against(cfg: &RenderConfig, available: Option<u64>) -> Result<(), Strin
         .count();
     match available {
         Some(have) if need > have => Err(format!(
-            "a {}x{} render{} needs about {} of memory ({} bytes per pixel) but {} are \
+            "a {}x{} {what}{} needs about {} of memory ({} bytes per pixel) but {} are \
              available; render it at a smaller --size",
             cfg.width,
             cfg.height,
@@ -153,16 +165,23 @@ mod tests {
     #[test]
     fn a_render_that_does_not_fit_is_refused_with_its_figures() {
         let big = cfg(32768, 32768, true);
-        let msg = check_against(&big, Some(24_000_000_000)).unwrap_err();
+        let msg = check_against(&big, "render", 0, Some(24_000_000_000)).unwrap_err();
         assert!(
             msg.starts_with("a 32768x32768 render with 6 output variables needs about"),
             "{msg}"
         );
         assert!(msg.contains("but 24.0 GB are available"), "{msg}");
         // What fits, or where the memory is unknown, is not refused.
-        assert!(check_against(&big, Some(big.peak_memory())).is_ok());
-        assert!(check_against(&big, None).is_ok());
-        assert!(check_against(&cfg(1920, 1080, false), Some(24_000_000_000)).is_ok());
+        let need = big.peak_memory();
+        assert!(check_against(&big, "render", 0, Some(need)).is_ok());
+        assert!(check_against(&big, "render", 0, None).is_ok());
+        assert!(check_against(&cfg(1920, 1080, false), "render", 0, Some(24_000_000_000)).is_ok());
+        // A merge also holds its parts.
+        let msg = check_against(&big, "merge", 1, Some(need)).unwrap_err();
+        assert!(
+            msg.starts_with("a 32768x32768 merge with 6 output variables"),
+            "{msg}"
+        );
     }
 
     #[test]

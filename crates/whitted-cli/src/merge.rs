@@ -14,6 +14,13 @@ pub(crate) fn run(args: &MergeArgs) -> Result<(), Failure> {
     if !to_partial {
         check_output(&args.output)?;
     }
+    // The parts' tiles are held until the image is developed: about their files' size.
+    let parts_bytes: u64 = args
+        .parts
+        .iter()
+        .filter_map(|p| std::fs::metadata(p).ok())
+        .map(|m| m.len())
+        .sum();
     let mut merged: Option<Partial> = None;
     for path in &args.parts {
         let bytes = std::fs::read(path)
@@ -21,7 +28,14 @@ pub(crate) fn run(args: &MergeArgs) -> Result<(), Failure> {
         let part = Partial::from_bytes(&bytes)
             .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
         match &mut merged {
-            None => merged = Some(part),
+            None => {
+                // The first part gives the image's size: refuse before reading the others.
+                if !to_partial {
+                    crate::memory::check_merge(&part.config(), parts_bytes)
+                        .map_err(Failure::Other)?;
+                }
+                merged = Some(part)
+            }
             Some(m) => m
                 .merge(part)
                 .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?,

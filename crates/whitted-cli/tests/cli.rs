@@ -236,6 +236,28 @@ fn a_size_the_machine_cannot_hold_is_refused_before_rendering() {
     );
     assert!(err.contains("render it at a smaller --size"), "{err}");
     assert!(!t.path("big.png").exists());
+    // Merging parts of such a render is refused alike, once the first part is read (before this
+    // check, developing needed the whole film too): its film and the part it holds, about 8 MB more.
+    // One part of 4096 is small to render.
+    let o = t.whitted(&[
+        "render",
+        "s.toml",
+        "--size",
+        "32768x32768",
+        "--tile",
+        "0/4096",
+        "-o",
+        "p.wtile",
+    ]);
+    assert!(o.status.success(), "{}", stderr(&o));
+    let o = t.whitted(&["merge", "p.wtile", "-o", "big.png"]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("a 32768x32768 merge needs about 47.3 GB of memory"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!t.path("big.png").exists());
 }
 
 #[test]
