@@ -1,54 +1,80 @@
 //! `whitted merge`: assembles the partial renders of `whitted render --tile I/N`.
 //!
 //! The parts' sums are added and the image developed (see `partial.rs`), so the result equals
-//! the render done in one go, byte for byte. Merging into a `.wtile` keeps a partial render, for
+//! the render done in one go, byte for byte. Into an image, each part is added to the film as it
+//! is read and dropped, so a merge holds the image's film and one part. Merging into a `.wtile` keeps a partial render, for
 //! merging in stages.
 
 use crate::args::MergeArgs;
 use crate::partial::Partial;
 use crate::render::{check_output, output_options, write_outputs};
 use crate::{output, Failure};
+use std::path::Path;
+use whitted_core::FilmTile;
 
 pub(crate) fn run(args: &MergeArgs) -> Result<(), Failure> {
     let to_partial = args.output.extension().and_then(|e| e.to_str()) == Some("wtile");
     if !to_partial {
         check_output(&args.output)?;
     }
-    // The parts' tiles are held until the image is developed: about their files' size.
-    let parts_bytes: u64 = args
+    let read = |path: &Path| -> Result<Partial, Failure> {
+        let bytes = std::fs::read(path)
+            .map_err(|e| Failure::Input(format!("cannot read {}: {e}", path.display())))?;
+        Partial::from_bytes(&bytes).map_err(|e| Failure::Input(format!("{}: {e}", path.display())))
+    };
+    let merge_into = |held: &mut Option<Partial>, part: Partial, path: &Path| match held {
+        None => {
+            *held = Some(part);
+            Ok(())
+        }
+        Some(h) => h
+            .merge(part)
+            .map_err(|e| Failure::Input(format!("{}: {e}", path.display()))),
+    };
+    if to_partial {
+        // A partial keeps every tile: they are all written out.
+        let mut held = None;
+        for path in &args.parts {
+            merge_into(&mut held, read(path)?, path)?;
+        }
+        let held = held.ok_or_else(|| Failure::Input("no parts to merge".into()))?;
+        return output::write_file_atomic(&args.output, &held.to_bytes())
+            .map_err(|e| Failure::Other(e.to_string()));
+    }
+    // Into an image: each part's sums are added to one whole-image film as it is read and then
+    // dropped (the sums are integers, so the order changes no bit), so that the merge holds the
+    // film and one part rather than every part at once.
+    // A part is held twice while it is read (its file's bytes and the tiles made from them).
+    let largest_part: u64 = args
         .parts
         .iter()
         .filter_map(|p| std::fs::metadata(p).ok())
         .map(|m| m.len())
-        .sum();
-    let mut merged: Option<Partial> = None;
+        .max()
+        .unwrap_or(0);
+    let mut held: Option<Partial> = None;
+    let mut film: Option<FilmTile> = None;
     for path in &args.parts {
-        let bytes = std::fs::read(path)
-            .map_err(|e| Failure::Input(format!("cannot read {}: {e}", path.display())))?;
-        let part = Partial::from_bytes(&bytes)
-            .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?;
-        match &mut merged {
-            None => {
-                // The first part gives the image's size: refuse before reading the others.
-                if !to_partial {
-                    crate::memory::check_merge(&part.config(), parts_bytes)
-                        .map_err(Failure::Other)?;
-                }
-                merged = Some(part)
+        let mut part = read(path)?;
+        let tiles = part.take_tiles();
+        if held.is_none() {
+            // The first part gives the image's size: refuse before reading the others.
+            let cfg = part.config();
+            crate::memory::check_merge(&cfg, 2 * largest_part).map_err(Failure::Other)?;
+            film = Some(FilmTile::whole_image(cfg.width, cfg.height, cfg.aovs));
+        }
+        // The part is checked against the others before its sums are added.
+        merge_into(&mut held, part, path)?;
+        if let Some(film) = &mut film {
+            for tile in &tiles {
+                film.merge(tile);
             }
-            Some(m) => m
-                .merge(part)
-                .map_err(|e| Failure::Input(format!("{}: {e}", path.display())))?,
         }
     }
-    let Some(merged) = merged else {
+    let (Some(held), Some(film)) = (held, film) else {
         return Err(Failure::Input("no parts to merge".into()));
     };
-    if to_partial {
-        return output::write_file_atomic(&args.output, &merged.to_bytes())
-            .map_err(|e| Failure::Other(e.to_string()));
-    }
-    let (image, stats) = merged.develop().map_err(Failure::Input)?;
+    let (image, stats) = held.develop_film(film).map_err(Failure::Input)?;
     write_outputs(
         &args.output,
         &image,

@@ -253,6 +253,39 @@ impl Partial {
         Ok(full)
     }
 
+    /// Takes the tiles' sums and output variables out, leaving each tile with its rectangles
+    /// only: all that [`Self::merge`] and [`Self::check_coverage`] need. `whitted merge` adds
+    /// what this returns to one whole-image film and drops it, so that it holds one part at a
+    /// time rather than all of them ([`Self::develop_film`] then finishes).
+    pub fn take_tiles(&mut self) -> Vec<FilmTile> {
+        let tiles = std::mem::take(&mut self.tiles);
+        self.tiles = tiles
+            .iter()
+            .map(|t| FilmTile {
+                rect: t.rect,
+                padded: t.padded,
+                weighted_sum: Vec::new(),
+                weight_sum: Vec::new(),
+                depth: Vec::new(),
+                normal: Vec::new(),
+                albedo: Vec::new(),
+                rays: Vec::new(),
+                samples: Vec::new(),
+                ao: Vec::new(),
+                stats: RayStats::default(),
+            })
+            .collect();
+        tiles
+    }
+
+    /// [`Self::develop`] for tiles that were taken out ([`Self::take_tiles`]) and merged into
+    /// `film`, a whole-image film: the coverage is checked on the rectangles left here, then the
+    /// film is developed by [`whitted_core::develop`], as a local render's is.
+    pub fn develop_film(&self, film: FilmTile) -> Result<(Image, RayStats), String> {
+        self.check_coverage()?;
+        Ok(whitted_core::develop(&self.config(), film))
+    }
+
     /// The parts of the `--tile I/N` split that are absent, as "1/4, 2/4" (I from 0, as typed).
     fn missing_parts(&self) -> String {
         let Some(count) = self.parts.first().map(|p| p.count) else {

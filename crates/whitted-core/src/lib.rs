@@ -78,8 +78,9 @@ pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
 pub use render::adaptive::{plan_pixel, PlannedPoint};
 pub use render::{
-    assemble, render, render_tile, tiles, trace_ray_log, trace_samples, trace_tile_samples,
-    Adaptive, AovSet, Image, LoggedRay, RayStats, RenderConfig, RenderOutput, ShadowMode, TileRect,
+    assemble, develop, render, render_tile, tiles, trace_ray_log, trace_samples,
+    trace_tile_samples, Adaptive, AovSet, Image, LoggedRay, RayStats, RenderConfig, RenderOutput,
+    ShadowMode, TileRect,
 };
 pub use sampling::{PixelSampler, SamplerKind};
 pub use scene::{

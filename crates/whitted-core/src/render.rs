@@ -518,8 +518,10 @@ pub fn assemble(cfg: &RenderConfig, tiles: &[FilmTile]) -> (Image, RayStats) {
     develop(cfg, film)
 }
 
-/// The image of a whole-image `film` (its sums divided) and its ray counts.
-fn develop(cfg: &RenderConfig, film: FilmTile) -> (Image, RayStats) {
+/// The image of a whole-image `film` (its sums divided) and its ray counts: what [`render`] and
+/// [`assemble`] end with, for a film filled by [`FilmTile::merge`] elsewhere (`whitted merge`
+/// adds each part as it reads it).
+pub fn develop(cfg: &RenderConfig, film: FilmTile) -> (Image, RayStats) {
     let aovs = cfg.aovs;
     let image = Image {
         width: cfg.width,
