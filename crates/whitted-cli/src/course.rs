@@ -369,6 +369,7 @@ pub(crate) fn run(args: &[String]) -> Result<(), Failure> {
     if images.is_empty() {
         return Ok(());
     }
+    crate::memory::check(&cfg).map_err(Failure::Other)?;
     let mut result = match (a.visualize_grid, a.grid) {
         (true, Some(n)) => grid::render_grid(&loaded.scene, &cfg, n),
         _ => render(&loaded.scene, &cfg, &|_, _| {}),

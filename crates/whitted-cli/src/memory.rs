@@ -43,7 +43,7 @@ fn check_against(
     match available {
         Some(have) if need > have => Err(format!(
             "a {}x{} {what}{} needs about {} of memory ({} bytes per pixel) but {} are \
-             available; render it at a smaller --size",
+             available; render it at a smaller size",
             cfg.width,
             cfg.height,
             match aovs {

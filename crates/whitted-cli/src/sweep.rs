@@ -88,6 +88,7 @@ pub(crate) fn run(args: &SweepArgs) -> Result<(), Failure> {
     cfg.max_depth = d1;
     cfg.validate().map_err(Failure::Input)?;
     output::ImageFormat::from_path(&args.output).map_err(|e| Failure::Input(e.to_string()))?;
+    crate::memory::check(&cfg).map_err(Failure::Other)?;
 
     let mut panels = Vec::new();
     for depth in d0..=d1 {

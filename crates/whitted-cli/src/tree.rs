@@ -152,6 +152,7 @@ pub(crate) fn run(args: &TreeArgs) -> Result<(), Failure> {
         crate::render::check_output(path)?;
     }
     if args.svg.is_some() || args.png.is_some() {
+        crate::memory::check(&l.cfg).map_err(Failure::Other)?;
         let image = render(&l.scene, &l.cfg, &|_, _| {}).image;
         let drawing = draw::drawing(&l, &trees, &image.color);
         if let Some(path) = &args.svg {

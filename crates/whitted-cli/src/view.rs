@@ -82,6 +82,7 @@ pub(crate) fn run(args: &ViewArgs) -> Result<(), Failure> {
     loaded.cfg.width = w;
     loaded.cfg.height = h;
     loaded.cfg.validate().map_err(Failure::Input)?;
+    crate::memory::check(&loaded.cfg).map_err(Failure::Other)?;
     let folder = args
         .scene
         .parent()

@@ -234,7 +234,7 @@ fn a_size_the_machine_cannot_hold_is_refused_before_rendering() {
         err.contains("a 32768x32768 render needs about 47.2 GB of memory (44 bytes per pixel)"),
         "{err}"
     );
-    assert!(err.contains("render it at a smaller --size"), "{err}");
+    assert!(err.contains("render it at a smaller size"), "{err}");
     assert!(!t.path("big.png").exists());
     // Merging parts of such a render is refused alike, once the first part is read (before this
     // check, developing needed the whole film too): its film and the part it holds, about 8 MB more.
