@@ -12,7 +12,7 @@
 //! Where neither can be read (systems other than Linux), nothing is refused.
 
 use std::path::Path;
-use whitted_core::RenderConfig;
+use whitted_core::{RenderConfig, TileRect};
 
 /// `Err` with a sentence when a render under `cfg` cannot fit in the memory the process may
 /// still take; `Ok` when it fits or that memory is unknown.
@@ -24,6 +24,32 @@ pub fn check(cfg: &RenderConfig) -> Result<(), String> {
 /// their files) besides the film.
 pub(crate) fn check_merge(cfg: &RenderConfig, parts_bytes: u64) -> Result<(), String> {
     check_against(cfg, "merge", parts_bytes, available())
+}
+
+/// [`check`] for `whitted render --tile I/N`, which holds the part's tiles `rects` and then their
+/// file's bytes, about as many.
+pub(crate) fn check_part(cfg: &RenderConfig, rects: &[TileRect]) -> Result<(), String> {
+    check_part_against(cfg, rects, available())
+}
+
+/// [`check_part`] against `available` bytes (`None`: unknown).
+fn check_part_against(
+    cfg: &RenderConfig,
+    rects: &[TileRect],
+    available: Option<u64>,
+) -> Result<(), String> {
+    let need = 2 * cfg.tiles_memory(rects);
+    match available {
+        Some(have) if need > have => Err(format!(
+            "this part of a {}x{} render needs about {} of memory but {} are available; split \
+             the render into more parts (--tile I/N with a larger N)",
+            cfg.width,
+            cfg.height,
+            gigabytes(need),
+            gigabytes(have),
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// [`check`] of the `what` ("render", "merge") of an image under `cfg`, needing `extra` bytes
@@ -182,6 +208,23 @@ mod tests {
             msg.starts_with("a 32768x32768 merge with 6 output variables"),
             "{msg}"
         );
+    }
+
+    #[test]
+    fn a_part_that_does_not_fit_is_refused() {
+        let big = cfg(32768, 32768, false);
+        let all = whitted_core::tiles(&big);
+        // A box filter reaches no neighbour: the sums cover the tiles' own pixels, 32 bytes
+        // each, and the part's file as many again.
+        assert_eq!(big.tiles_memory(&all), 32768 * 32768 * 32);
+        let msg = check_part_against(&big, &all, Some(24_000_000_000)).unwrap_err();
+        assert!(
+            msg.contains("needs about 68.7 GB of memory but 24.0 GB are available"),
+            "{msg}"
+        );
+        assert!(msg.contains("--tile I/N with a larger N"), "{msg}");
+        let eighth = &all[..all.len() / 8];
+        assert!(check_part_against(&big, eighth, Some(24_000_000_000)).is_ok());
     }
 
     #[test]

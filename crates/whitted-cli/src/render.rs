@@ -105,6 +105,7 @@ fn render_part(
     let source = std::fs::read_to_string(&args.scene)
         .map_err(|e| Failure::Input(format!("{}: {e}", args.scene.display())))?;
     let rects = partial::part_tiles(cfg, part);
+    crate::memory::check_part(cfg, &rects).map_err(Failure::Other)?;
     let area: u64 = rects.iter().map(|r| r.area() as u64).sum();
     let bar = progress_bar(args.quiet, area);
     let start = Instant::now();

@@ -236,6 +236,24 @@ fn a_size_the_machine_cannot_hold_is_refused_before_rendering() {
     );
     assert!(err.contains("render it at a smaller size"), "{err}");
     assert!(!t.path("big.png").exists());
+    // So is a part that is most of it (a part's tiles and then its file's bytes are held).
+    let o = t.whitted(&[
+        "render",
+        "s.toml",
+        "--size",
+        "32768x32768",
+        "--tile",
+        "0/1",
+        "-o",
+        "all.wtile",
+    ]);
+    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
+    assert!(
+        stderr(&o).contains("--tile I/N with a larger N"),
+        "{}",
+        stderr(&o)
+    );
+    assert!(!t.path("all.wtile").exists());
     // Merging parts of such a render is refused alike, once the first part is read (before this
     // check, developing needed the whole film too): its film and the part it holds, about 8 MB more.
     // One part of 4096 is small to render.

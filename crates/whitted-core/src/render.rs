@@ -149,6 +149,9 @@ impl Default for RenderConfig {
     }
 }
 
+/// The bytes of a film pixel's fixed-point sums (Σ w·L and Σ w; see [`FilmTile`]).
+const SUM_BYTES: u64 = (std::mem::size_of::<[i64; 3]>() + std::mem::size_of::<i64>()) as u64;
+
 /// Largest accepted image side, so that a typo cannot ask for terabytes.
 pub const MAX_IMAGE_SIDE: u32 = 1 << 15;
 
@@ -159,24 +162,40 @@ impl RenderConfig {
     /// compare it with the machine's memory before they start, so that a size the machine cannot
     /// hold is refused with a message rather than ended by the system.
     pub fn peak_memory(&self) -> u64 {
+        let per_pixel = SUM_BYTES + std::mem::size_of::<Rgb>() as u64 + self.aov_bytes();
+        u64::from(self.width) * u64::from(self.height) * per_pixel
+    }
+
+    /// The bytes the film tiles of `rects` hold (their sums over the rectangles grown by the
+    /// filter's reach, and their output variables): what a partial render (`--tile I/N`) keeps
+    /// until it is written.
+    pub fn tiles_memory(&self, rects: &[TileRect]) -> u64 {
+        let reach = self.filter.reach();
+        rects
+            .iter()
+            .map(|r| {
+                let padded = r.grown(reach, self.width, self.height).area() as u64;
+                padded * SUM_BYTES + r.area() as u64 * self.aov_bytes()
+            })
+            .sum()
+    }
+
+    /// The bytes per pixel of the output variables this renders.
+    fn aov_bytes(&self) -> u64 {
         use std::mem::size_of;
         let a = self.aovs;
-        let per_pixel = size_of::<[i64; 3]>()
-            + size_of::<i64>()
-            + size_of::<Rgb>()
-            + [
-                (a.depth, size_of::<f32>()),
-                (a.normal, size_of::<Vec3>()),
-                (a.albedo, size_of::<Rgb>()),
-                (a.rays, size_of::<u32>()),
-                (a.samples, size_of::<f32>()),
-                (a.ao, size_of::<f32>()),
-            ]
-            .iter()
-            .filter(|(on, _)| *on)
-            .map(|(_, bytes)| bytes)
-            .sum::<usize>();
-        u64::from(self.width) * u64::from(self.height) * per_pixel as u64
+        [
+            (a.depth, size_of::<f32>()),
+            (a.normal, size_of::<Vec3>()),
+            (a.albedo, size_of::<Rgb>()),
+            (a.rays, size_of::<u32>()),
+            (a.samples, size_of::<f32>()),
+            (a.ao, size_of::<f32>()),
+        ]
+        .iter()
+        .filter(|(on, _)| *on)
+        .map(|(_, bytes)| *bytes as u64)
+        .sum()
     }
 
     /// Checks the numbers, returning a sentence about the first bad one.
