@@ -227,54 +227,39 @@ fn a_size_the_machine_cannot_hold_is_refused_before_rendering() {
     }
     let t = TestDir::new();
     t.write("s.toml", GOOD);
+    // Exit code 1 and a message containing `text`.
+    let refused = |o: &Output, text: &str| {
+        assert_eq!(o.status.code(), Some(1), "{}", stderr(o));
+        assert!(stderr(o).contains(text), "{}", stderr(o));
+    };
     let o = t.whitted(&["render", "s.toml", "--size", "32768x32768", "-o", "big.png"]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    let err = stderr(&o);
-    assert!(
-        err.contains("a 32768x32768 render needs about 47.2 GB of memory (44 bytes per pixel)"),
-        "{err}"
+    refused(
+        &o,
+        "a 32768x32768 render needs about 47.2 GB of memory (44 bytes per pixel)",
     );
-    assert!(err.contains("render it at a smaller size"), "{err}");
+    refused(&o, "render it at a smaller size");
     assert!(!t.path("big.png").exists());
     // So is a part that is most of it (a part's tiles and then its file's bytes are held).
-    let o = t.whitted(&[
-        "render",
-        "s.toml",
-        "--size",
-        "32768x32768",
-        "--tile",
-        "0/1",
-        "-o",
-        "all.wtile",
-    ]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("--tile I/N with a larger N"),
-        "{}",
-        stderr(&o)
-    );
+    let part = |tile: &str, out: &str| {
+        t.whitted(&[
+            "render",
+            "s.toml",
+            "--size",
+            "32768x32768",
+            "--tile",
+            tile,
+            "-o",
+            out,
+        ])
+    };
+    refused(&part("0/1", "all.wtile"), "--tile I/N with a larger N");
     assert!(!t.path("all.wtile").exists());
-    // Merging parts of such a render is refused alike, once the first part is read (before this
-    // check, developing needed the whole film too): its film and the part it holds, about 8 MB more.
-    // One part of 4096 is small to render.
-    let o = t.whitted(&[
-        "render",
-        "s.toml",
-        "--size",
-        "32768x32768",
-        "--tile",
-        "0/4096",
-        "-o",
-        "p.wtile",
-    ]);
+    // Merging parts of such a render is refused alike, once the first part is read: the film
+    // and the part it holds, about 8 MB more. One part of 4096 is small to render.
+    let o = part("0/4096", "p.wtile");
     assert!(o.status.success(), "{}", stderr(&o));
     let o = t.whitted(&["merge", "p.wtile", "-o", "big.png"]);
-    assert_eq!(o.status.code(), Some(1), "{}", stderr(&o));
-    assert!(
-        stderr(&o).contains("a 32768x32768 merge needs about 47.3 GB of memory"),
-        "{}",
-        stderr(&o)
-    );
+    refused(&o, "a 32768x32768 merge needs about 47.3 GB of memory");
     assert!(!t.path("big.png").exists());
 }
 
