@@ -56,14 +56,63 @@ pub fn load_mipmap(path: &Path, encoding: Encoding) -> Result<MipMap, String> {
     MipMap::new(w, h, texels)
 }
 
+/// Refuses a `width`×`height` picture whose texels, `bytes_per_texel` at the peak of loading
+/// it, cannot fit in the memory this process may still take, with the figures.
+fn check_memory(width: u64, height: u64, bytes_per_texel: u64) -> Result<(), String> {
+    check_memory_against(width, height, bytes_per_texel, crate::memory::available())
+}
+
+/// [`check_memory`] against `available` bytes (`None`: unknown, and nothing is refused).
+fn check_memory_against(
+    width: u64,
+    height: u64,
+    bytes_per_texel: u64,
+    available: Option<u64>,
+) -> Result<(), String> {
+    use crate::memory::gigabytes;
+    let need = width * height * bytes_per_texel;
+    match available {
+        Some(have) if need > have => Err(format!(
+            "the picture is {width}x{height}: loading it as a texture takes about {} of memory \
+             ({bytes_per_texel} bytes per texel), but {} are available",
+            gigabytes(need),
+            gigabytes(have)
+        )),
+        _ => Ok(()),
+    }
+}
+
 fn load_integer_image(path: &Path, encoding: Encoding) -> Result<(usize, usize, Vec<Rgb>), String> {
-    let reader = ::image::ImageReader::open(path)
-        .map_err(|e| format!("cannot read the file: {e}"))?
-        .with_guessed_format()
-        .map_err(|e| format!("cannot read the file: {e}"))?;
-    if reader.format().is_none() {
+    let open = || {
+        ::image::ImageReader::open(path)
+            .map_err(|e| format!("cannot read the file: {e}"))?
+            .with_guessed_format()
+            .map_err(|e| format!("cannot read the file: {e}"))
+    };
+    let mut probe = open()?;
+    if probe.format().is_none() {
         return Err("is not a PNG, JPEG or EXR picture (unrecognised contents)".into());
     }
+    // The `image` crate's own limit (512 MiB decoded) refused pictures that are common as
+    // textures, such as NASA's 21600×10800 Blue Marble, with "Memory limit exceeded". The header
+    // says what decoding takes; that is checked against the memory left instead. At the peak
+    // the decoded picture, its RGB copy (`to_rgb8`, `to_rgb16`: at most 6 bytes) and the linear
+    // texels are held at once; the mipmap built afterwards takes 16 bytes a texel.
+    probe.no_limits();
+    let decoder = probe
+        .into_decoder()
+        .map_err(|e| format!("cannot decode the picture: {e}"))?;
+    let (w, h) = ::image::ImageDecoder::dimensions(&decoder);
+    let decoded = u64::from(::image::ImageDecoder::color_type(&decoder).bytes_per_pixel());
+    let texel = std::mem::size_of::<Rgb>() as u64;
+    check_memory(
+        u64::from(w),
+        u64::from(h),
+        (decoded + 6 + texel).max(texel * 4 / 3),
+    )?;
+    drop(decoder);
+    let mut reader = open()?;
+    reader.no_limits();
     let img = reader
         .decode()
         .map_err(|e| format!("cannot decode the picture: {e}"))?;
@@ -103,6 +152,15 @@ fn load_integer_image(path: &Path, encoding: Encoding) -> Result<(usize, usize, 
 
 fn load_exr(path: &Path) -> Result<(usize, usize, Vec<Rgb>), String> {
     use exr::prelude::*;
+    // The texels are allocated from the header's size: checked first, as for PNG and JPEG (the
+    // texels, then the mipmap's 16 bytes a texel).
+    let meta = exr::meta::MetaData::read_from_file(path, false)
+        .map_err(|e| format!("cannot read the EXR picture: {e}"))?;
+    if let Some(header) = meta.headers.first() {
+        let size = header.layer_size;
+        let texel = std::mem::size_of::<Rgb>() as u64;
+        check_memory(size.width() as u64, size.height() as u64, texel * 4 / 3)?;
+    }
     let image = read_first_rgba_layer_from_file(
         path,
         |resolution, _| {
@@ -150,6 +208,52 @@ mod tests {
         assert!((t[0].g - 0.215_860_5).abs() < 1e-6);
         let (_, _, t) = load_image(&path, Encoding::Linear).unwrap();
         assert_eq!(t[0], Rgb::new(0.0, 128.0 / 255.0, 1.0));
+    }
+
+    #[test]
+    fn a_picture_that_cannot_fit_is_refused_by_its_header() {
+        let msg = check_memory_against(21600, 10800, 21, Some(4_000_000_000)).unwrap_err();
+        assert_eq!(
+            msg,
+            "the picture is 21600x10800: loading it as a texture takes about 4.9 GB of memory \
+             (21 bytes per texel), but 4.0 GB are available"
+        );
+        assert!(check_memory_against(21600, 10800, 21, Some(5_000_000_000)).is_ok());
+        assert!(check_memory_against(21600, 10800, 21, None).is_ok());
+        // Through the loader: a PNG whose header claims 100000×100000 (and whose data is a few
+        // rows) is refused before anything is allocated for it, where the memory is known.
+        let Some(have) = crate::memory::available() else {
+            return;
+        };
+        if have >= 100_000 * 100_000 * 21 {
+            return;
+        }
+        let dir = tempfile::tempdir().unwrap();
+        let path = dir.path().join("bomb.png");
+        let chunk = |kind: &[u8], data: &[u8]| {
+            let mut c = (data.len() as u32).to_be_bytes().to_vec();
+            c.extend_from_slice(kind);
+            c.extend_from_slice(data);
+            let mut crc = flate2::Crc::new();
+            crc.update(kind);
+            crc.update(data);
+            c.extend_from_slice(&crc.sum().to_be_bytes());
+            c
+        };
+        let mut ihdr = Vec::new();
+        ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+        ihdr.extend_from_slice(&100_000u32.to_be_bytes());
+        ihdr.extend_from_slice(&[8, 2, 0, 0, 0]);
+        let mut png = b"\x89PNG\r\n\x1a\n".to_vec();
+        png.extend(chunk(b"IHDR", &ihdr));
+        png.extend(chunk(
+            b"IDAT",
+            &[0x78, 0x9c, 0x03, 0x00, 0x00, 0x00, 0x00, 0x01],
+        ));
+        png.extend(chunk(b"IEND", &[]));
+        std::fs::write(&path, png).unwrap();
+        let err = load_image(&path, Encoding::Srgb).unwrap_err();
+        assert!(err.starts_with("the picture is 100000x100000"), "{err}");
     }
 
     #[test]

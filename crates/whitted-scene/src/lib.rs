@@ -12,6 +12,7 @@ pub mod build;
 pub mod desc;
 pub mod error;
 pub mod image;
+pub mod memory;
 pub mod mit6837;
 pub mod mtl;
 pub mod obj;
