@@ -39,6 +39,12 @@ def test_bad_input_exits_2_with_file_line_column(tmp_path):
     assert run("render", "--size", "0x3", bad).returncode == 2
     assert run("frobnicate").returncode == 2
     assert "applies to `whitted render` only" in run("info", bad, "--dask", "tcp://127.0.0.1:1").stderr
+    # A scheduler address that cannot be reached is a message and exit code 1, not a traceback
+    # (a malformed one fails at once; an unreachable one after the 30 s connection timeout).
+    r = run("render", bad, "--dask", "no-port-here", "-o", tmp_path / "x.png")
+    assert r.returncode == 1, r.stderr
+    assert r.stderr.startswith("error: cannot reach the Dask scheduler at no-port-here:"), r.stderr
+    assert "Traceback" not in r.stderr
 
 
 def test_info_and_diff(whitted_scene_path, tmp_path):

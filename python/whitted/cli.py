@@ -55,7 +55,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         print("error: --dask applies to `whitted render` only", file=sys.stderr)
         return 2
     try:
-        ts = int(tile_size) if tile_size is not None else 64
+        ts = int(tile_size) if tile_size is not None else 128
     except ValueError:
         print(f"error: --dask-tile-size expects a number, found `{tile_size}`", file=sys.stderr)
         return 2
@@ -64,7 +64,13 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
     from . import distributed
 
-    with Client(address, timeout="30s") as client:
+    try:
+        client = Client(address, timeout="30s")
+    except (OSError, ValueError) as e:
+        # Not a traceback: an unreachable or malformed address is the user's to fix.
+        print(f"error: cannot reach the Dask scheduler at {address}: {e}", file=sys.stderr)
+        return 1
+    with client:
 
         def hook(scene, settings):
             settings = dict(settings)

@@ -20,16 +20,18 @@ pub(crate) fn main(py: Python<'_>, argv: Vec<String>, render_hook: Option<Py<PyA
     };
     let render = |scene: &Path, cfg: &RenderConfig| -> Result<(Image, RayStats), String> {
         Python::attach(|py| {
-            let result = (|| -> PyResult<whitted_cli::partial::Partial> {
+            let result = (|| -> PyResult<Result<(Image, RayStats), String>> {
                 let whitted = py.import("whitted")?;
                 let scene = whitted.getattr("load")?.call1((scene,))?;
                 let settings = config::to_dict(py, cfg)?;
                 let partial = hook.call1(py, (scene, settings))?;
                 let partial = partial.bind(py).extract::<PyRef<'_, PyPartial>>()?;
-                Ok(partial.inner.clone())
+                // Developed where it lies, with the GIL held, rather than from a copy with it
+                // released: a copy of every tile had made the image's tiles take twice their
+                // memory, with the film on top.
+                Ok(partial.inner.develop())
             })();
-            let partial = result.map_err(|e| e.to_string())?;
-            py.detach(|| partial.develop())
+            result.map_err(|e| e.to_string())?
         })
     };
     py.detach(|| whitted_cli::run_with(argv, Some(&render)))
