@@ -322,6 +322,15 @@ def test_images_save_read_encode_and_show(scene, tmp_path):
         whitted.save(tmp_path / "b.png", np.zeros((4, 4)))
     with pytest.raises(OSError, match="unknown extension"):
         whitted.save(tmp_path / "b.gif", img)
+    # 8-bit codes are sRGB, not radiance: to_srgb8's output saves as the same PNG (it had
+    # saved as white), and every code comes back from a PNG as it went in.
+    whitted.save(tmp_path / "c.png", srgb)
+    assert (tmp_path / "c.png").read_bytes() == png
+    codes = np.arange(256, dtype=np.uint8).repeat(3).reshape(16, 16, 3)
+    whitted.save(tmp_path / "d.png", codes)
+    assert (whitted.to_srgb8(whitted.read(tmp_path / "d.png")) == codes).all()
+    with pytest.raises(TypeError, match="uint16"):
+        whitted.save(tmp_path / "e.png", np.zeros((4, 4, 3), np.uint16))
 
 
 def to_srgb8_of(values):

@@ -231,9 +231,26 @@ class ImageView:
         return f"ImageView({w}x{h})"
 
 
+def _srgb8_to_linear(codes: np.ndarray) -> np.ndarray:
+    """8-bit sRGB codes to linear values by the exact curve (IEC 61966-2-1), as whitted decodes
+    8-bit textures; writing the result as PNG gives back the same codes."""
+    c = codes.astype(np.float64) / 255.0
+    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
+
+
 def _as_image(img: Any) -> np.ndarray:
     if isinstance(img, ImageView):
         return img.image
+    kind = np.asarray(img).dtype
+    if kind == np.uint8:
+        # 8-bit codes (what to_srgb8 returns, or an image read by another library) are sRGB, not
+        # radiance: taken as radiance, every code above 1 would have saved as white.
+        img = _srgb8_to_linear(np.asarray(img))
+    elif kind.kind in "biu":
+        raise TypeError(
+            f"expected a linear float image (or 8-bit sRGB codes as uint8); got {kind}: "
+            "divide by the largest code and decode its transfer curve first"
+        )
     arr = np.ascontiguousarray(img, dtype=np.float32)
     if arr.ndim != 3 or arr.shape[2] != 3:
         raise ValueError(f"expected an image of shape (H, W, 3); got {arr.shape}")
@@ -278,7 +295,10 @@ def to_srgb8(img: Any) -> np.ndarray:
 
 def save(path: Union[str, os.PathLike], img: Any, *, exr_float: bool = False) -> None:
     """Writes a linear image as PNG (8-bit sRGB), EXR (half floats, or 32-bit with
-    ``exr_float``) or PFM, chosen by the extension; the same writer as the command line."""
+    ``exr_float``) or PFM, chosen by the extension; the same writer as the command line.
+
+    A uint8 array is taken as 8-bit sRGB codes (such as :func:`to_srgb8` returns) and decoded
+    first, so a PNG holds the same codes; other integer arrays are refused."""
     _whitted.save(os.fspath(path), _as_image(img), exr_float)
 
 
