@@ -370,3 +370,8 @@ def test_trace_pixel_returns_the_ray_tree_whose_contributions_make_the_pixel(sce
     assert scene.trace_pixel(x, y, width=w, height=h) == tree
     with pytest.raises(ValueError, match="outside"):
         whitted.trace_pixel(scene, w, 0, width=w, height=h)
+    with pytest.raises(ValueError, match="pixel -1,0 is outside"):
+        whitted.trace_pixel(scene, -1, 0, width=w, height=h)
+    with pytest.raises(TypeError):
+        whitted.trace_pixel(scene, 1.5, 0, width=w, height=h)
+    assert whitted.trace_pixel(scene, np.int64(x), y, width=w, height=h) == tree

@@ -323,5 +323,12 @@ def trace_pixel(scene: "Scene", x: int, y: int, **settings: Any) -> dict:
     """
     import json
 
-    text = scene._native.trace_pixel_json(int(x), int(y), _settings(settings))
+    import operator
+
+    # Whole numbers only (1.5 is not a pixel; int() would have truncated it), and not negative
+    # (the extension's unsigned conversion said only "out of range integral type conversion").
+    x, y = operator.index(x), operator.index(y)
+    if x < 0 or y < 0:
+        raise ValueError(f"pixel {x},{y} is outside the image (columns and rows count from 0)")
+    text = scene._native.trace_pixel_json(x, y, _settings(settings))
     return json.loads(text)
