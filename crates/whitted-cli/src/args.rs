@@ -312,7 +312,7 @@ pub(crate) struct CompareAaArgs {
     pub(crate) reference_spp: u32,
     /// The zoomed region, in panel pixels: X,Y (its top-left corner); default: the region of
     /// most detail.
-    #[arg(long, value_name = "X,Y", value_parser = parse_point)]
+    #[arg(long, value_name = "X,Y", value_parser = parse_point, allow_hyphen_values = true)]
     pub(crate) crop: Option<(u32, u32)>,
     /// Worker threads (default: all cores).
     #[arg(long, value_name = "N")]
@@ -372,9 +372,13 @@ pub(crate) fn parse_point(s: &str) -> Result<(u32, u32), String> {
         .split_once(',')
         .ok_or_else(|| format!("expected X,Y such as 40,30, found `{s}`"))?;
     let n = |v: &str| {
-        v.trim()
-            .parse::<u32>()
-            .map_err(|_| format!("expected a whole number, found `{v}`"))
+        v.trim().parse::<u32>().map_err(|_| {
+            if v.trim().starts_with('-') {
+                format!("`{s}` is no pixel: columns and rows count from 0 at the top left")
+            } else {
+                format!("expected a whole number, found `{v}`")
+            }
+        })
     };
     Ok((n(x)?, n(y)?))
 }

@@ -33,7 +33,9 @@ pub(crate) struct TreeArgs {
     /// The scene file: .toml, or an MIT 6.837 course scene (.txt).
     pub(crate) scene: PathBuf,
     /// The pixel, column and row from the top-left corner.
-    #[arg(long, value_name = "X,Y", value_parser = parse_point)]
+    // Hyphen values reach `parse_point`, so that `-1,0` is said to be no pixel rather than
+    // taken for an unknown flag.
+    #[arg(long, value_name = "X,Y", value_parser = parse_point, allow_hyphen_values = true)]
     pub(crate) pixel: (u32, u32),
     /// Image size, overriding the scene's (the pixel is counted in it).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
@@ -157,7 +159,7 @@ pub(crate) fn run(args: &TreeArgs) -> Result<(), Failure> {
         let drawing = draw::drawing(&l, &trees, &image.color);
         if let Some(path) = &args.svg {
             crate::output::write_file_atomic(path, drawing.svg()?.as_bytes())
-                .map_err(|e| Failure::Other(format!("cannot write {}: {e}", path.display())))?;
+                .map_err(|e| Failure::Other(e.to_string()))?;
         }
         if let Some(path) = &args.png {
             drawing.canvas().write(path)?;

@@ -252,6 +252,10 @@ fn bad_pixels_and_settings_are_input_errors() {
         (&["--pixel", "12"], "expected X,Y"),
         (&["--pixel", "a,3"], "expected a whole number"),
         (
+            &["--pixel", "-1,3"],
+            "`-1,3` is no pixel: columns and rows count from 0 at the top left",
+        ),
+        (
             &["--pixel", "1,1", "--sampler", "grid", "--spp", "5"],
             "square",
         ),
@@ -266,6 +270,25 @@ fn bad_pixels_and_settings_are_input_errors() {
     }
     let o = whitted(&["tree", "no/such/scene.toml", "--pixel", "1,1"]);
     assert_eq!(o.status.code(), Some(2));
+    // An unwritable drawing: exit code 1, and the reason said once (it had said "cannot write
+    // X: cannot write X: ...").
+    let o = whitted(&[
+        "tree",
+        s.as_str(),
+        "--size",
+        "16x9",
+        "--pixel",
+        "1,1",
+        "--svg",
+        "/no/such/dir/t.svg",
+    ]);
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert_eq!(err.matches("cannot write").count(), 1, "{err}");
+    assert!(
+        err.contains("directory /no/such/dir does not exist"),
+        "{err}"
+    );
 }
 
 #[test]
