@@ -2,6 +2,7 @@
 
 use crate::args::InfoArgs;
 use crate::Failure;
+use whitted_scene::memory::size_text;
 
 pub(crate) fn run(args: &InfoArgs) -> Result<(), Failure> {
     let loaded =
@@ -19,6 +20,14 @@ pub(crate) fn run(args: &InfoArgs) -> Result<(), Failure> {
         cfg.height,
         cfg.max_depth,
         cfg.min_weight
+    )?;
+    // What `whitted render` checks before it starts (crate::memory), for planning big renders.
+    let available = whitted_scene::memory::available()
+        .map_or(String::new(), |a| format!("; {} available", size_text(a)));
+    outln!(
+        "memory     about {} at the render's peak ({} bytes per pixel){available}",
+        size_text(cfg.peak_memory()),
+        cfg.peak_memory() / (u64::from(cfg.width) * u64::from(cfg.height)),
     )?;
     outln!(
         "objects    {} analytic, {} triangles, {} instances",

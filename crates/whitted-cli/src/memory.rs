@@ -10,7 +10,7 @@
 //! control groups'); where it is unknown (systems other than Linux), nothing is refused.
 
 use whitted_core::{RenderConfig, TileRect};
-use whitted_scene::memory::gigabytes;
+use whitted_scene::memory::size_text;
 
 /// `Err` with a sentence when a render under `cfg` cannot fit in the memory the process may
 /// still take; `Ok` when it fits or that memory is unknown.
@@ -48,8 +48,8 @@ fn check_part_against(
              the render into more parts (--tile I/N with a larger N)",
             cfg.width,
             cfg.height,
-            gigabytes(need),
-            gigabytes(have),
+            size_text(need),
+            size_text(have),
         )),
         _ => Ok(()),
     }
@@ -80,9 +80,9 @@ fn check_against(
                 1 => " with 1 output variable".to_string(),
                 n => format!(" with {n} output variables"),
             },
-            gigabytes(need),
+            size_text(need),
             need / (u64::from(cfg.width) * u64::from(cfg.height)),
-            gigabytes(have),
+            size_text(have),
         )),
         _ => Ok(()),
     }

@@ -149,6 +149,19 @@ fn info_counts_the_scene() {
         "{out}"
     );
     assert!(out.contains("lights     1"), "{out}");
+    // The memory a render of the scene's size takes at its peak: 44 bytes a pixel.
+    t.write(
+        "m.toml",
+        &GOOD
+            .replace("width = 32", "width = 1000")
+            .replace("height = 24", "height = 1000"),
+    );
+    let o = t.whitted(&["info", "m.toml"]);
+    let out = String::from_utf8_lossy(&o.stdout);
+    assert!(
+        out.contains("memory     about 44.0 MB at the render's peak (44 bytes per pixel)"),
+        "{out}"
+    );
     assert!(out.contains("materials  1 (red)"), "{out}");
     assert!(
         out.contains("[-0.5000, 0.0000, -0.5000] .. [0.5000, 1.0000, 0.5000]"),

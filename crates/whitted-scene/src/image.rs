@@ -69,14 +69,14 @@ fn check_memory_against(
     bytes_per_texel: u64,
     available: Option<u64>,
 ) -> Result<(), String> {
-    use crate::memory::gigabytes;
+    use crate::memory::size_text;
     let need = width * height * bytes_per_texel;
     match available {
         Some(have) if need > have => Err(format!(
             "the picture is {width}x{height}: loading it as a texture takes about {} of memory \
              ({bytes_per_texel} bytes per texel), but {} are available",
-            gigabytes(need),
-            gigabytes(have)
+            size_text(need),
+            size_text(have)
         )),
         _ => Ok(()),
     }

@@ -89,9 +89,14 @@ fn least_room(base: &Path, path: &str, limit: &str, usage: &str) -> Option<u64> 
     least
 }
 
-/// `n` bytes in gigabytes (10⁹), as `free -g` and the kernel's messages count them.
-pub fn gigabytes(n: u64) -> String {
-    format!("{:.1} GB", n as f64 / 1e9)
+/// `n` bytes in megabytes below a gigabyte and in gigabytes above (10⁶ and 10⁹, as `free` and
+/// the kernel's messages count them).
+pub fn size_text(n: u64) -> String {
+    if n < 1_000_000_000 {
+        format!("{:.1} MB", n as f64 / 1e6)
+    } else {
+        format!("{:.1} GB", n as f64 / 1e9)
+    }
 }
 
 #[cfg(test)]
