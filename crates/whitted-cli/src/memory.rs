@@ -1,7 +1,7 @@
 //! Refusing, before rendering, an image this machine cannot hold.
 //!
 //! The image's size is limited per side ([`whitted_core::MAX_IMAGE_SIDE`]), but not by what the
-//! machine has: a 32768×32768 render with every output variable needs about 80 GB at its peak,
+//! machine has: a 32768×32768 render with every output variable needs about 94 GB at its peak,
 //! and on a 24 GB machine the system ended it with no message (the kernel's out-of-memory
 //! killer). [`check`] compares [`RenderConfig::peak_memory`] with the memory the process may
 //! still take and, if it does not fit, says so before any work is done.
