@@ -75,10 +75,10 @@ pub(crate) struct RenderArgs {
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub(crate) size: Option<(u32, u32)>,
     /// Most reflection/refraction bounces (0: local shading only).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_u32, allow_negative_numbers = true)]
     pub(crate) max_depth: Option<u32>,
     /// Do not trace branches whose weight is below W.
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub(crate) min_weight: Option<f32>,
     /// Fresnel weighting imposed on every material.
     #[arg(long, value_enum)]
@@ -88,19 +88,19 @@ pub(crate) struct RenderArgs {
     pub(crate) shadows: Option<ShadowsArg>,
     /// Ambient occlusion with N rays per shading point for the ambient term (and the `ao`
     /// integrator); 0 turns off what the scene chose.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_u32, allow_negative_numbers = true)]
     pub(crate) ao: Option<u32>,
     /// Occluders farther than D do not count for ambient occlusion (default: any distance).
-    #[arg(long, value_name = "D")]
+    #[arg(long, value_name = "D", allow_negative_numbers = true)]
     pub(crate) ao_distance: Option<f32>,
     /// What computes a camera ray's colour: the Whitted tracer, or ambient occlusion as grey.
     #[arg(long, value_enum)]
     pub(crate) integrator: Option<IntegratorArg>,
     /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_usize, allow_negative_numbers = true)]
     pub(crate) threads: Option<usize>,
     /// Tile side in pixels (the image does not depend on it).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_u32, allow_negative_numbers = true)]
     pub(crate) tile_size: Option<u32>,
     /// Render only part I (from 0) of N of the tiles and write it to OUT, a partial render
     /// (.wtile) that `whitted merge` assembles with the other parts.
@@ -115,7 +115,7 @@ pub(crate) struct RenderArgs {
     #[arg(long, value_name = "PNG")]
     pub(crate) render_filter: Option<PathBuf>,
     /// Picture pixels per image pixel in --render-samples and --render-filter.
-    #[arg(long, value_name = "Z", default_value_t = 20)]
+    #[arg(long, value_name = "Z", default_value_t = 20, value_parser = parse_u32, allow_negative_numbers = true)]
     pub(crate) picture_zoom: u32,
     /// Extra outputs, written beside OUT as `STEM.AOV.EXT` (out.png gives out.depth.png): depth,
     /// normal, albedo, rays, samples, ao (ambient occlusion at the first hit, with --ao N rays
@@ -138,11 +138,11 @@ pub(crate) struct RenderArgs {
 #[derive(Debug, Args)]
 pub(crate) struct SamplingArgs {
     /// Seed of all randomness.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = parse_u64, allow_negative_numbers = true)]
     pub(crate) seed: Option<u64>,
     /// Samples per pixel (a square number for grid and jittered). Without --sampler, more than one
     /// means jittered.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_u32, allow_negative_numbers = true)]
     pub(crate) spp: Option<u32>,
     /// Where in each pixel the samples go.
     #[arg(long, value_enum)]
@@ -212,7 +212,7 @@ pub(crate) struct DiffArgs {
     #[arg(long, value_name = "PNG")]
     pub(crate) heatmap: Option<PathBuf>,
     /// Exit with code 1 if more than this fraction of pixels differ by more than 8/255.
-    #[arg(long, value_name = "FRACTION")]
+    #[arg(long, value_name = "FRACTION", allow_negative_numbers = true)]
     pub(crate) fail_above: Option<f64>,
 }
 
@@ -297,10 +297,10 @@ pub(crate) struct CompareAaArgs {
     #[arg(short, long, value_name = "PNG")]
     pub(crate) output: PathBuf,
     /// Samples per pixel of every panel (a square number, so that the grid can take part).
-    #[arg(long, value_name = "N", default_value_t = 16)]
+    #[arg(long, value_name = "N", default_value_t = 16, value_parser = parse_u32, allow_negative_numbers = true)]
     pub(crate) spp: u32,
     /// Width of each panel in pixels; the height follows the scene's aspect ratio.
-    #[arg(long, value_name = "W", default_value_t = 320)]
+    #[arg(long, value_name = "W", default_value_t = 320, value_parser = parse_u32, allow_negative_numbers = true)]
     pub(crate) panel_width: u32,
     /// The adaptive panel's THRESHOLD[:MAXDEPTH].
     // The text is also the `--help` line, where brackets are plain text, not a doc link.
@@ -308,17 +308,17 @@ pub(crate) struct CompareAaArgs {
     #[arg(long, value_name = "THRESHOLD[:MAXDEPTH]", value_parser = parse_adaptive, default_value = "0.1:2")]
     pub(crate) adaptive: whitted_core::Adaptive,
     /// Samples per pixel of the reference the errors are measured against (0: no reference).
-    #[arg(long, value_name = "N", default_value_t = 256)]
+    #[arg(long, value_name = "N", default_value_t = 256, value_parser = parse_u32, allow_negative_numbers = true)]
     pub(crate) reference_spp: u32,
     /// The zoomed region, in panel pixels: X,Y (its top-left corner); default: the region of
     /// most detail.
     #[arg(long, value_name = "X,Y", value_parser = parse_point, allow_hyphen_values = true)]
     pub(crate) crop: Option<(u32, u32)>,
     /// Worker threads (default: all cores).
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_usize, allow_negative_numbers = true)]
     pub(crate) threads: Option<usize>,
     /// Seed of all randomness.
-    #[arg(long, value_name = "S")]
+    #[arg(long, value_name = "S", value_parser = parse_u64, allow_negative_numbers = true)]
     pub(crate) seed: Option<u64>,
     /// No summary line.
     #[arg(short, long)]
@@ -365,6 +365,38 @@ pub fn parse_filter(s: &str) -> Result<whitted_core::Filter, String> {
         None => kind.default_radius(),
     };
     whitted_core::Filter::new(kind, radius)
+}
+
+/// A whole number from a flag, at most `max`, with a sentence for what is wrong: clap's own
+/// parser said "invalid digit found in string" for `-1` (which, without
+/// `allow_negative_numbers`, it had taken for an unknown flag).
+fn parse_whole(s: &str, max: u64) -> Result<u64, String> {
+    let t = s.trim();
+    let digits = |d: &str| !d.is_empty() && d.bytes().all(|b| b.is_ascii_digit());
+    match t.parse::<u64>() {
+        Ok(v) if v <= max => Ok(v),
+        _ if digits(t) => Err(format!("{t} is too large (at most {max})")),
+        _ if t.strip_prefix('-').is_some_and(digits) => {
+            Err(format!("expected a whole number ≥ 0, found {t}"))
+        }
+        _ => Err(format!("expected a whole number, found `{t}`")),
+    }
+}
+
+pub(crate) fn parse_u16(s: &str) -> Result<u16, String> {
+    parse_whole(s, u16::MAX.into()).map(|v| v as u16)
+}
+
+pub(crate) fn parse_u32(s: &str) -> Result<u32, String> {
+    parse_whole(s, u32::MAX.into()).map(|v| v as u32)
+}
+
+pub(crate) fn parse_u64(s: &str) -> Result<u64, String> {
+    parse_whole(s, u64::MAX)
+}
+
+pub(crate) fn parse_usize(s: &str) -> Result<usize, String> {
+    parse_whole(s, usize::MAX as u64).map(|v| v as usize)
 }
 
 pub(crate) fn parse_point(s: &str) -> Result<(u32, u32), String> {

@@ -9,7 +9,7 @@
 
 mod draw;
 
-use crate::args::{parse_point, parse_size, FresnelArg, SamplingArgs};
+use crate::args::{parse_point, parse_size, parse_u32, FresnelArg, SamplingArgs};
 use crate::output::{encode_png, srgb8};
 use crate::Failure;
 use clap::Args;
@@ -41,10 +41,10 @@ pub(crate) struct TreeArgs {
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
     pub(crate) size: Option<(u32, u32)>,
     /// Most reflection/refraction bounces.
-    #[arg(long, value_name = "N")]
+    #[arg(long, value_name = "N", value_parser = parse_u32, allow_negative_numbers = true)]
     pub(crate) max_depth: Option<u32>,
     /// Do not trace branches whose weight is below W.
-    #[arg(long, value_name = "W")]
+    #[arg(long, value_name = "W", allow_negative_numbers = true)]
     pub(crate) min_weight: Option<f32>,
     /// Fresnel weighting imposed on every material.
     #[arg(long, value_enum)]

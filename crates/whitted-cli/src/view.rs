@@ -22,7 +22,7 @@
 //! adaptive sampler, and `filter=KIND[:RADIUS]`. Malformed requests and refused settings get 400,
 //! unknown paths 404, methods other than GET 405.
 
-use crate::args::{parse_filter, parse_size};
+use crate::args::{parse_filter, parse_size, parse_u16};
 use crate::output::{heat_color, srgb8};
 use crate::tree::{jnum, json, jstr, jvec, png_of, Loaded, PixelTrees};
 use crate::Failure;
@@ -47,7 +47,7 @@ pub(crate) struct ViewArgs {
     /// The scene file: .toml, or an MIT 6.837 course scene (.txt).
     pub(crate) scene: PathBuf,
     /// Port on 127.0.0.1 (0: any free port; the address is printed).
-    #[arg(long, value_name = "N", default_value_t = 8037)]
+    #[arg(long, value_name = "N", default_value_t = 8037, value_parser = parse_u16, allow_negative_numbers = true)]
     pub(crate) port: u16,
     /// Image size (default: the scene's, scaled to 320 pixels wide).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]

@@ -572,6 +572,39 @@ fn bad_size_flag() {
     );
 }
 
+/// Negative and malformed numbers reach the flags' own checks and say what is wrong: `-1` had
+/// been taken for an unknown flag ("unexpected argument '-1' found").
+#[test]
+fn bad_numeric_flags_say_what_is_wrong() {
+    let t = TestDir::new();
+    t.write("s.toml", GOOD);
+    for (flag, value, says) in [
+        ("--ao", "-3", "expected a whole number ≥ 0, found -3"),
+        ("--spp", "-4", "expected a whole number ≥ 0, found -4"),
+        ("--max-depth", "1x", "expected a whole number, found `1x`"),
+        (
+            "--tile-size",
+            "99999999999",
+            "99999999999 is too large (at most 4294967295)",
+        ),
+        (
+            "--min-weight",
+            "-1",
+            "min_weight -1 must be a finite number ≥ 0",
+        ),
+        (
+            "--ao-distance",
+            "-1",
+            "the ambient-occlusion distance must be positive, found -1",
+        ),
+    ] {
+        let o = t.whitted(&["render", "s.toml", flag, value, "-o", "x.png"]);
+        assert_eq!(o.status.code(), Some(2), "{flag} {value}: {}", stderr(&o));
+        assert!(stderr(&o).contains(says), "{flag} {value}: {}", stderr(&o));
+        assert!(!t.path("x.png").exists());
+    }
+}
+
 #[test]
 fn the_example_scenes_all_load() {
     let dir = repo_root().join("scenes");
