@@ -40,7 +40,7 @@ use whitted_core::*;
 pub const DEFAULT_IMAGE_SIDE: u32 = 400;
 
 /// Largest count accepted for `numLights`, `numMaterials`, `numObjects`, so that a typo cannot
-/// make the parser reserve size_text.
+/// make the parser reserve gigabytes.
 const MAX_COUNT: i64 = 1 << 24;
 
 /// One whitespace-separated token and where it is.
