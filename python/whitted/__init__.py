@@ -13,6 +13,7 @@ the ray tree of one pixel as plain Python objects.
 
 from __future__ import annotations
 
+import operator
 import os
 from typing import Any, Callable, Iterable, Mapping, Optional, Sequence, Tuple, Union
 
@@ -231,30 +232,23 @@ class ImageView:
         return f"ImageView({w}x{h})"
 
 
-def _srgb8_to_linear(codes: np.ndarray) -> np.ndarray:
-    """8-bit sRGB codes to linear values by the exact curve (IEC 61966-2-1), as whitted decodes
-    8-bit textures; writing the result as PNG gives back the same codes."""
-    c = codes.astype(np.float64) / 255.0
-    return np.where(c <= 0.04045, c / 12.92, ((c + 0.055) / 1.055) ** 2.4).astype(np.float32)
-
-
 def _as_image(img: Any) -> np.ndarray:
     if isinstance(img, ImageView):
         return img.image
-    kind = np.asarray(img).dtype
-    if kind == np.uint8:
-        # 8-bit codes (what to_srgb8 returns, or an image read by another library) are sRGB, not
-        # radiance: taken as radiance, every code above 1 would have saved as white.
-        img = _srgb8_to_linear(np.asarray(img))
-    elif kind.kind in "biu":
+    arr = np.asarray(img)
+    if arr.dtype.kind in "biu" and arr.dtype != np.uint8:
         raise TypeError(
-            f"expected a linear float image (or 8-bit sRGB codes as uint8); got {kind}: "
+            f"expected a linear float image (or 8-bit sRGB codes as uint8); got {arr.dtype}: "
             "divide by the largest code and decode its transfer curve first"
         )
-    arr = np.ascontiguousarray(img, dtype=np.float32)
     if arr.ndim != 3 or arr.shape[2] != 3:
         raise ValueError(f"expected an image of shape (H, W, 3); got {arr.shape}")
-    return arr
+    if arr.dtype == np.uint8:
+        # 8-bit codes (what to_srgb8 returns, or an image read by another library) are sRGB, not
+        # radiance: taken as radiance, every code above 1 had saved as white. They are decoded
+        # by the table 8-bit textures go through.
+        return _whitted.from_srgb8(np.ascontiguousarray(arr))
+    return np.ascontiguousarray(arr, dtype=np.float32)
 
 
 def load(path: Union[str, os.PathLike]) -> Scene:
@@ -322,8 +316,6 @@ def trace_pixel(scene: "Scene", x: int, y: int, **settings: Any) -> dict:
     are the render settings of :meth:`Scene.render` (``width``, ``height``, ``max_depth``...).
     """
     import json
-
-    import operator
 
     # Whole numbers only (1.5 is not a pixel; int() would have truncated it), and not negative
     # (the extension's unsigned conversion said only "out of range integral type conversion").

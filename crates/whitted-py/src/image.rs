@@ -117,6 +117,22 @@ pub(crate) fn to_srgb8<'py>(
     Ok(arr.into_pyarray(py).into_any())
 }
 
+/// 8-bit sRGB `codes` (an (H, W, 3) uint8 array) as linear values, float32: through the same
+/// 256-entry table of the exact curve as 8-bit textures, so that `to_srgb8` gives the codes back.
+#[pyfunction]
+pub(crate) fn from_srgb8<'py>(
+    py: Python<'py>,
+    codes: PyReadonlyArray3<'py, u8>,
+) -> PyResult<Bound<'py, PyAny>> {
+    let shape = codes.shape().to_vec();
+    let data = codes.as_slice().map_err(|e| value_error(e.to_string()))?;
+    let table = whitted_core::texture::image::srgb8_table();
+    let out: Vec<f32> = py.detach(|| data.iter().map(|&c| table[c as usize]).collect());
+    let arr = Array3::from_shape_vec((shape[0], shape[1], shape[2]), out)
+        .map_err(|e| value_error(e.to_string()))?;
+    Ok(arr.into_pyarray(py).into_any())
+}
+
 /// The PNG file (8-bit sRGB) of linear `img`, as bytes: what `save` writes to a .png.
 #[pyfunction]
 pub(crate) fn png_bytes<'py>(

@@ -23,6 +23,7 @@ fn _whitted(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(image::save, m)?)?;
     m.add_function(wrap_pyfunction!(image::read, m)?)?;
     m.add_function(wrap_pyfunction!(image::to_srgb8, m)?)?;
+    m.add_function(wrap_pyfunction!(image::from_srgb8, m)?)?;
     m.add_function(wrap_pyfunction!(image::png_bytes, m)?)?;
     m.add_function(wrap_pyfunction!(cli::main, m)?)?;
     Ok(())
