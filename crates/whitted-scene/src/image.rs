@@ -83,14 +83,11 @@ fn check_memory_against(
 }
 
 fn load_integer_image(path: &Path, encoding: Encoding) -> Result<(usize, usize, Vec<Rgb>), String> {
-    let open = || {
-        ::image::ImageReader::open(path)
-            .map_err(|e| format!("cannot read the file: {e}"))?
-            .with_guessed_format()
-            .map_err(|e| format!("cannot read the file: {e}"))
-    };
-    let mut probe = open()?;
-    if probe.format().is_none() {
+    let mut reader = ::image::ImageReader::open(path)
+        .map_err(|e| format!("cannot read the file: {e}"))?
+        .with_guessed_format()
+        .map_err(|e| format!("cannot read the file: {e}"))?;
+    if reader.format().is_none() {
         return Err("is not a PNG, JPEG or EXR picture (unrecognised contents)".into());
     }
     // The `image` crate's own limit (512 MiB decoded) refused pictures that are common as
@@ -98,8 +95,8 @@ fn load_integer_image(path: &Path, encoding: Encoding) -> Result<(usize, usize, 
     // says what decoding takes; that is checked against the memory left instead. At the peak
     // the decoded picture, its RGB copy (`to_rgb8`, `to_rgb16`: at most 6 bytes) and the linear
     // texels are held at once; the mipmap built afterwards takes 16 bytes a texel.
-    probe.no_limits();
-    let decoder = probe
+    reader.no_limits();
+    let decoder = reader
         .into_decoder()
         .map_err(|e| format!("cannot decode the picture: {e}"))?;
     let (w, h) = ::image::ImageDecoder::dimensions(&decoder);
@@ -110,11 +107,8 @@ fn load_integer_image(path: &Path, encoding: Encoding) -> Result<(usize, usize, 
         u64::from(h),
         (decoded + 6 + texel).max(texel * 4 / 3),
     )?;
-    drop(decoder);
-    let mut reader = open()?;
-    reader.no_limits();
-    let img = reader
-        .decode()
+    // Decoded by the decoder whose header was read, without opening the file again.
+    let img = ::image::DynamicImage::from_decoder(decoder)
         .map_err(|e| format!("cannot decode the picture: {e}"))?;
     let (w, h) = (img.width() as usize, img.height() as usize);
     use ::image::ColorType as C;
