@@ -115,7 +115,13 @@ pub(crate) struct RenderArgs {
     #[arg(long, value_name = "PNG")]
     pub(crate) render_filter: Option<PathBuf>,
     /// Picture pixels per image pixel in --render-samples and --render-filter.
-    #[arg(long, value_name = "Z", default_value_t = 20, value_parser = parse_u32, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "Z",
+        default_value_t = 20,
+        value_parser = parse_u32,
+        allow_negative_numbers = true,
+    )]
     pub(crate) picture_zoom: u32,
     /// Extra outputs, written beside OUT as `STEM.AOV.EXT` (out.png gives out.depth.png): depth,
     /// normal, albedo, rays, samples, ao (ambient occlusion at the first hit, with --ao N rays
@@ -297,10 +303,22 @@ pub(crate) struct CompareAaArgs {
     #[arg(short, long, value_name = "PNG")]
     pub(crate) output: PathBuf,
     /// Samples per pixel of every panel (a square number, so that the grid can take part).
-    #[arg(long, value_name = "N", default_value_t = 16, value_parser = parse_u32, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 16,
+        value_parser = parse_u32,
+        allow_negative_numbers = true,
+    )]
     pub(crate) spp: u32,
     /// Width of each panel in pixels; the height follows the scene's aspect ratio.
-    #[arg(long, value_name = "W", default_value_t = 320, value_parser = parse_u32, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "W",
+        default_value_t = 320,
+        value_parser = parse_u32,
+        allow_negative_numbers = true,
+    )]
     pub(crate) panel_width: u32,
     /// The adaptive panel's THRESHOLD[:MAXDEPTH].
     // The text is also the `--help` line, where brackets are plain text, not a doc link.
@@ -308,7 +326,13 @@ pub(crate) struct CompareAaArgs {
     #[arg(long, value_name = "THRESHOLD[:MAXDEPTH]", value_parser = parse_adaptive, default_value = "0.1:2")]
     pub(crate) adaptive: whitted_core::Adaptive,
     /// Samples per pixel of the reference the errors are measured against (0: no reference).
-    #[arg(long, value_name = "N", default_value_t = 256, value_parser = parse_u32, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 256,
+        value_parser = parse_u32,
+        allow_negative_numbers = true,
+    )]
     pub(crate) reference_spp: u32,
     /// The zoomed region, in panel pixels: X,Y (its top-left corner); default: the region of
     /// most detail.

@@ -47,7 +47,13 @@ pub(crate) struct ViewArgs {
     /// The scene file: .toml, or an MIT 6.837 course scene (.txt).
     pub(crate) scene: PathBuf,
     /// Port on 127.0.0.1 (0: any free port; the address is printed).
-    #[arg(long, value_name = "N", default_value_t = 8037, value_parser = parse_u16, allow_negative_numbers = true)]
+    #[arg(
+        long,
+        value_name = "N",
+        default_value_t = 8037,
+        value_parser = parse_u16,
+        allow_negative_numbers = true,
+    )]
     pub(crate) port: u16,
     /// Image size (default: the scene's, scaled to 320 pixels wide).
     #[arg(long, value_name = "WxH", value_parser = parse_size)]
