@@ -78,7 +78,7 @@ pub use math::{Float, Point3, Transform, Vec3};
 pub use ray::{Ray, RayKind};
 pub use render::adaptive::{plan_pixel, PlannedPoint};
 pub use render::{
-    assemble, develop, render, render_tile, tiles, trace_ray_log, trace_samples,
+    assemble, develop, halo, render, render_tile, tiles, trace_ray_log, trace_samples,
     trace_tile_samples, Adaptive, AovSet, Image, LoggedRay, RayStats, RenderConfig, RenderOutput,
     ShadowMode, TileRect,
 };

@@ -349,6 +349,37 @@ pub fn tiles(cfg: &RenderConfig) -> Vec<TileRect> {
     out
 }
 
+/// The pixels outside `rect` whose samples reach into it through the filter: `rect` grown by the
+/// filter's reach (clipped to the image) less `rect` itself, as up to four disjoint rectangles
+/// (the rows above and below it, then the columns left and right of it). Rendered as tiles of
+/// their own, apart from `rect`, and merged with it, they complete `rect`'s sums, so that `rect`
+/// can be developed with no other tile: how a distributed render finishes each tile where it
+/// was traced (`whitted.distributed`), at the price of tracing these pixels' samples twice.
+/// Empty for the box filter of radius ½, whose samples stay in their pixel.
+pub fn halo(cfg: &RenderConfig, rect: TileRect) -> Vec<TileRect> {
+    let g = rect.grown(cfg.filter.reach(), cfg.width, cfg.height);
+    let strips = [
+        TileRect { y1: rect.y0, ..g },
+        TileRect { y0: rect.y1, ..g },
+        TileRect {
+            x1: rect.x0,
+            y0: rect.y0,
+            y1: rect.y1,
+            ..g
+        },
+        TileRect {
+            x0: rect.x1,
+            y0: rect.y0,
+            y1: rect.y1,
+            ..g
+        },
+    ];
+    strips
+        .into_iter()
+        .filter(|r| r.x0 < r.x1 && r.y0 < r.y1)
+        .collect()
+}
+
 /// Renders one tile. Pure: the result depends only on the arguments.
 ///
 /// The tile's sums cover `rect` plus the filter's reach (see [`FilmTile`]); merging the tiles of

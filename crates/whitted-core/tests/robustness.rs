@@ -308,6 +308,49 @@ fn tiles_merged_in_any_order_equal_the_whole_render() {
 }
 
 #[test]
+fn a_tile_and_its_halo_are_the_pixels_whose_samples_reach_it_each_once() {
+    // Pixel by pixel: covered once by the tile or its halo exactly when within the filter's
+    // reach of the tile (and in the image), else not at all. Tiles at corners, edges and inside,
+    // ragged last tiles, and the box filter of radius ½, whose halo is empty.
+    for (kind, radius) in [
+        (FilterKind::Box, 0.5),
+        (FilterKind::Tent, 1.0),
+        (FilterKind::Gaussian, 1.5),
+        (FilterKind::Mitchell, 2.0),
+    ] {
+        for tile_size in [1, 2, 5, 16] {
+            let cfg = RenderConfig {
+                tile_size,
+                filter: Filter::new(kind, radius).unwrap(),
+                ..config(23, 11)
+            };
+            let reach = cfg.filter.reach() as i64;
+            for rect in tiles(&cfg) {
+                let halo = halo(&cfg, rect);
+                if reach == 0 {
+                    assert!(halo.is_empty());
+                }
+                for y in 0..cfg.height {
+                    for x in 0..cfg.width {
+                        let inside = |r: &TileRect| x >= r.x0 && x < r.x1 && y >= r.y0 && y < r.y1;
+                        let n = inside(&rect) as usize + halo.iter().filter(|r| inside(r)).count();
+                        let (dx, dy) = (
+                            (rect.x0 as i64 - x as i64).max(x as i64 - (rect.x1 as i64 - 1)),
+                            (rect.y0 as i64 - y as i64).max(y as i64 - (rect.y1 as i64 - 1)),
+                        );
+                        let within = dx <= reach && dy <= reach;
+                        assert_eq!(
+                            n, within as usize,
+                            "{kind:?} ts={tile_size} {rect:?} ({x}, {y})"
+                        );
+                    }
+                }
+            }
+        }
+    }
+}
+
+#[test]
 fn non_uniformly_scaled_instance_has_correct_normals() {
     // A unit sphere scaled to an ellipsoid with semi-axes (a, b, c): the true outward normal at a
     // surface point p is proportional to (p.x/a², p.y/b², p.z/c²).
