@@ -306,6 +306,81 @@ impl Partial {
         Ok(whitted_core::assemble(&self.config(), &self.tiles))
     }
 
+    /// The pixels of `rect` alone, developed from the tiles here, which must include every
+    /// tile whose sums reach into `rect` (for a tile, itself and tiles of its
+    /// [`whitted_core::halo`]; the caller sees to it, as a missing tile cannot be told from one
+    /// that added nothing).
+    /// Each pixel must lie in exactly one tile. The ray counts are those of the tiles lying
+    /// inside `rect`, so that the counts of a tiling's tiles developed this way, one region per
+    /// tile, add up to the whole render's. The pixels are those of [`Self::develop`]'s image
+    /// bit for bit: the same integer sums, divided by the same code.
+    pub fn develop_region(&self, rect: TileRect) -> Result<(Image, RayStats), String> {
+        if rect.x0 >= rect.x1 || rect.y0 >= rect.y1 || rect.x1 > self.width || rect.y1 > self.height
+        {
+            return Err(format!(
+                "region [{}, {}) x [{}, {}) is empty or outside the {}x{} image",
+                rect.x0, rect.x1, rect.y0, rect.y1, self.width, self.height
+            ));
+        }
+        let inside = |r: &TileRect, outer: &TileRect| {
+            r.x0 >= outer.x0 && r.x1 <= outer.x1 && r.y0 >= outer.y0 && r.y1 <= outer.y1
+        };
+        let w = rect.width() as usize;
+        let mut coverage = vec![0u32; rect.area()];
+        let mut stats = RayStats::default();
+        for tile in &self.tiles {
+            let r = tile.rect;
+            for y in r.y0.max(rect.y0)..r.y1.min(rect.y1) {
+                for x in r.x0.max(rect.x0)..r.x1.min(rect.x1) {
+                    coverage[(y - rect.y0) as usize * w + (x - rect.x0) as usize] += 1;
+                }
+            }
+            if inside(&r, &rect) {
+                stats = stats.add(&tile.stats);
+            }
+        }
+        if let Some(p) = coverage.iter().position(|&c| c != 1) {
+            let (x, y) = (rect.x0 as usize + p % w, rect.y0 as usize + p / w);
+            return Err(format!(
+                "pixel ({x}, {y}) is in {} of the tiles given; expected one",
+                coverage[p]
+            ));
+        }
+        let mut film = FilmTile::new(rect, rect, self.aovs);
+        for tile in &self.tiles {
+            film.merge(tile);
+        }
+        film.stats = stats;
+        let cfg = RenderConfig {
+            width: rect.width(),
+            height: rect.height(),
+            ..self.config()
+        };
+        Ok(whitted_core::develop(&cfg, film))
+    }
+
+    /// The bytes the tiles hold on the heap: their sums and output variables.
+    pub fn heap_bytes(&self) -> usize {
+        fn bytes<T>(v: &[T]) -> usize {
+            std::mem::size_of_val(v)
+        }
+        self.tiles
+            .iter()
+            .map(|t| {
+                std::mem::size_of::<FilmTile>()
+                    + bytes(&t.weighted_sum)
+                    + bytes(&t.weight_sum)
+                    + bytes(&t.depth)
+                    + bytes(&t.normal)
+                    + bytes(&t.albedo)
+                    + bytes(&t.rays)
+                    + bytes(&t.samples)
+                    + bytes(&t.ao)
+            })
+            .sum::<usize>()
+            + bytes(&self.parts)
+    }
+
     /// The file format described in the module documentation.
     pub fn to_bytes(&self) -> Vec<u8> {
         let mut out = Vec::with_capacity(
@@ -694,5 +769,81 @@ mod tests {
         twice.tiles.extend(a.tiles.clone());
         twice.merge(b).unwrap();
         assert!(twice.develop().unwrap_err().contains("in 2 parts"));
+    }
+
+    #[test]
+    fn each_tile_developed_from_its_sources_is_the_whole_image_cropped() {
+        // Tiles whose sums reach one pixel beyond them (`tile`), each developed from the tiles
+        // whose sums reach into it: every pixel and output variable as in the whole image, and
+        // the ray counts adding up to the whole image's.
+        let c = cfg();
+        let rects = whitted_core::tiles(&c);
+        let mut all = Partial::new(&c, 1);
+        all.tiles = rects
+            .iter()
+            .enumerate()
+            .map(|(k, r)| tile(&c, *r, k as f32 - 2.5))
+            .collect();
+        let (whole, whole_stats) = all.develop().unwrap();
+        let mut stats = RayStats::default();
+        for (i, &r) in rects.iter().enumerate() {
+            let meets = |t: &FilmTile| {
+                let g = t.padded;
+                g.x0 < r.x1 && r.x0 < g.x1 && g.y0 < r.y1 && r.y0 < g.y1
+            };
+            let sources: Vec<usize> = (0..rects.len()).filter(|&k| meets(&all.tiles[k])).collect();
+            let mut part = Partial::new(&c, 1);
+            part.tiles = sources.iter().map(|&k| all.tiles[k].clone()).collect();
+            let (img, s) = part.develop_region(r).unwrap();
+            assert_eq!((img.width, img.height), (r.width(), r.height()));
+            stats = stats.add(&s);
+            for y in r.y0..r.y1 {
+                for x in r.x0..r.x1 {
+                    let (a, b) = (
+                        (y * c.width + x) as usize,
+                        ((y - r.y0) * r.width() + x - r.x0) as usize,
+                    );
+                    assert_eq!(img.color[b], whole.color[a], "tile {i} pixel ({x}, {y})");
+                    assert_eq!(img.ao.as_ref().unwrap()[b], whole.ao.as_ref().unwrap()[a]);
+                    assert_eq!(
+                        img.rays.as_ref().unwrap()[b],
+                        whole.rays.as_ref().unwrap()[a]
+                    );
+                }
+            }
+            // Without one of its sources, a tile's border pixels come out different: the
+            // sources are all needed.
+            if sources.len() > 1 {
+                let mut short = part.clone();
+                short
+                    .tiles
+                    .retain(|t| t.rect != rects[sources[0].max(sources[1])]);
+                if short.tiles.iter().any(|t| t.rect == r) {
+                    let (img2, _) = short.develop_region(r).unwrap();
+                    assert_ne!(img2.color, img.color, "tile {i}");
+                }
+            }
+        }
+        assert_eq!(stats, whole_stats);
+        // A region with a pixel in no tile given, or outside the image, is refused.
+        let mut lone = Partial::new(&c, 1);
+        lone.tiles.push(all.tiles[0].clone());
+        let big = TileRect {
+            x0: 0,
+            y0: 0,
+            x1: 3,
+            y1: 2,
+        };
+        assert!(lone
+            .develop_region(big)
+            .unwrap_err()
+            .contains("pixel (2, 0) is in 0"));
+        let outside = TileRect {
+            x0: 4,
+            y0: 0,
+            x1: 6,
+            y1: 1,
+        };
+        assert!(all.develop_region(outside).unwrap_err().contains("outside"));
     }
 }
