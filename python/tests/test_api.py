@@ -302,6 +302,36 @@ def test_tiles_merged_in_any_order_develop_to_the_render(scene, aa):
         scene.render_tiles([(0, 0, 60, 8)], **settings)
 
 
+@pytest.mark.parametrize("aa", [{}, {"spp": 4, "filter": "mitchell"}], ids=["centre-box", "4spp-mitchell"])
+def test_each_tile_rendered_with_its_halo_develops_to_its_part_of_the_render(scene, aa):
+    settings = dict(width=50, height=30, tile_size=8, aovs=["depth"], **aa)
+    whole = scene.render(**settings)
+    color, rays = np.zeros_like(whole["color"]), {}
+    for rect in scene.tiles(**settings):
+        x0, y0, x1, y1 = rect
+        halo = scene.halo(rect, **settings)
+        # Mitchell reaches 2 pixels: strips around the tile, clipped at the image's edges.
+        assert (halo == []) == (not aa)
+        part = scene.render_tiles([rect, *halo], **settings)
+        c, extra, stats = part.develop_region(rect)
+        assert c.shape == (y1 - y0, x1 - x0, 3)
+        assert extra["depth"].tobytes() == whole["depth"][y0:y1, x0:x1].tobytes()
+        color[y0:y1, x0:x1] = c
+        for k, v in stats.items():
+            rays[k] = rays.get(k, 0) + v
+    assert color.tobytes() == whole["color"].tobytes()
+    _, _, total = scene.render_tiles(**settings).develop()
+    assert rays == total  # only the tiles' own rays, not their halos'
+    if aa:
+        # Without its halo an inner tile's border is short of its neighbours' samples.
+        c, _, _ = scene.render_tiles([(8, 8, 16, 16)], **settings).develop_region((8, 8, 16, 16))
+        assert c.tobytes() != whole["color"][8:16, 8:16].tobytes()
+    with pytest.raises(ValueError, match="in 0 of the tiles"):
+        scene.render_tiles([(0, 0, 8, 8)], **settings).develop_region((0, 0, 16, 8))
+    with pytest.raises(ValueError, match="outside"):
+        scene.halo((40, 0, 60, 8), **settings)
+
+
 def test_images_save_read_encode_and_show(scene, tmp_path):
     img = scene.render(width=24, height=16)
     whitted.save(tmp_path / "a.pfm", img)

@@ -189,6 +189,12 @@ class Scene:
         """The image's tiles ``(x0, y0, x1, y1)`` under these settings (their ``tile_size``)."""
         return self._native.tiles(_settings(settings))
 
+    def halo(self, rect: Rect, **settings: Any) -> list:
+        """The pixels outside tile ``rect`` whose samples reach into it through the filter, as up
+        to four rectangles: render them with it and :meth:`Partial.develop_region` finishes the
+        tile alone."""
+        return self._native.halo(tuple(rect), _settings(settings))
+
     def render_tiles(self, rects: Optional[Iterable[Rect]] = None, **settings: Any) -> Partial:
         """Renders some tiles (all when ``rects`` is None) into a :class:`Partial`."""
         return self._native.render_tiles(_settings(settings), None if rects is None else list(rects))

@@ -103,6 +103,29 @@ impl PyPartial {
         image::to_py(py, img, stats)
     }
 
+    /// The pixels of `rect = (x0, y0, x1, y1)` alone, as `develop` gives them for the whole
+    /// image: `(color, aovs, ray_counts)` of the region's size. The partial must hold every tile
+    /// whose sums reach into the region (for a tile, itself and its `Scene.halo` rendered apart), and each
+    /// pixel of it exactly once; the ray counts are those of the tiles inside the region.
+    fn develop_region<'py>(
+        &self,
+        py: Python<'py>,
+        rect: (u32, u32, u32, u32),
+    ) -> PyResult<(Bound<'py, PyAny>, Bound<'py, PyDict>, Bound<'py, PyDict>)> {
+        let (x0, y0, x1, y1) = rect;
+        let rect = whitted_core::TileRect { x0, y0, x1, y1 };
+        let (img, stats) = py
+            .detach(|| self.inner.develop_region(rect))
+            .map_err(value_error)?;
+        image::to_py(py, img, stats)
+    }
+
+    /// The bytes the tiles hold (their sums and output variables), so that Dask's memory
+    /// accounting, which asks `sys.getsizeof`, sees what a partial weighs.
+    fn __sizeof__(&self) -> usize {
+        std::mem::size_of::<Self>() + self.inner.heap_bytes()
+    }
+
     fn __reduce__<'py>(slf: &Bound<'py, Self>) -> PyResult<Bound<'py, PyTuple>> {
         let py = slf.py();
         let ctor = py.get_type::<PyPartial>().getattr("from_bytes")?;

@@ -13,7 +13,7 @@ use pyo3::types::{PyBool, PyDict, PyFloat, PyInt, PyList, PyString, PyTuple};
 use std::path::PathBuf;
 use std::sync::Mutex;
 use whitted_cli::partial;
-use whitted_core::TileRect;
+use whitted_core::{RenderConfig, TileRect};
 use whitted_scene::LoadedScene;
 
 /// A scene ready to render.
@@ -75,6 +75,17 @@ fn to_toml(v: &Bound<'_, PyAny>, at: &str) -> PyResult<toml::Value> {
             v.get_type().name()?
         )))
     }
+}
+
+/// A tile of `cfg`'s image: not empty, and inside it.
+fn check_rect(r: &TileRect, cfg: &RenderConfig) -> PyResult<()> {
+    if r.x0 >= r.x1 || r.y0 >= r.y1 || r.x1 > cfg.width || r.y1 > cfg.height {
+        return Err(value_error(format!(
+            "tile ({}, {}, {}, {}) is empty or outside the {}x{} image",
+            r.x0, r.y0, r.x1, r.y1, cfg.width, cfg.height
+        )));
+    }
+    Ok(())
 }
 
 fn rect_from(t: (u32, u32, u32, u32)) -> TileRect {
@@ -231,6 +242,23 @@ impl PyScene {
             .collect())
     }
 
+    /// The pixels outside tile `rect` whose samples reach into it through the filter, as up to
+    /// four rectangles: rendered with it, they let `Partial.develop_region` finish the tile alone.
+    #[pyo3(signature = (rect, settings=None))]
+    fn halo(
+        &self,
+        rect: (u32, u32, u32, u32),
+        settings: Option<&Bound<'_, PyDict>>,
+    ) -> PyResult<Vec<(u32, u32, u32, u32)>> {
+        let cfg = config::apply(&self.loaded.config, settings)?;
+        let rect = rect_from(rect);
+        check_rect(&rect, &cfg)?;
+        Ok(whitted_core::halo(&cfg, rect)
+            .iter()
+            .map(|r| (r.x0, r.y0, r.x1, r.y1))
+            .collect())
+    }
+
     /// Renders the tiles `rects` (all of them when `None`) with the GIL released, on
     /// `settings["threads"]` threads, into a `Partial`.
     #[pyo3(signature = (settings=None, rects=None))]
@@ -246,12 +274,7 @@ impl PyScene {
             None => whitted_core::tiles(&cfg),
         };
         for r in &rects {
-            if r.x0 >= r.x1 || r.y0 >= r.y1 || r.x1 > cfg.width || r.y1 > cfg.height {
-                return Err(value_error(format!(
-                    "tile ({}, {}, {}, {}) is empty or outside the {}x{} image",
-                    r.x0, r.y0, r.x1, r.y1, cfg.width, cfg.height
-                )));
-            }
+            check_rect(r, &cfg)?;
         }
         let mut p = partial::Partial::new(&cfg, partial::fingerprint(&self.source, &cfg));
         p.tiles = py.detach(|| partial::render_tiles(&self.loaded.scene, &cfg, &rects, &|_, _| {}));
