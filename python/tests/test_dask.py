@@ -8,6 +8,7 @@ from __future__ import annotations
 
 import json
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -89,6 +90,46 @@ def test_both_workers_take_part_and_meshes_resolve_there(client, mesh_scene_path
     assert len(counts) == 2 and all(n > 0 for n in counts.values()), counts
 
 
+class _LargestResult(distributed.diagnostics.plugin.SchedulerPlugin):
+    """Records the largest result (as Dask weighs it) of each kind of whitted task."""
+
+    def __init__(self):
+        self.largest = {}
+
+    async def start(self, scheduler):
+        self.scheduler = scheduler
+
+    def transition(self, key, start, finish, *args, **kwargs):
+        if finish == "memory" and "whitted" in str(key):
+            kind = str(key).split("-")[1]  # tile, develop or merge
+            nbytes = self.scheduler.tasks[key].nbytes
+            self.largest[kind] = max(self.largest.get(kind, 0), nbytes)
+
+
+def test_no_task_holds_the_whole_image_and_partials_weigh_their_sums(scene):
+    # 20 x 12 tiles of 16 px with Mitchell's 2-pixel reach: each tile task renders its tile and
+    # halo and sends its colour alone; render_partial's merge tree ends in a task holding every
+    # tile, which shows that the plugin sees what the tasks hold.
+    settings = dict(width=320, height=192, filter="mitchell")
+    one_tile_sums = (16 + 4) ** 2 * 32  # a padded inner tile's fixed-point sums
+    one_tile_color = 16 * 16 * 12
+    whole_image_sums = 320 * 192 * 32
+    partial = whitted.render_tile(scene, (16, 16, 32, 32), **settings)  # an inner tile
+    assert one_tile_sums <= sys.getsizeof(partial) < 2 * one_tile_sums
+    with local_cluster() as cluster, Client(cluster) as client:
+        plugin = _LargestResult()
+        cluster.scheduler.add_plugin(plugin)
+        plugin.scheduler = cluster.scheduler
+        for s in (settings, dict(settings, filter="box")):
+            plugin.largest.clear()
+            img = wd.render(scene, client, tile_size=16, **s)
+            assert img.tobytes() == scene.render(**s).tobytes()
+            assert set(plugin.largest) == {"tile"}
+            assert one_tile_color <= plugin.largest["tile"] < one_tile_color + 1024
+        wd.render_partial(scene, client, tile_size=16, **settings)
+        assert plugin.largest["merge"] >= whole_image_sums
+
+
 def test_frames_render_together_and_each_equals_its_local_render(client, scene):
     frames = [{"max_depth": d} for d in range(3)]
     imgs = wd.render(scene, client, tile_size=24, frames=frames, progress=True, **SETTINGS)
@@ -155,14 +196,18 @@ def test_separate_scheduler_and_worker_processes_and_the_cli_dask_flag(scene, wh
         # sampling flags handed to the workers (a filter radius other than the default too).
         out_local, out_dask = tmp_path / "local.pfm", tmp_path / "dask.pfm"
         base = [console_script(), "render", str(whitted_scene_path), "--size", "80x45",
-                "--spp", "4", "--sampler", "halton", "--filter", "mitchell:1.5", "--aov", "depth",
-                "-q"]
+                "--spp", "4", "--sampler", "halton", "--filter", "mitchell:1.5", "--aov", "depth"]
         r = subprocess.run(base + ["-o", str(out_local)], capture_output=True, text=True, timeout=120)
         assert r.returncode == 0, r.stderr
-        r = subprocess.run(base + ["-o", str(out_dask), "--dask", address, "--dask-tile-size", "20"],
+        d = subprocess.run(base + ["-o", str(out_dask), "--dask", address, "--dask-tile-size", "20"],
                            capture_output=True, text=True, timeout=120)
-        assert r.returncode == 0, r.stderr
+        assert d.returncode == 0, d.stderr
         assert out_dask.read_bytes() == out_local.read_bytes()
+        # The summary's ray counts, added up from the tiles developed on the workers.
+        counts = [re.search(r"\(camera \d+, shadow \d+, reflection \d+, refraction \d+\)",
+                            p.stdout + p.stderr) for p in (r, d)]
+        assert counts[0] and counts[1], (r.stderr, d.stderr)
+        assert counts[0].group(0) == counts[1].group(0)
         assert (tmp_path / "dask.depth.pfm").read_bytes() == (tmp_path / "local.depth.pfm").read_bytes()
     finally:
         for p in (worker, scheduler):

@@ -75,7 +75,7 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         def hook(scene, settings):
             settings = dict(settings)
             settings.pop("tile_size", None)
-            return distributed.render_partial(scene, client, tile_size=ts, **settings)
+            return distributed.render_developed(scene, client, tile_size=ts, **settings)
 
         return _whitted.main(args, hook)
 

@@ -7,11 +7,17 @@
     ...                                  width=1920, height=1080)
 
 How: the scene is scattered to the workers once (it pickles to its description, which each
-worker rebuilds once); one task renders each tile into a :class:`whitted.Partial`; the partials
-are merged in a tree of tasks; a last task develops the result with the local render's own
-assemble step, which adds the sums and divides. Because every pixel is a pure function of
-(scene, settings, pixel), neither the tiling, the scheduling nor a worker dying and its
-tasks being recomputed changes a byte.
+worker rebuilds once); one task per tile renders it, and apart from it the pixels around it whose
+samples the filter spreads into it (:meth:`whitted.Scene.halo`; none with the default box
+filter), adds their sums over the tile and divides, with the code that finishes a local render
+(:meth:`whitted.Partial.develop_region`); the client copies each developed tile into the image
+as it arrives. No task holds more than its tile, and no worker the whole image's film, so the
+largest image a cluster can render is bounded by the client's memory for the finished image.
+The price of a filter wider than a pixel is tracing the halo's samples twice, (1 + 2r/t)² − 1
+of the work for a reach of r pixels and tiles of t (6% for Mitchell's 2 pixels and 128-pixel
+tiles). Because every pixel is a pure function of (scene, settings, pixel), neither the tiling,
+the scheduling nor a worker dying and its tasks being recomputed changes a byte.
+(:func:`render_partial`, which returns the tiles themselves, merges them in a tree of tasks.)
 
 Threads: each task renders its tile on ``threads`` renderer threads (default 1), so a worker with
 ``--nthreads T`` uses T cores; start workers so that workers x threads does not exceed the cores.
@@ -22,11 +28,13 @@ Dask is imported only when these functions run (``pip install whitted[dask]``).
 from __future__ import annotations
 
 import uuid
-from typing import Any, Callable, List, Mapping, Optional, Sequence
+from typing import Any, Callable, Dict, List, Mapping, Optional, Sequence, Tuple
+
+import numpy as np
 
 from . import Partial, Scene, _progress_callback, _settings
 
-__all__ = ["render", "render_partial"]
+__all__ = ["render", "render_developed", "render_partial"]
 
 #: How many partials one merge task combines. Tiles do not overlap, so merging does not shrink
 #: the data; each level of the tree re-sends the whole image, and a wide tree has few levels.
@@ -41,9 +49,11 @@ def _merge(*partials: Partial) -> Partial:
     return Partial.merge_all(list(partials))
 
 
-def _develop(partial: Partial):
-    color, extra, _stats = partial.develop()
-    return color, extra
+def _render_and_develop_tile(scene: Scene, settings: dict, rect, halo) -> tuple:
+    # The tile, and apart from it the pixels around it whose samples reach into it (none with
+    # the default box filter), so that its sums are complete: developed here, it sends its
+    # colour alone. Only the tile's own rays are counted (`develop_region`).
+    return scene.render_tiles([rect, *halo], **settings).develop_region(rect)
 
 
 def _submit_frame(client, scene_future, scene: Scene, settings: dict, tag: str):
@@ -65,23 +75,32 @@ def _submit_frame(client, scene_future, scene: Scene, settings: dict, tag: str):
     return leaves, level[0]
 
 
+def _scatter_scenes(client, frames: Sequence[Mapping[str, Any]]) -> dict:
+    """One scatter per distinct scene, to every worker: the tasks then find it locally, and a
+    replacement worker fetches it from a peer. Keyed by the scene's ``id``."""
+    scenes = {}
+    for f in frames:
+        scenes.setdefault(id(f["scene"]), f["scene"])
+    return {k: client.scatter(s, broadcast=True, hash=False) for k, s in scenes.items()}
+
+
+def _frame_settings(frame: Mapping[str, Any], tile_size: int) -> dict:
+    settings = _settings({k: v for k, v in frame.items() if k != "scene"})
+    settings["tile_size"] = tile_size
+    settings.setdefault("threads", 1)
+    return settings
+
+
 def _frames_roots(client, frames: Sequence[Mapping[str, Any]], tile_size: int, progress) -> list:
     """Submits every frame and returns the futures of their merged partials (when reporting
     progress, after every tile task has finished)."""
     from dask.distributed import as_completed
 
-    scenes = {}
-    for f in frames:
-        scenes.setdefault(id(f["scene"]), f["scene"])
-    # One scatter per distinct scene, to every worker: the tasks then find it locally, and a
-    # replacement worker fetches it from a peer.
-    scattered = {k: client.scatter(s, broadcast=True, hash=False) for k, s in scenes.items()}
+    scattered = _scatter_scenes(client, frames)
     run = uuid.uuid4().hex[:12]
     all_leaves, roots = [], []
     for n, f in enumerate(frames):
-        settings = _settings({k: v for k, v in f.items() if k != "scene"})
-        settings["tile_size"] = tile_size
-        settings.setdefault("threads", 1)
+        settings = _frame_settings(f, tile_size)
         leaves, root = _submit_frame(client, scattered[id(f["scene"])], f["scene"], settings,
                                      f"{run}-{n}")
         all_leaves += leaves
@@ -141,14 +160,57 @@ def render(
             raise TypeError("each frame needs a whitted.Scene (pass scene= or a frame's 'scene')")
     callback, bar = _progress_callback(progress)
     try:
-        roots = _frames_roots(client, frame_list, tile_size, callback)
+        images = _render_frames(client, frame_list, tile_size, callback)
     finally:
         if bar is not None:
             bar.close()
-    # Develop where the merged tiles are: the developed image is smaller than the sums, and NumPy
-    # arrays travel without an extra encoding step.
-    developed = client.gather([client.submit(_develop, r, key=f"whitted-develop-{r.key}") for r in roots])
-    images = []
-    for f, (color, extra) in zip(frame_list, developed):
-        images.append({"color": color, **extra} if f.get("aovs") else color)
-    return images[0] if single else images
+    out = [{"color": color, **extra} if f.get("aovs") else color
+           for f, (color, extra, _stats) in zip(frame_list, images)]
+    return out[0] if single else out
+
+
+def render_developed(scene: Scene, client, *, tile_size: int = 128,
+                     **settings: Any) -> Tuple[np.ndarray, Dict[str, np.ndarray], Dict[str, int]]:
+    """:func:`render` of one frame, with the rays traced: ``(color, aovs, ray_counts)``, as
+    :meth:`whitted.Partial.develop` gives them (what ``whitted render --dask`` writes)."""
+    return _render_frames(client, [{"scene": scene, **settings}], tile_size, None)[0]
+
+
+def _render_frames(client, frames: Sequence[Mapping[str, Any]], tile_size: int,
+                   progress) -> List[Tuple[np.ndarray, Dict[str, np.ndarray], Dict[str, int]]]:
+    """Renders and develops the frames tile by tile on the cluster; returns each frame's
+    (color, AOVs, ray counts), assembled on the client as the tiles arrive."""
+    from dask.distributed import as_completed
+
+    scattered = _scatter_scenes(client, frames)
+    run = uuid.uuid4().hex[:12]
+    tasks, where = [], {}
+    images: List[Tuple[np.ndarray, Dict[str, np.ndarray], Dict[str, int]]] = []
+    for n, f in enumerate(frames):
+        scene, settings = f["scene"], _frame_settings(f, tile_size)
+        rects = scene.tiles(**settings)
+        futures = [client.submit(_render_and_develop_tile, scattered[id(scene)], settings, r,
+                                 scene.halo(r, **settings), key=f"whitted-tile-{run}-{n}-{i}",
+                                 retries=2)
+                   for i, r in enumerate(rects)]
+        for fut, rect in zip(futures, rects):
+            tasks.append(fut)
+            where[fut.key] = (n, rect)
+        cfg = scene.config(**settings)
+        images.append((np.empty((cfg["height"], cfg["width"], 3), np.float32), {}, {}))
+    total = len(tasks)
+    for done, (fut, (color, extra, rays)) in enumerate(as_completed(tasks, with_results=True), 1):
+        n, (x0, y0, x1, y1) = where[fut.key]
+        image, aovs, stats = images[n]
+        image[y0:y1, x0:x1] = color
+        for kind, count in rays.items():
+            stats[kind] = stats.get(kind, 0) + count
+        for name, tile in extra.items():
+            if name not in aovs:
+                h, w = image.shape[:2]
+                aovs[name] = np.empty((h, w) + tile.shape[2:], tile.dtype)
+            aovs[name][y0:y1, x0:x1] = tile
+        fut.release()
+        if progress is not None:
+            progress(done, total)
+    return images

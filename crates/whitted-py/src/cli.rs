@@ -2,11 +2,12 @@
 //!
 //! `render_hook`, if given, renders in place of the local renderer (the `--dask` path):
 //! it is called as `render_hook(scene, settings)` with a `Scene` and the command line's validated
-//! settings, and must return a complete `Partial`, which is developed and written here exactly as a
-//! local render would be.
+//! settings, and must return the developed image as `Partial.develop` gives it, `(color, aovs,
+//! ray_counts)` (`whitted.distributed.render_developed`), which is written here exactly as a
+//! local render's image would be.
 
 use crate::config;
-use crate::partial::PyPartial;
+use crate::image;
 use pyo3::prelude::*;
 use std::path::Path;
 use whitted_core::{Image, RayStats, RenderConfig};
@@ -24,12 +25,8 @@ pub(crate) fn main(py: Python<'_>, argv: Vec<String>, render_hook: Option<Py<PyA
                 let whitted = py.import("whitted")?;
                 let scene = whitted.getattr("load")?.call1((scene,))?;
                 let settings = config::to_dict(py, cfg)?;
-                let partial = hook.call1(py, (scene, settings))?;
-                let partial = partial.bind(py).extract::<PyRef<'_, PyPartial>>()?;
-                // Developed where it lies, with the GIL held, rather than from a copy with it
-                // released: a copy of every tile had made the image's tiles take twice their
-                // memory, with the film on top.
-                Ok(partial.inner.develop())
+                let developed = hook.call1(py, (scene, settings))?;
+                Ok(Ok(image::from_py(cfg, developed.bind(py))?))
             })();
             result.map_err(|e| e.to_string())?
         })

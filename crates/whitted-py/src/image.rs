@@ -63,6 +63,102 @@ pub(crate) fn to_py<'py>(
     Ok((color.into_any(), aovs, s))
 }
 
+/// [`to_py`]'s three values back into an image of `cfg`'s size and output variables: what
+/// `whitted render --dask` gets from the cluster (`whitted.distributed.render_developed`).
+/// Every array must have the shape and type `to_py` gives it.
+pub(crate) fn from_py(
+    cfg: &whitted_core::RenderConfig,
+    developed: &Bound<'_, PyAny>,
+) -> PyResult<(Image, RayStats)> {
+    use numpy::{Element, PyReadonlyArrayDyn};
+    let (color, aovs, stats): (Bound<'_, PyAny>, Bound<'_, PyDict>, Bound<'_, PyDict>) =
+        developed.extract()?;
+    let (h, w) = (cfg.height as usize, cfg.width as usize);
+    // The values of an array of shape (H, W) or (H, W, channels), in order.
+    fn values<T: Element + Copy>(
+        a: &Bound<'_, PyAny>,
+        name: &str,
+        shape: &[usize],
+    ) -> PyResult<Vec<T>> {
+        let a: PyReadonlyArrayDyn<'_, T> = a.extract().map_err(|_| {
+            value_error(format!(
+                "the developed `{name}` is not an array of the expected type"
+            ))
+        })?;
+        if a.shape() != shape {
+            return Err(value_error(format!(
+                "the developed `{name}` has shape {:?}; expected {shape:?}",
+                a.shape()
+            )));
+        }
+        Ok(a.as_array().iter().copied().collect())
+    }
+    let triples =
+        |v: Vec<f32>| -> Vec<[f32; 3]> { v.chunks_exact(3).map(|c| [c[0], c[1], c[2]]).collect() };
+    let aov = |name: &str| -> PyResult<Bound<'_, PyAny>> {
+        aovs.get_item(name)?
+            .ok_or_else(|| value_error(format!("the developed image lacks `{name}`")))
+    };
+    let a = cfg.aovs;
+    let image = Image {
+        width: cfg.width,
+        height: cfg.height,
+        color: triples(values(&color, "color", &[h, w, 3])?)
+            .into_iter()
+            .map(|[r, g, b]| whitted_core::Rgb::new(r, g, b))
+            .collect(),
+        depth: a
+            .depth
+            .then(|| values(&aov("depth")?, "depth", &[h, w]))
+            .transpose()?,
+        normal: a
+            .normal
+            .then(|| values(&aov("normal")?, "normal", &[h, w, 3]))
+            .transpose()?
+            .map(|v| {
+                triples(v)
+                    .into_iter()
+                    .map(whitted_core::Vec3::from_array)
+                    .collect()
+            }),
+        albedo: a
+            .albedo
+            .then(|| values(&aov("albedo")?, "albedo", &[h, w, 3]))
+            .transpose()?
+            .map(|v| {
+                triples(v)
+                    .into_iter()
+                    .map(|[r, g, b]| whitted_core::Rgb::new(r, g, b))
+                    .collect()
+            }),
+        rays: a
+            .rays
+            .then(|| values(&aov("rays")?, "rays", &[h, w]))
+            .transpose()?,
+        samples: a
+            .samples
+            .then(|| values(&aov("samples")?, "samples", &[h, w]))
+            .transpose()?,
+        ao: a
+            .ao
+            .then(|| values(&aov("ao")?, "ao", &[h, w]))
+            .transpose()?,
+    };
+    let count = |kind: &str| -> PyResult<u64> {
+        Ok(match stats.get_item(kind)? {
+            Some(v) => v.extract()?,
+            None => 0,
+        })
+    };
+    let stats = RayStats {
+        camera: count("camera")?,
+        shadow: count("shadow")?,
+        reflection: count("reflection")?,
+        refraction: count("refraction")?,
+    };
+    Ok((image, stats))
+}
+
 fn dims(img: &PyReadonlyArray3<'_, f32>) -> PyResult<(u32, u32)> {
     let shape = img.shape();
     if shape[2] != 3 || shape[0] == 0 || shape[1] == 0 {
