@@ -81,7 +81,15 @@ def test_both_workers_take_part_and_meshes_resolve_there(client, mesh_scene_path
     seen = []
     img = wd.render(scene, client, tile_size=8, progress=lambda d, t: seen.append((d, t)))
     assert img.tobytes() == scene.render().tobytes()
-    assert seen[-1] == (24, 24)  # 6 x 4 tiles of 8 px in 48 x 32
+    assert seen[0] == (0, 24) and seen[-1] == (24, 24)  # 6 x 4 tiles of 8 px in 48 x 32
+    assert [d for d, _ in seen] == list(range(25))
+    # render_developed (the --dask path) reports the same way, and adds up the tiles' rays.
+    seen.clear()
+    color, aovs, rays = wd.render_developed(scene, client, tile_size=8,
+                                            progress=lambda d, t: seen.append((d, t)))
+    assert color.tobytes() == img.tobytes() and aovs == {}
+    assert seen[0] == (0, 24) and seen[-1] == (24, 24)
+    assert rays == scene.render_tiles().develop()[2]
     # Tiles ran in both worker processes (their logs name the tile tasks they ran).
     def tile_tasks(dask_worker):
         return len({str(e[0]) for e in dask_worker.state.log if "whitted-tile" in str(e[0])})

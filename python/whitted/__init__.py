@@ -72,14 +72,15 @@ def _settings(kwargs: Mapping[str, Any]) -> dict:
     return out
 
 
-def _progress_callback(progress: Progress) -> Tuple[Optional[Callable[[int, int], Any]], Any]:
-    """A callback for the renderer and the bar to close afterwards (if any)."""
+def _progress_callback(progress: Progress,
+                       unit: str = "px") -> Tuple[Optional[Callable[[int, int], Any]], Any]:
+    """A callback for the renderer and the bar (counting ``unit``s) to close afterwards, if any."""
     if progress is None or progress is False:
         return None, None
     if progress is True:
         from tqdm.auto import tqdm  # notebook-aware: a widget in Jupyter, text elsewhere
 
-        bar = tqdm(total=None, unit="px", unit_scale=True, desc="render")
+        bar = tqdm(total=None, unit=unit, unit_scale=True, desc="render")
 
         def update(done: int, total: int) -> None:
             if bar.total != total:

@@ -72,10 +72,11 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
         return 1
     with client:
 
-        def hook(scene, settings):
+        def hook(scene, settings, progress):
             settings = dict(settings)
             settings.pop("tile_size", None)
-            return distributed.render_developed(scene, client, tile_size=ts, **settings)
+            return distributed.render_developed(scene, client, tile_size=ts, progress=progress,
+                                                **settings)
 
         return _whitted.main(args, hook)
 

@@ -158,7 +158,7 @@ def render(
     for f in frame_list:
         if not isinstance(f.get("scene"), Scene):
             raise TypeError("each frame needs a whitted.Scene (pass scene= or a frame's 'scene')")
-    callback, bar = _progress_callback(progress)
+    callback, bar = _progress_callback(progress, unit="tile")
     try:
         images = _render_frames(client, frame_list, tile_size, callback)
     finally:
@@ -170,10 +170,12 @@ def render(
 
 
 def render_developed(scene: Scene, client, *, tile_size: int = 128,
+                     progress: Optional[Callable[[int, int], Any]] = None,
                      **settings: Any) -> Tuple[np.ndarray, Dict[str, np.ndarray], Dict[str, int]]:
     """:func:`render` of one frame, with the rays traced: ``(color, aovs, ray_counts)``, as
-    :meth:`whitted.Partial.develop` gives them (what ``whitted render --dask`` writes)."""
-    return _render_frames(client, [{"scene": scene, **settings}], tile_size, None)[0]
+    :meth:`whitted.Partial.develop` gives them (what ``whitted render --dask`` writes).
+    ``progress(done_tiles, total_tiles)`` is called as tiles arrive."""
+    return _render_frames(client, [{"scene": scene, **settings}], tile_size, progress)[0]
 
 
 def _render_frames(client, frames: Sequence[Mapping[str, Any]], tile_size: int,
@@ -199,6 +201,8 @@ def _render_frames(client, frames: Sequence[Mapping[str, Any]], tile_size: int,
         cfg = scene.config(**settings)
         images.append((np.empty((cfg["height"], cfg["width"], 3), np.float32), {}, {}))
     total = len(tasks)
+    if progress is not None:
+        progress(0, total)
     for done, (fut, (color, extra, rays)) in enumerate(as_completed(tasks, with_results=True), 1):
         n, (x0, y0, x1, y1) = where[fut.key]
         image, aovs, stats = images[n]

@@ -77,9 +77,16 @@ pub(crate) enum Failure {
     Other(String),
 }
 
-/// Renders in place of [`whitted_core::render()`]: given the scene file and the validated
-/// configuration, returns the image and the rays traced, or a message.
-pub type RenderHook<'a> = &'a dyn Fn(&Path, &RenderConfig) -> Result<(Image, RayStats), String>;
+/// Renders in place of [`whitted_core::render()`]: given the scene file, the validated
+/// configuration and a [`Progress`] to report to, returns the image and the rays traced, or a
+/// message.
+pub type RenderHook<'a> =
+    &'a dyn Fn(&Path, &RenderConfig, Progress) -> Result<(Image, RayStats), String>;
+
+/// How a [`RenderHook`] reports its progress: `progress(done, total)`, in any unit (the
+/// `--dask` path counts tiles); it moves the progress bar `whitted render` shows on a terminal.
+/// Shared and thread-safe, so that a hook can hand it to another thread or to Python.
+pub type Progress = std::sync::Arc<dyn Fn(u64, u64) + Send + Sync>;
 
 /// Runs the command line `argv` (program name first) and returns the process exit code.
 pub fn run<I, T>(argv: I) -> u8

@@ -47,7 +47,16 @@ pub(crate) fn run(args: &RenderArgs, hook: Option<RenderHook<'_>>) -> Result<(),
         }
         Some(hook) => {
             let start = Instant::now();
-            let (image, stats) = hook(&args.scene, &cfg).map_err(Failure::Other)?;
+            // A length of 1 until the hook reports its own: a bar of length 0 shows 100%.
+            let bar = progress_bar(args.quiet, 1);
+            let reporter = bar.clone();
+            let progress: crate::Progress = std::sync::Arc::new(move |done, total| {
+                reporter.set_length(total);
+                reporter.set_position(done);
+            });
+            let rendered = hook(&args.scene, &cfg, progress);
+            bar.finish_and_clear();
+            let (image, stats) = rendered.map_err(Failure::Other)?;
             RenderOutput {
                 image,
                 stats,
