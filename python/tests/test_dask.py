@@ -138,6 +138,16 @@ def test_no_task_holds_the_whole_image_and_partials_weigh_their_sums(scene):
         assert plugin.largest["merge"] >= whole_image_sums
 
 
+def test_frames_that_cannot_fit_on_the_client_are_refused_before_any_task(client, scene):
+    # 64 finished images of 32768 x 32768 pixels: 824 GB on the client, whatever the cluster.
+    before = len(client.run_on_scheduler(lambda dask_scheduler: list(dask_scheduler.tasks)))
+    with pytest.raises(MemoryError, match=r"^64 frames rendered on the cluster \(their finished "
+                       r"images\) needs about 824\.6 GB of memory but .* are available$"):
+        wd.render(scene, client, frames=[{}] * 64, width=32768, height=32768)
+    after = len(client.run_on_scheduler(lambda dask_scheduler: list(dask_scheduler.tasks)))
+    assert after == before
+
+
 def test_frames_render_together_and_each_equals_its_local_render(client, scene):
     frames = [{"max_depth": d} for d in range(3)]
     imgs = wd.render(scene, client, tile_size=24, frames=frames, progress=True, **SETTINGS)

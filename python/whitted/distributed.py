@@ -184,12 +184,23 @@ def _render_frames(client, frames: Sequence[Mapping[str, Any]], tile_size: int,
     (color, AOVs, ray counts), assembled on the client as the tiles arrive."""
     from dask.distributed import as_completed
 
+    from . import _whitted
+
+    # The client holds every frame's finished image: refused before any work if they cannot fit.
+    settings_list = [_frame_settings(f, tile_size) for f in frames]
+    need = sum(f["scene"]._native.image_memory(_settings(s)) for f, s in zip(frames, settings_list))
+    if len(frames) == 1:
+        cfg = frames[0]["scene"].config(**settings_list[0])
+        what = f"a {cfg['width']}x{cfg['height']} render on the cluster (its finished image)"
+    else:
+        what = f"{len(frames)} frames rendered on the cluster (their finished images)"
+    _whitted.check_memory(need, what)
     scattered = _scatter_scenes(client, frames)
     run = uuid.uuid4().hex[:12]
     tasks, where = [], {}
     images: List[Tuple[np.ndarray, Dict[str, np.ndarray], Dict[str, int]]] = []
-    for n, f in enumerate(frames):
-        scene, settings = f["scene"], _frame_settings(f, tile_size)
+    for n, (f, settings) in enumerate(zip(frames, settings_list)):
+        scene = f["scene"]
         rects = scene.tiles(**settings)
         futures = [client.submit(_render_and_develop_tile, scattered[id(scene)], settings, r,
                                  scene.halo(r, **settings), key=f"whitted-tile-{run}-{n}-{i}",

@@ -60,7 +60,7 @@ pub fn tree_json(
 /// The render flags other front ends share, parsed and applied exactly as `whitted render` does.
 pub mod flags {
     pub use crate::args::{parse_adaptive, parse_filter};
-    pub use crate::memory::check as check_memory;
+    pub use crate::memory::{check as check_memory, check_bytes as check_memory_bytes};
     pub use crate::render::apply_sampler;
 }
 

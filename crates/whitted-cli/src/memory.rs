@@ -15,7 +15,38 @@ use whitted_scene::memory::size_text;
 /// `Err` with a sentence when a render under `cfg` cannot fit in the memory the process may
 /// still take; `Ok` when it fits or that memory is unknown.
 pub fn check(cfg: &RenderConfig) -> Result<(), String> {
-    check_against(cfg, "render", 0, whitted_scene::memory::available())
+    check_against(
+        cfg,
+        "render",
+        cfg.peak_memory(),
+        whitted_scene::memory::available(),
+    )
+}
+
+/// [`check`] for `whitted render --dask`, whose film stays on the cluster: this process holds
+/// the finished image twice, as the arrays the cluster's tiles are copied into and as the image
+/// written.
+pub(crate) fn check_developed(cfg: &RenderConfig) -> Result<(), String> {
+    check_against(
+        cfg,
+        "render",
+        2 * cfg.image_memory(),
+        whitted_scene::memory::available(),
+    )
+}
+
+/// `Err` with a sentence, "`what` needs about … of memory but … are available", when `need`
+/// bytes do not fit in the memory the process may still take: for front ends that add up their
+/// own needs (`whitted.distributed`, the finished images of all its frames).
+pub fn check_bytes(need: u64, what: &str) -> Result<(), String> {
+    match whitted_scene::memory::available() {
+        Some(have) if need > have => Err(format!(
+            "{what} needs about {} of memory but {} are available",
+            size_text(need),
+            size_text(have)
+        )),
+        _ => Ok(()),
+    }
 }
 
 /// [`check`] for `whitted merge`, which holds the parts' tiles (about `parts_bytes`, the size of
@@ -24,7 +55,7 @@ pub(crate) fn check_merge(cfg: &RenderConfig, parts_bytes: u64) -> Result<(), St
     check_against(
         cfg,
         "merge",
-        parts_bytes,
+        cfg.peak_memory() + parts_bytes,
         whitted_scene::memory::available(),
     )
 }
@@ -55,15 +86,14 @@ fn check_part_against(
     }
 }
 
-/// [`check`] of the `what` ("render", "merge") of an image under `cfg`, needing `extra` bytes
-/// besides the film, against `available` bytes (`None`: unknown).
+/// [`check`] of the `what` ("render", "merge") of an image under `cfg`, needing `need` bytes,
+/// against `available` bytes (`None`: unknown).
 fn check_against(
     cfg: &RenderConfig,
     what: &str,
-    extra: u64,
+    need: u64,
     available: Option<u64>,
 ) -> Result<(), String> {
-    let need = cfg.peak_memory() + extra;
     let a = cfg.aovs;
     let aovs = [a.depth, a.normal, a.albedo, a.rays, a.samples, a.ao]
         .iter()
@@ -109,7 +139,8 @@ mod tests {
     #[test]
     fn a_render_that_does_not_fit_is_refused_with_its_figures() {
         let big = cfg(32768, 32768, true);
-        let msg = check_against(&big, "render", 0, Some(24_000_000_000)).unwrap_err();
+        let msg =
+            check_against(&big, "render", big.peak_memory(), Some(24_000_000_000)).unwrap_err();
         assert!(
             msg.starts_with("a 32768x32768 render with 6 output variables needs about"),
             "{msg}"
@@ -117,15 +148,35 @@ mod tests {
         assert!(msg.contains("but 24.0 GB are available"), "{msg}");
         // What fits, or where the memory is unknown, is not refused.
         let need = big.peak_memory();
-        assert!(check_against(&big, "render", 0, Some(need)).is_ok());
-        assert!(check_against(&big, "render", 0, None).is_ok());
-        assert!(check_against(&cfg(1920, 1080, false), "render", 0, Some(24_000_000_000)).is_ok());
+        assert!(check_against(&big, "render", need, Some(need)).is_ok());
+        assert!(check_against(&big, "render", need, None).is_ok());
+        let small = cfg(1920, 1080, false);
+        assert!(check_against(&small, "render", small.peak_memory(), Some(24_000_000_000)).is_ok());
         // A merge also holds its parts.
-        let msg = check_against(&big, "merge", 1, Some(need)).unwrap_err();
+        let msg = check_against(&big, "merge", need + 1, Some(need)).unwrap_err();
         assert!(
             msg.starts_with("a 32768x32768 merge with 6 output variables"),
             "{msg}"
         );
+    }
+
+    #[test]
+    fn a_render_on_a_cluster_needs_only_its_finished_image_here() {
+        // 24576x24576 without output variables: 44 bytes per pixel for a local render, 26.6 GB,
+        // over 24 GB; twice the 12 bytes of its colour on a cluster's client, 14.5 GB.
+        let c = cfg(24576, 24576, false);
+        let have = Some(24_000_000_000);
+        assert!(check_against(&c, "render", c.peak_memory(), have).is_err());
+        assert_eq!(c.image_memory(), 24576 * 24576 * 12);
+        assert!(check_against(&c, "render", 2 * c.image_memory(), have).is_ok());
+        assert!(check_against(
+            &cfg(32768, 32768, false),
+            "render",
+            2 * c.image_memory() * 2,
+            have
+        )
+        .unwrap_err()
+        .contains("32768x32768"));
     }
 
     #[test]

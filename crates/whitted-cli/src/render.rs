@@ -35,7 +35,12 @@ pub(crate) fn run(args: &RenderArgs, hook: Option<RenderHook<'_>>) -> Result<(),
     };
     check_output(&out)?;
     check_pictures(args, &cfg)?;
-    crate::memory::check(&cfg).map_err(Failure::Other)?;
+    // With a hook (`--dask`) the film stays on the cluster and only the finished image is here.
+    match hook {
+        None => crate::memory::check(&cfg),
+        Some(_) => crate::memory::check_developed(&cfg),
+    }
+    .map_err(Failure::Other)?;
     let opts = output_options(args.png16, args.exr_float);
 
     let result = match hook {

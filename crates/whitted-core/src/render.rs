@@ -162,7 +162,13 @@ impl RenderConfig {
     /// compare it with the machine's memory before they start, so that a size the machine cannot
     /// hold is refused with a message rather than ended by the system.
     pub fn peak_memory(&self) -> u64 {
-        let per_pixel = SUM_BYTES + std::mem::size_of::<Rgb>() as u64 + self.aov_bytes();
+        u64::from(self.width) * u64::from(self.height) * SUM_BYTES + self.image_memory()
+    }
+
+    /// The bytes of the finished image alone: its colour and output variables, what a
+    /// distributed render's client holds while the film stays on the cluster.
+    pub fn image_memory(&self) -> u64 {
+        let per_pixel = std::mem::size_of::<Rgb>() as u64 + self.aov_bytes();
         u64::from(self.width) * u64::from(self.height) * per_pixel
     }
 

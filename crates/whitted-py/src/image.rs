@@ -63,6 +63,14 @@ pub(crate) fn to_py<'py>(
     Ok((color.into_any(), aovs, s))
 }
 
+/// Raises `MemoryError` ("`what` needs about … of memory but … are available") when `need`
+/// bytes do not fit in the memory this process may still take.
+#[pyfunction]
+pub(crate) fn check_memory(need: u64, what: &str) -> PyResult<()> {
+    whitted_cli::flags::check_memory_bytes(need, what)
+        .map_err(pyo3::exceptions::PyMemoryError::new_err)
+}
+
 /// [`to_py`]'s three values back into an image of `cfg`'s size and output variables: what
 /// `whitted render --dask` gets from the cluster (`whitted.distributed.render_developed`).
 /// Every array must have the shape and type `to_py` gives it.

@@ -25,6 +25,7 @@ fn _whitted(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_function(wrap_pyfunction!(image::to_srgb8, m)?)?;
     m.add_function(wrap_pyfunction!(image::from_srgb8, m)?)?;
     m.add_function(wrap_pyfunction!(image::png_bytes, m)?)?;
+    m.add_function(wrap_pyfunction!(image::check_memory, m)?)?;
     m.add_function(wrap_pyfunction!(cli::main, m)?)?;
     Ok(())
 }

@@ -242,6 +242,12 @@ impl PyScene {
             .collect())
     }
 
+    /// The bytes of the finished image under `settings`: its colour and output variables.
+    #[pyo3(signature = (settings=None))]
+    fn image_memory(&self, settings: Option<&Bound<'_, PyDict>>) -> PyResult<u64> {
+        Ok(config::apply(&self.loaded.config, settings)?.image_memory())
+    }
+
     /// The pixels outside tile `rect` whose samples reach into it through the filter, as up to
     /// four rectangles: rendered with it, they let `Partial.develop_region` finish the tile alone.
     #[pyo3(signature = (rect, settings=None))]
