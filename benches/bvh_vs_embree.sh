@@ -12,7 +12,10 @@
 # 2. benches/embree/bvh_embree.c (built with gcc against libembree-dev, which
 #    this script installs with apt-get when it is missing) reads those files and
 #    times Embree's high-quality and default builds, rtcIntersect1/rtcOccluded1
-#    and 16-ray packets rtcIntersect16/rtcOccluded16 on exactly the same rays.
+#    and 16-ray packets rtcIntersect16/rtcOccluded16 on exactly the same rays;
+#    benches/embree/sah_embree.c builds Embree's SAH builder's tree over the same
+#    triangles (rtcBuildBVH, whitted's constraints) and reports its SAH cost under
+#    whitted's cost model, which Embree's scenes do not expose.
 # 3. crates/whitted-scene/examples/rays_by_kind.rs renders scenes/dragon_glass.toml
 #    (202,520 triangles, glass, depth 5) with its ray log on, times the render and
 #    each kind of ray (camera, shadow, reflection, refraction) traced alone, and
@@ -81,6 +84,7 @@ WHITTED_BENCH="$TARGET_DIR/release/examples/bvh_bench"
 echo "building the Embree harness ..." >&2
 gcc -O3 -march=native -fopenmp -Wall -Wextra benches/embree/bvh_embree.c -lembree3 -lm \
   -o "$OUT/bvh_embree"
+gcc -O3 -march=native -Wall -Wextra benches/embree/sah_embree.c -lembree3 -lm -o "$OUT/sah_embree"
 
 LOAD_BEFORE="$(cut -d' ' -f1-3 /proc/loadavg)"
 THREADS_CSV="$(echo "$THREAD_LIST" | tr ' ' ',')"
@@ -99,6 +103,11 @@ for round in $(seq "$ROUNDS"); do
     "$OUT/bvh_embree" "$OUT" "$t" "$REPEAT" | tee -a "$OUT/embree.txt"
   done
 done
+
+# The SAH cost of Embree's builder's tree under whitted's cost model (rtcBuildBVH with whitted's
+# constraints, at medium and high quality): a property of the tree, so measured once.
+MAX_THREADS="$(echo "$THREAD_LIST" | tr ' ' '\n' | sort -n | tail -1)"
+"$OUT/sah_embree" "$OUT" "$MAX_THREADS" 1 | tee "$OUT/embree_sah.txt"
 
 # key=value lookup in a line: val "line" key
 val() { echo "$1" | tr ' ' '\n' | sed -n "s/^$2=//p"; }
@@ -198,7 +207,10 @@ MEM="| | bytes per triangle |
 | Embree, everything it allocates for the high-quality scene incl. its vertex and index buffers | $(val "$e1l" bytes_per_tri) |
 "
 COUNTS="whitted: $(val "$w1" primary_hits) of $(val "$w1" primary_rays) primary rays hit (packets $(val "$w1" primary8_hits)), $(val "$w1" shadow_occluded) of $(val "$w1" shadow_rays) shadow rays occluded (packets $(val "$w1" shadow8_occluded)); Embree: $(val "$e1l" primary_hits) hit (packets $(val "$e1l" primary_hits16)), $(val "$e1l" shadow_occluded) occluded (packets $(val "$e1l" shadow_occluded16))."
-TREE="whitted's tree: $(val "$w1" nodes) inner nodes, $(val "$w1" leaves) leaves, depth $(val "$w1" depth), SAH cost $(val "$w1" sah_cost) (whitted's own cost model, C_trav = C_isect = 1, a leaf costing one test per block of four triangles; Embree does not expose its tree)."
+es="$(cat "$OUT/embree_sah.txt")"
+TREE="whitted's tree: $(val "$w1" nodes) inner nodes, $(val "$w1" leaves) leaves, depth $(val "$w1" depth), SAH cost $(val "$w1" sah_cost) (whitted's own cost model, C_trav = C_isect = 1, a leaf costing one test per block of four triangles).
+
+Embree does not expose a scene's tree; its SAH builder's, through the builder API (\`rtcBuildBVH\`, benches/embree/sah_embree.c) with whitted's constraints (8 children, leaves of at most one block of 4 triangles, SAH block size 4, both costs 1), costs under the same model: $(val "$es" medium_sah_cost) at medium quality ($(val "$es" medium_inner) inner nodes, $(val "$es" medium_leaves) leaves, built in $(val "$es" medium_build_s) s on $MAX_THREADS thread(s)) and $(val "$es" high_sah_cost) at high quality with spatial splits ($(val "$es" high_refs) triangle references, $(val "$es" high_inner) inner nodes, $(val "$es" high_leaves) leaves, $(val "$es" high_build_s) s with the harness's scalar clipping callback). Lower is a cheaper tree: $(ratio "$(val "$w1" sah_cost)" "$(val "$es" medium_sah_cost)") of Embree's medium-quality cost."
 
 REPORT="# whitted BVH vs Embree 3: 1M-triangle height field, 1920x1080
 
@@ -248,6 +260,7 @@ benches/bvh_vs_embree.sh --repeat $REPEAT --rounds $ROUNDS --threads \"$THREAD_L
 DIR/bvh_embree DIR THREADS $REPEAT   # gcc -O3 -march=native -fopenmp benches/embree/bvh_embree.c -lembree3
 \${CARGO_TARGET_DIR:-target}/release/examples/rays_by_kind scenes/dragon_glass.toml --threads $THREADS_CSV --repeat $REPEAT --out DIR/dragon
 DIR/bvh_embree --kinds DIR/dragon THREADS $REPEAT
+DIR/sah_embree DIR $MAX_THREADS 1   # gcc -O3 -march=native benches/embree/sah_embree.c -lembree3 -lm
 \`\`\`
 "
 echo "$REPORT"
