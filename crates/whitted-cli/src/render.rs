@@ -280,13 +280,12 @@ pub(crate) fn write_outputs(
 ) -> Result<(), Failure> {
     let fail = |e: output::OutputError| Failure::Other(e.to_string());
     let (width, height) = (image.width, image.height);
-    let flat: Vec<f32> = image.color.iter().flat_map(|c| c.to_array()).collect();
     output::write_color(
         out,
         &RgbImage {
             width,
             height,
-            data: &flat,
+            data: whitted_core::Rgb::flat(&image.color),
         },
         opts,
     )
@@ -317,14 +316,13 @@ pub(crate) fn write_outputs(
         .map_err(fail)?;
     }
     if let Some(albedo) = &image.albedo {
-        let data: Vec<f32> = albedo.iter().flat_map(|c| c.to_array()).collect();
         output::write_aov_rgb(
             &aov_path(out, "albedo"),
             AovKind::Albedo,
             &RgbImage {
                 width,
                 height,
-                data: &data,
+                data: whitted_core::Rgb::flat(albedo),
             },
             opts,
         )

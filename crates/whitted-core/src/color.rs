@@ -6,8 +6,10 @@
 
 use std::ops::{Add, AddAssign, Div, Mul, MulAssign, Sub};
 
-/// A linear RGB triple.
+/// A linear RGB triple. `repr(C)`: three `f32`s in order, no padding, so that a slice of them is
+/// a slice of floats ([`Rgb::flat`]).
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
+#[repr(C)]
 pub struct Rgb {
     /// Red.
     pub r: f32,
@@ -18,6 +20,30 @@ pub struct Rgb {
 }
 
 impl Rgb {
+    /// The colours as `[r, g, b, r, g, b, …]`, without a copy: image writers take flat floats,
+    /// and copying a 32768×32768 image to make them took 12.9 GB.
+    #[allow(unsafe_code)]
+    pub fn flat(colors: &[Rgb]) -> &[f32] {
+        const _: () = assert!(std::mem::size_of::<Rgb>() == 3 * std::mem::size_of::<f32>());
+        const _: () = assert!(std::mem::align_of::<Rgb>() == std::mem::align_of::<f32>());
+        // SAFETY: `Rgb` is `repr(C)` with three `f32` fields and, as asserted, no padding and
+        // the alignment of `f32`, so `n` colours are `3n` initialised floats at the same address,
+        // borrowed for as long as the colours are.
+        unsafe { std::slice::from_raw_parts(colors.as_ptr().cast::<f32>(), 3 * colors.len()) }
+    }
+
+    /// [`Rgb::flat`] for an owned vector, without a copy: how the Python package hands an image
+    /// to NumPy.
+    #[allow(unsafe_code)]
+    pub fn into_flat(colors: Vec<Rgb>) -> Vec<f32> {
+        let mut colors = std::mem::ManuallyDrop::new(colors);
+        let (ptr, len, cap) = (colors.as_mut_ptr(), colors.len(), colors.capacity());
+        // SAFETY: as for `flat`, `len` colours are `3·len` floats; the allocation, of `cap`
+        // colours with the alignment of `f32`, is the layout of `3·cap` floats, which is what
+        // the new vector frees; the old one is never dropped.
+        unsafe { Vec::from_raw_parts(ptr.cast::<f32>(), 3 * len, 3 * cap) }
+    }
+
     /// Black, (0, 0, 0).
     pub const BLACK: Rgb = Rgb {
         r: 0.0,
@@ -164,5 +190,27 @@ impl Div<f32> for Rgb {
     #[inline]
     fn div(self, s: f32) -> Rgb {
         Rgb::new(self.r / s, self.g / s, self.b / s)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn flat_colours_are_the_components_in_order_borrowed_or_owned() {
+        let colors: Vec<Rgb> = (0..5)
+            .map(|k| Rgb::new(k as f32, k as f32 + 0.25, -(k as f32)))
+            .collect();
+        let expected: Vec<f32> = colors.iter().flat_map(|c| c.to_array()).collect();
+        assert_eq!(Rgb::flat(&colors), &expected[..]);
+        let mut spare = Vec::with_capacity(9);
+        spare.extend_from_slice(&colors[..2]);
+        // A vector with room to spare keeps it, as three floats a colour.
+        let owned = Rgb::into_flat(spare);
+        assert_eq!((owned.len(), owned.capacity()), (6, 27));
+        assert_eq!(owned, expected[..6]);
+        assert!(Rgb::into_flat(Vec::new()).is_empty());
+        assert!(Rgb::flat(&[]).is_empty());
     }
 }

@@ -11,7 +11,7 @@ use numpy::{IntoPyArray, PyReadonlyArray3, PyUntypedArrayMethods};
 use pyo3::prelude::*;
 use pyo3::types::{PyBytes, PyDict};
 use std::path::PathBuf;
-use whitted_core::{Image, RayStats};
+use whitted_core::{Image, RayStats, Rgb};
 
 /// The developed colour as an (H, W, 3) float32 array, the AOVs as a dict of arrays, the ray
 /// counts as a dict.
@@ -24,7 +24,7 @@ pub(crate) fn to_py<'py>(
     let shape_err = |e: numpy::ndarray::ShapeError| value_error(e.to_string());
     let rgb = |v: Vec<f32>| Array3::from_shape_vec((h, w, 3), v).map_err(shape_err);
     let gray = |v: Vec<f32>| Array2::from_shape_vec((h, w), v).map_err(shape_err);
-    let color = rgb(image.color.iter().flat_map(|c| c.to_array()).collect())?.into_pyarray(py);
+    let color = rgb(Rgb::into_flat(image.color))?.into_pyarray(py);
     let aovs = PyDict::new(py);
     if let Some(d) = image.depth {
         aovs.set_item("depth", gray(d)?.into_pyarray(py))?;
@@ -36,10 +36,7 @@ pub(crate) fn to_py<'py>(
         )?;
     }
     if let Some(a) = image.albedo {
-        aovs.set_item(
-            "albedo",
-            rgb(a.iter().flat_map(|c| c.to_array()).collect())?.into_pyarray(py),
-        )?;
+        aovs.set_item("albedo", rgb(Rgb::into_flat(a))?.into_pyarray(py))?;
     }
     if let Some(r) = image.rays {
         aovs.set_item(
