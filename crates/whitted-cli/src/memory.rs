@@ -55,7 +55,7 @@ pub(crate) fn check_merge(cfg: &RenderConfig, parts_bytes: u64) -> Result<(), St
     check_against(
         cfg,
         "merge",
-        cfg.peak_memory() + parts_bytes,
+        cfg.film_memory() + parts_bytes,
         whitted_scene::memory::available(),
     )
 }
@@ -161,22 +161,29 @@ mod tests {
     }
 
     #[test]
-    fn a_render_on_a_cluster_needs_only_its_finished_image_here() {
-        // 24576x24576 without output variables: 44 bytes per pixel for a local render, 26.6 GB,
-        // over 24 GB; twice the 12 bytes of its colour on a cluster's client, 14.5 GB.
-        let c = cfg(24576, 24576, false);
+    fn a_render_needs_its_image_and_a_few_bands_of_sums_not_a_whole_film() {
+        // 32768x32768 without output variables, on one thread: the 12 bytes a pixel of its
+        // colour, 4 for encoding it, and (1 + 1)·(2·0 + 1) bands of 32 rows of sums: 17.2 GB,
+        // which fits in 24 GB, where a film of the whole image (44 bytes a pixel) would not.
+        let mut c = cfg(32768, 32768, false);
+        c.threads = Some(1);
+        let px = 32768u64 * 32768;
+        let bands = 2 * 32 * 32768 * 32;
+        let tile = 32 * 32 * 32;
+        assert_eq!(c.peak_memory(), px * 16 + bands + tile);
         let have = Some(24_000_000_000);
-        assert!(check_against(&c, "render", c.peak_memory(), have).is_err());
-        assert_eq!(c.image_memory(), 24576 * 24576 * 12);
-        assert!(check_against(&c, "render", 2 * c.image_memory(), have).is_ok());
-        assert!(check_against(
-            &cfg(32768, 32768, false),
-            "render",
-            2 * c.image_memory() * 2,
-            have
-        )
-        .unwrap_err()
-        .contains("32768x32768"));
+        assert!(check_against(&c, "render", c.peak_memory(), have).is_ok());
+        assert!(check_against(&c, "merge", c.film_memory(), have).is_err());
+        // A wider filter keeps more bands open: Lanczos reaches 3 pixels, tiles of 2 make
+        // d = 2, and 4 threads keep (4 + 1)·(2·2 + 1) bands of 2 rows open.
+        c.filter = whitted_core::Filter::new(whitted_core::FilterKind::Lanczos, 3.0).unwrap();
+        (c.tile_size, c.threads) = (2, Some(4));
+        let bands = 25 * 2 * 32768 * 32;
+        let tile = 4 * (8 * 8 * 32);
+        assert_eq!(c.peak_memory(), px * 16 + bands + tile);
+        // The --dask path holds the image twice: 25.8 GB.
+        assert_eq!(2 * c.image_memory(), px * 24);
+        assert!(check_against(&c, "render", 2 * c.image_memory(), have).is_err());
     }
 
     #[test]

@@ -149,7 +149,9 @@ fn info_counts_the_scene() {
         "{out}"
     );
     assert!(out.contains("lights     1"), "{out}");
-    // The memory a render of the scene's size takes at its peak: 44 bytes a pixel.
+    // The memory a render of the scene's size takes at its peak: the finished image's 12 bytes a
+    // pixel, 4 for the file's encoding and the bands of sums open while tracing (which depend
+    // on the cores), less than the 44 of a film of the whole image.
     t.write(
         "m.toml",
         &GOOD
@@ -158,10 +160,20 @@ fn info_counts_the_scene() {
     );
     let o = t.whitted(&["info", "m.toml"]);
     let out = String::from_utf8_lossy(&o.stdout);
-    assert!(
-        out.contains("memory     about 44.0 MB at the render's peak (44 bytes per pixel)"),
-        "{out}"
-    );
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("memory     about "))
+        .expect(&out);
+    let mb: f64 = line["memory     about ".len()..]
+        .split(' ')
+        .next()
+        .unwrap()
+        .parse()
+        .unwrap();
+    assert!(line.contains(" MB at the render's peak ("), "{line}");
+    assert!((16.0..44.0).contains(&mb), "{line}");
+    let per_pixel = line.split('(').nth(1).unwrap().split(' ').next().unwrap();
+    assert_eq!(per_pixel, (mb as u64).to_string(), "{line}");
     assert!(out.contains("materials  1 (red)"), "{out}");
     assert!(
         out.contains("[-0.5000, 0.0000, -0.5000] .. [0.5000, 1.0000, 0.5000]"),
@@ -225,12 +237,13 @@ fn available_memory() -> Option<u64> {
     Some((kb("MemAvailable:")? + kb("SwapFree:").unwrap_or(0)) * 1024)
 }
 
-/// A size whose film does not fit is refused before any work (it had been ended by the
+/// A size whose image does not fit is refused before any work (it had been ended by the
 /// kernel's out-of-memory killer, with no message, after a minute of rendering), and nothing is
-/// written. 32768×32768 needs 47 GB; on a machine with more the test says so and checks nothing.
+/// written. 32768×32768 with every output variable needs 64 GB (a merge's whole film 47, a part
+/// of all of it 69); on a machine with more the test says so and checks nothing.
 #[test]
 fn a_size_the_machine_cannot_hold_is_refused_before_rendering() {
-    let need = 32768u64 * 32768 * 44;
+    let need = 32768u64 * 32768 * 60;
     match available_memory() {
         Some(have) if have < need => {}
         other => {
@@ -245,11 +258,24 @@ fn a_size_the_machine_cannot_hold_is_refused_before_rendering() {
         assert_eq!(o.status.code(), Some(1), "{}", stderr(o));
         assert!(stderr(o).contains(text), "{}", stderr(o));
     };
-    let o = t.whitted(&["render", "s.toml", "--size", "32768x32768", "-o", "big.png"]);
+    let all_aovs = "depth,normal,albedo,rays,samples,ao";
+    let o = t.whitted(&[
+        "render",
+        "s.toml",
+        "--size",
+        "32768x32768",
+        "--aov",
+        all_aovs,
+        "-o",
+        "big.png",
+    ]);
+    // 56 bytes a pixel of image and variables (a normal takes 16), 4 for encoding, and the
+    // bands of sums (about 0.1 GB per two cores).
     refused(
         &o,
-        "a 32768x32768 render needs about 47.2 GB of memory (44 bytes per pixel)",
+        "a 32768x32768 render with 6 output variables needs about 64.",
     );
+    refused(&o, " GB of memory (60 bytes per pixel)");
     refused(&o, "render it at a smaller size");
     assert!(!t.path("big.png").exists());
     // So is a part that is most of it (a part's tiles and then its file's bytes are held).

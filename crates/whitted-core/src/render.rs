@@ -7,11 +7,13 @@
 //! *Invariant:* every pixel is a pure function of (scene, config, seed). Every sample's position
 //! is a function of (seed, pixel, sample index) (see [`crate::sampling`]); tiles share nothing while
 //! they render; each tile's film covers its pixels plus the filter's reach, and its sums are added
-//! exactly into the image's film (see [`crate::film`]): by [`render`] as each tile finishes, by
+//! exactly into the image's film (see [`crate::film`]): by [`render`] as each tile finishes (into
+//! bands of film, one per row of tiles, each developed once complete: `render/bands.rs`), by
 //! [`assemble`] for tiles rendered elsewhere. So the image is identical, byte for byte, for any
 //! thread count, tile size and tile order.
 
 pub mod adaptive;
+mod bands;
 pub mod supersample;
 
 pub use crate::film::FilmTile;
@@ -26,7 +28,7 @@ use crate::ray::{Ray, RayKind};
 use crate::sampling::PixelSampler;
 use crate::scene::Scene;
 use rayon::prelude::*;
-use std::sync::atomic::{AtomicU64, Ordering};
+use std::sync::atomic::{AtomicU64, AtomicUsize, Ordering};
 use std::sync::{Mutex, PoisonError};
 use std::time::{Duration, Instant};
 
@@ -156,12 +158,28 @@ const SUM_BYTES: u64 = (std::mem::size_of::<[i64; 3]>() + std::mem::size_of::<i6
 pub const MAX_IMAGE_SIDE: u32 = 1 << 15;
 
 impl RenderConfig {
-    /// The bytes a render of this size holds at its peak, when [`render`] develops the film: the
-    /// whole image's fixed-point sums, the developed colour and the output variables, per pixel
-    /// (the tiles in flight, the scene and the program come on top, a few megabytes). Front ends
-    /// compare it with the machine's memory before they start, so that a size the machine cannot
-    /// hold is refused with a message rather than ended by the system.
+    /// The bytes a render of this size holds at its peak: the finished image
+    /// ([`RenderConfig::image_memory`]), the bands of fixed-point sums open at most at once while
+    /// [`render`] traces (see `render/bands.rs`) and the tiles in flight, and 4 bytes per pixel
+    /// for the file a front end encodes it into (an 8-bit picture; the scene and the program
+    /// come on top). Front ends compare it with the machine's memory before they start, so that
+    /// a size the machine cannot hold is refused with a message rather than ended by the system.
     pub fn peak_memory(&self) -> u64 {
+        let threads = self.threads.map_or_else(
+            || std::thread::available_parallelism().map_or(1, |n| n.get()),
+            |t| t.max(1),
+        ) as u64;
+        let ts = u64::from(self.tile_size.max(1));
+        let reach = u64::from(self.filter.reach());
+        let (width, height) = (u64::from(self.width), u64::from(self.height));
+        let band_rows = ((threads + 1) * (2 * reach.div_ceil(ts) + 1) * ts).min(height);
+        let tile = (ts + 2 * reach).pow(2) * SUM_BYTES + ts * ts * self.aov_bytes();
+        self.image_memory() + band_rows * width * SUM_BYTES + threads * tile + width * height * 4
+    }
+
+    /// The bytes of the finished image and a film of the whole image's sums besides: what
+    /// `whitted merge`, which adds parts rendered elsewhere into one film, holds at its end.
+    pub fn film_memory(&self) -> u64 {
         u64::from(self.width) * u64::from(self.height) * SUM_BYTES + self.image_memory()
     }
 
@@ -624,28 +642,44 @@ pub fn render(
     let rects = tiles(&cfg);
     let total = cfg.width as u64 * cfg.height as u64;
     let done = AtomicU64::new(0);
-    // Each tile is added to the whole image's film as soon as it is traced, and dropped. The
-    // sums are integers, so the order the tiles finish in changes no bit (as for [`assemble`]),
-    // and the render holds one film the size of the image instead of every tile's, padding
-    // included, until the last is done: 4096×4096 took 1.26 GB at its peak that way, 77 bytes
-    // per pixel.
-    let film = Mutex::new(FilmTile::whole_image(cfg.width, cfg.height, cfg.aovs));
+    // Each tile is added to the bands of film it reaches as soon as it is traced, and dropped;
+    // a band is developed into the image once no tile still to come can reach it (see
+    // [`bands`]). The tiles are handed out in row-major order, one at a time, so that few bands
+    // are open at once. The sums are integers, so the order the tiles finish in changes no bit
+    // (as for [`assemble`]). A film of the whole image held 44 bytes per pixel at the end, and
+    // every tile's film before that 77: `whitted render --size 4096x4096` peaked at 727 MB, and
+    // takes 259 MB this way (with its PNG's encoding, which now is the peak).
+    let film = Mutex::new(bands::BandFilm::new(&cfg));
+    let lock = || film.lock().unwrap_or_else(PoisonError::into_inner);
+    let next = AtomicUsize::new(0);
     let work = || {
-        rects.par_iter().for_each(|&rect| {
-            let tile = render_tile(scene, &cfg, rect);
-            // A thread that panicked while merging leaves nothing half-done that matters here:
-            // the render is lost with that panic anyway.
-            film.lock()
-                .unwrap_or_else(PoisonError::into_inner)
-                .merge(&tile);
-            drop(tile);
-            let d = done.fetch_add(rect.area() as u64, Ordering::Relaxed) + rect.area() as u64;
-            progress(d, total);
-        })
+        // One loop per thread of the pool, each taking the next tile until none is left.
+        (0..rayon::current_num_threads())
+            .into_par_iter()
+            .for_each(|_| loop {
+                let i = next.fetch_add(1, Ordering::Relaxed);
+                let Some(&rect) = rects.get(i) else {
+                    break;
+                };
+                let tile = render_tile(scene, &cfg, rect);
+                // A thread that panicked while merging leaves nothing half-done that matters
+                // here: the render is lost with that panic anyway.
+                let finals = lock().add(&tile);
+                drop(tile);
+                for (row, band) in finals {
+                    let color = band.develop();
+                    drop(band);
+                    lock().put(row, &color);
+                }
+                let d = done.fetch_add(rect.area() as u64, Ordering::Relaxed) + rect.area() as u64;
+                progress(d, total);
+            })
     };
     in_pool(&cfg, work);
-    let film = film.into_inner().unwrap_or_else(PoisonError::into_inner);
-    let (image, stats) = develop(&cfg, film);
+    let (image, stats) = film
+        .into_inner()
+        .unwrap_or_else(PoisonError::into_inner)
+        .finish();
     RenderOutput {
         image,
         stats,
