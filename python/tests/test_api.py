@@ -114,10 +114,10 @@ def test_settings_change_the_image_and_bad_ones_are_refused(scene):
 
 
 def test_a_size_the_machine_cannot_hold_raises_memory_error(scene):
-    # 32768 x 32768 with every output variable needs 64 GB at the render's peak (60 bytes per
+    # 32768 x 32768 with every output variable needs 77 GB at the render's peak (72 bytes per
     # pixel); the Python process was killed by the system's out-of-memory killer before sizes
     # were refused.
-    need = 32768 * 32768 * 60
+    need = 32768 * 32768 * 72
     try:
         with open("/proc/meminfo") as f:
             info = {l.split(":")[0]: int(l.split()[1]) * 1024 for l in f if l.strip()}
@@ -125,7 +125,7 @@ def test_a_size_the_machine_cannot_hold_raises_memory_error(scene):
         pytest.skip("no /proc/meminfo: the available memory is unknown here")
     if info["MemAvailable"] + info.get("SwapFree", 0) >= need:
         pytest.skip("this machine could hold the render")
-    with pytest.raises(MemoryError, match=r"with 6 output variables needs about 64\.\d GB of memory"):
+    with pytest.raises(MemoryError, match=r"with 6 output variables needs about 77\.\d GB of memory"):
         scene.render(width=32768, height=32768,
                      aovs=["depth", "normal", "albedo", "rays", "samples", "ao"])
 

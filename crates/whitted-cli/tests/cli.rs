@@ -239,11 +239,11 @@ fn available_memory() -> Option<u64> {
 
 /// A size whose image does not fit is refused before any work (it had been ended by the
 /// kernel's out-of-memory killer, with no message, after a minute of rendering), and nothing is
-/// written. 32768×32768 with every output variable needs 64 GB (a merge's whole film 47, a part
+/// written. 32768×32768 with every output variable needs 77 GB (a merge's whole film 47, a part
 /// of all of it 69); on a machine with more the test says so and checks nothing.
 #[test]
 fn a_size_the_machine_cannot_hold_is_refused_before_rendering() {
-    let need = 32768u64 * 32768 * 60;
+    let need = 32768u64 * 32768 * 72;
     match available_memory() {
         Some(have) if have < need => {}
         other => {
@@ -269,13 +269,13 @@ fn a_size_the_machine_cannot_hold_is_refused_before_rendering() {
         "-o",
         "big.png",
     ]);
-    // 56 bytes a pixel of image and variables (a normal takes 16), 4 for encoding, and the
-    // bands of sums (about 0.1 GB per two cores).
+    // 56 bytes a pixel of image and variables (a normal takes 16), 16 for writing them, and
+    // the bands of sums (about 0.1 GB per two cores).
     refused(
         &o,
-        "a 32768x32768 render with 6 output variables needs about 64.",
+        "a 32768x32768 render with 6 output variables needs about 77.",
     );
-    refused(&o, " GB of memory (60 bytes per pixel)");
+    refused(&o, " GB of memory (72 bytes per pixel)");
     refused(&o, "render it at a smaller size");
     assert!(!t.path("big.png").exists());
     // So is a part that is most of it (a part's tiles and then its file's bytes are held).

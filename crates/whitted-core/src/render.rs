@@ -160,9 +160,10 @@ pub const MAX_IMAGE_SIDE: u32 = 1 << 15;
 impl RenderConfig {
     /// The bytes a render of this size holds at its peak: the finished image
     /// ([`RenderConfig::image_memory`]), the bands of fixed-point sums open at most at once while
-    /// [`render`] traces (see `render/bands.rs`) and the tiles in flight, and 4 bytes per pixel
-    /// for the file a front end encodes it into (an 8-bit picture; the scene and the program
-    /// come on top). Front ends compare it with the machine's memory before they start, so that
+    /// [`render`] traces (see `render/bands.rs`) and the tiles in flight, and what a front end
+    /// holds besides while it writes the files: 4 bytes per pixel for one encoded picture, and
+    /// 12 more with normals, which are written from a copy as three floats each (the scene and
+    /// the program come on top). Front ends compare it with the machine's memory before they start, so that
     /// a size the machine cannot hold is refused with a message rather than ended by the system.
     pub fn peak_memory(&self) -> u64 {
         let threads = self.threads.map_or_else(
@@ -174,7 +175,11 @@ impl RenderConfig {
         let (width, height) = (u64::from(self.width), u64::from(self.height));
         let band_rows = ((threads + 1) * (2 * reach.div_ceil(ts) + 1) * ts).min(height);
         let tile = (ts + 2 * reach).pow(2) * SUM_BYTES + ts * ts * self.aov_bytes();
-        self.image_memory() + band_rows * width * SUM_BYTES + threads * tile + width * height * 4
+        let writing = 4 + if self.aovs.normal { 12 } else { 0 };
+        self.image_memory()
+            + band_rows * width * SUM_BYTES
+            + threads * tile
+            + width * height * writing
     }
 
     /// The bytes of the finished image and a film of the whole image's sums besides: what
