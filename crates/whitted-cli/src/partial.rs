@@ -206,8 +206,6 @@ impl Partial {
     /// Checks that the tiles' pixels (their `rect`s) cover the image exactly once, naming the
     /// first pixel that is not, and any missing `--tile` parts.
     pub fn check_coverage(&self) -> Result<(), String> {
-        let w = self.width as usize;
-        let mut coverage = vec![0u32; w * self.height as usize];
         for tile in &self.tiles {
             let r = tile.rect;
             if r.x1 > self.width || r.y1 > self.height || r.x0 > r.x1 || r.y0 > r.y1 {
@@ -216,29 +214,55 @@ impl Partial {
                     r.x0, r.x1, r.y0, r.y1, self.width, self.height
                 ));
             }
-            for y in r.y0..r.y1 {
-                for c in
-                    &mut coverage[y as usize * w + r.x0 as usize..y as usize * w + r.x1 as usize]
-                {
-                    *c += 1;
-                }
-            }
         }
-        if let Some(p) = coverage.iter().position(|&c| c != 1) {
-            let (x, y) = (p % w, p / w);
+        let image = TileRect {
+            x0: 0,
+            y0: 0,
+            x1: self.width,
+            y1: self.height,
+        };
+        if let Some((x, y, count)) = self.first_not_once(image) {
             let missing = self.missing_parts();
             let hint = if missing.is_empty() {
                 String::new()
             } else {
                 format!(" (missing parts, as in --tile I/N: {missing})")
             };
-            return Err(if coverage[p] == 0 {
+            return Err(if count == 0 {
                 format!("pixel ({x}, {y}) is in no part; the parts do not cover the image{hint}")
             } else {
-                format!("pixel ({x}, {y}) is in {} parts; expected one", coverage[p])
+                format!("pixel ({x}, {y}) is in {count} parts; expected one")
             });
         }
         Ok(())
+    }
+
+    /// The first pixel of `region` (row by row) that the tiles' rectangles hold other than
+    /// exactly once, with how many hold it: what [`Self::check_coverage`] and
+    /// [`Self::develop_region`] refuse.
+    fn first_not_once(&self, region: TileRect) -> Option<(u32, u32, u32)> {
+        let w = region.width() as usize;
+        let mut coverage = vec![0u32; region.area()];
+        for tile in &self.tiles {
+            let r = tile.rect;
+            let (x0, x1) = (r.x0.max(region.x0), r.x1.min(region.x1));
+            for y in r.y0.max(region.y0)..r.y1.min(region.y1) {
+                let row = (y - region.y0) as usize * w;
+                if x0 < x1 {
+                    for c in &mut coverage
+                        [row + (x0 - region.x0) as usize..row + (x1 - region.x0) as usize]
+                    {
+                        *c += 1;
+                    }
+                }
+            }
+        }
+        let p = coverage.iter().position(|&c| c != 1)?;
+        Some((
+            region.x0 + (p % w) as u32,
+            region.y0 + (p / w) as u32,
+            coverage[p],
+        ))
     }
 
     /// The whole image's sums: one tile covering it, into which every tile is merged as
@@ -325,27 +349,16 @@ impl Partial {
         let inside = |r: &TileRect, outer: &TileRect| {
             r.x0 >= outer.x0 && r.x1 <= outer.x1 && r.y0 >= outer.y0 && r.y1 <= outer.y1
         };
-        let w = rect.width() as usize;
-        let mut coverage = vec![0u32; rect.area()];
-        let mut stats = RayStats::default();
-        for tile in &self.tiles {
-            let r = tile.rect;
-            for y in r.y0.max(rect.y0)..r.y1.min(rect.y1) {
-                for x in r.x0.max(rect.x0)..r.x1.min(rect.x1) {
-                    coverage[(y - rect.y0) as usize * w + (x - rect.x0) as usize] += 1;
-                }
-            }
-            if inside(&r, &rect) {
-                stats = stats.add(&tile.stats);
-            }
-        }
-        if let Some(p) = coverage.iter().position(|&c| c != 1) {
-            let (x, y) = (rect.x0 as usize + p % w, rect.y0 as usize + p / w);
+        if let Some((x, y, count)) = self.first_not_once(rect) {
             return Err(format!(
-                "pixel ({x}, {y}) is in {} of the tiles given; expected one",
-                coverage[p]
+                "pixel ({x}, {y}) is in {count} of the tiles given; expected one"
             ));
         }
+        let stats = self
+            .tiles
+            .iter()
+            .filter(|t| inside(&t.rect, &rect))
+            .fold(RayStats::default(), |s, t| s.add(&t.stats));
         let mut film = FilmTile::new(rect, rect, self.aovs);
         for tile in &self.tiles {
             film.merge(tile);
