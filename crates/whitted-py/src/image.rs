@@ -206,16 +206,7 @@ pub(crate) fn to_srgb8<'py>(
     py: Python<'py>,
     img: PyReadonlyArray3<'py, f32>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let shape = img.shape().to_vec();
-    let data = img.as_slice().map_err(|e| value_error(e.to_string()))?;
-    let out: Vec<u8> = py.detach(|| {
-        data.iter()
-            .map(|&v| whitted_cli::image_io::srgb8(v))
-            .collect()
-    });
-    let arr = Array3::from_shape_vec((shape[0], shape[1], shape[2]), out)
-        .map_err(|e| value_error(e.to_string()))?;
-    Ok(arr.into_pyarray(py).into_any())
+    map_values(py, img, whitted_cli::image_io::srgb8)
 }
 
 /// 8-bit sRGB `codes` (an (H, W, 3) uint8 array) as linear values, float32: through the same
@@ -225,10 +216,19 @@ pub(crate) fn from_srgb8<'py>(
     py: Python<'py>,
     codes: PyReadonlyArray3<'py, u8>,
 ) -> PyResult<Bound<'py, PyAny>> {
-    let shape = codes.shape().to_vec();
-    let data = codes.as_slice().map_err(|e| value_error(e.to_string()))?;
     let table = whitted_core::texture::image::srgb8_table();
-    let out: Vec<f32> = py.detach(|| data.iter().map(|&c| table[c as usize]).collect());
+    map_values(py, codes, |c| table[c as usize])
+}
+
+/// A new array of `a`'s shape holding `f` of each of its values, computed with the GIL released.
+fn map_values<'py, T: numpy::Element + Copy + Sync, U: numpy::Element + Send>(
+    py: Python<'py>,
+    a: PyReadonlyArray3<'py, T>,
+    f: impl Fn(T) -> U + Sync,
+) -> PyResult<Bound<'py, PyAny>> {
+    let shape = a.shape().to_vec();
+    let data = a.as_slice().map_err(|e| value_error(e.to_string()))?;
+    let out: Vec<U> = py.detach(|| data.iter().map(|&v| f(v)).collect());
     let arr = Array3::from_shape_vec((shape[0], shape[1], shape[2]), out)
         .map_err(|e| value_error(e.to_string()))?;
     Ok(arr.into_pyarray(py).into_any())
