@@ -188,10 +188,10 @@ def _render_frames(client, frames: Sequence[Mapping[str, Any]], tile_size: int,
 
     # The client holds every frame's finished image: refused before any work if they cannot fit.
     settings_list = [_frame_settings(f, tile_size) for f in frames]
-    need = sum(f["scene"]._native.image_memory(_settings(s)) for f, s in zip(frames, settings_list))
+    cfgs = [f["scene"].config(**s) for f, s in zip(frames, settings_list)]
+    need = sum(f["scene"]._native.image_memory(s) for f, s in zip(frames, settings_list))
     if len(frames) == 1:
-        cfg = frames[0]["scene"].config(**settings_list[0])
-        what = f"a {cfg['width']}x{cfg['height']} render on the cluster (its finished image)"
+        what = f"a {cfgs[0]['width']}x{cfgs[0]['height']} render on the cluster (its finished image)"
     else:
         what = f"{len(frames)} frames rendered on the cluster (their finished images)"
     _whitted.check_memory(need, what)
@@ -199,7 +199,7 @@ def _render_frames(client, frames: Sequence[Mapping[str, Any]], tile_size: int,
     run = uuid.uuid4().hex[:12]
     tasks, where = [], {}
     images: List[Tuple[np.ndarray, Dict[str, np.ndarray], Dict[str, int]]] = []
-    for n, (f, settings) in enumerate(zip(frames, settings_list)):
+    for n, (f, settings, cfg) in enumerate(zip(frames, settings_list, cfgs)):
         scene = f["scene"]
         rects = scene.tiles(**settings)
         futures = [client.submit(_render_and_develop_tile, scattered[id(scene)], settings, r,
@@ -209,7 +209,6 @@ def _render_frames(client, frames: Sequence[Mapping[str, Any]], tile_size: int,
         for fut, rect in zip(futures, rects):
             tasks.append(fut)
             where[fut.key] = (n, rect)
-        cfg = scene.config(**settings)
         images.append((np.empty((cfg["height"], cfg["width"], 3), np.float32), {}, {}))
     total = len(tasks)
     if progress is not None:
