@@ -22,121 +22,90 @@ use crate::ray::Ray;
 use glam::Vec4;
 use std::mem::MaybeUninit;
 
-/// Entries of the traversal stack kept on the machine stack. Each level of an 8-wide tree pushes
-/// at most seven siblings and the depth is at most [`super::MAX_DEPTH`], so a stack that never
-/// spills would need 7·MAX_DEPTH + 1 entries. A ray needs more than 32 only where it hits most
-/// siblings of five or more levels on its way down; those entries spill to a heap vector. (The
-/// array is left uninitialised: zeroing it for every ray took 8 to 16 vector stores, and
-/// without them the height field's primary rays take 2.8% fewer instructions under callgrind
-/// and the glass dragon's reflection rays 1.0% fewer; zeroing 64 entries was a `memset` call
-/// costing 2.7%. The array is written `[const { MaybeUninit::uninit() }; _]`: the repeat of a
-/// copied `MaybeUninit::uninit()` value was still zeroed in the any-hit traversal.)
-const INLINE_STACK: usize = 32;
-const _: () = assert!(INLINE_STACK.is_power_of_two());
+/// Entries of the traversal stack, all on the machine stack. Each level of an 8-wide tree leaves
+/// at most seven siblings on it, the depth is at most [`super::MAX_DEPTH`], and the closest-hit
+/// traversal pushes all eight children of the last level before it takes the nearest off, so a
+/// traversal holds at most 7·MAX_DEPTH + 1 entries: this is the power of two above that, which
+/// lets every index be masked into the array instead of checked. (The array is left
+/// uninitialised, `[const { MaybeUninit::uninit() }; _]`: zeroing it for every ray took vector
+/// stores, or a `memset` call, and an uninitialised array costs only the pages it reaches,
+/// which for the few entries a ray uses are the ones around the stack pointer.)
+///
+/// A stack of 32 entries that spilled to a heap vector beyond them had cost more: it kept two
+/// counts, its own and the vector's, which the traversal loops stored to memory on every node,
+/// and the spill's out-of-line path left too few registers for the AVX2 box test's plane
+/// offsets, which the any-hit loop reloaded on every node. Without it the height field's shadow
+/// rays take 6.0% fewer instructions under callgrind (950 to 893 a ray), its primary rays 2.7%
+/// (818 to 796), and the primary rays ran 4% faster (median of five alternating runs of
+/// `bvh_bench --threads 1 --repeat 5`: 7.79 to 8.12 Mrays/s; shadow rays 6.84 to 6.88).
+const STACK_ENTRIES: usize = 1024;
+const _: () = assert!(STACK_ENTRIES.is_power_of_two());
+const _: () = assert!(STACK_ENTRIES > (BVH_WIDTH - 1) * super::MAX_DEPTH as usize + 1 + BVH_WIDTH);
 
-/// A LIFO stack of `INLINE_STACK` entries in place, then on the heap (which `Vec::new` does not
-/// touch until the first spill).
+/// A LIFO stack of [`STACK_ENTRIES`] entries in place: no traversal of a tree this crate builds
+/// can fill it. Were one to (a tree deeper than [`super::MAX_DEPTH`]), the masked indices would
+/// wrap around and overwrite the oldest entries, which would lose subtrees but never touch
+/// memory outside the array.
 struct TraversalStack<T: Copy> {
-    /// `inline[..n_inline]` are initialised: `push` writes an entry before it counts it.
-    inline: [MaybeUninit<T>; INLINE_STACK],
-    n_inline: usize,
-    /// Entries older than all of `inline`'s: when `inline` is full, its whole content moves
-    /// here, so that `pop` looks at the heap only when `inline` is empty, not on every pop.
-    spill: Vec<T>,
+    /// `entries[..n]` are initialised: `push` writes an entry before it counts it.
+    entries: [MaybeUninit<T>; STACK_ENTRIES],
+    n: usize,
 }
 
 impl<T: Copy> TraversalStack<T> {
+    const MASK: usize = STACK_ENTRIES - 1;
+
     #[inline(always)]
     fn new() -> Self {
         TraversalStack {
-            inline: [const { MaybeUninit::uninit() }; INLINE_STACK],
-            n_inline: 0,
-            spill: Vec::new(),
+            entries: [const { MaybeUninit::uninit() }; STACK_ENTRIES],
+            n: 0,
         }
     }
 
     #[inline(always)]
     fn push(&mut self, v: T) {
-        if self.n_inline == INLINE_STACK {
-            self.spill_inline();
-        }
-        // `n_inline < INLINE_STACK` here, a power of two: the mask states it to the compiler,
-        // which cannot see it through the out-of-line spill, and drops the bounds check.
-        self.inline[self.n_inline & (INLINE_STACK - 1)] = MaybeUninit::new(v);
-        self.n_inline += 1;
+        debug_assert!(self.n < STACK_ENTRIES);
+        self.entries[self.n & Self::MASK] = MaybeUninit::new(v);
+        self.n += 1;
     }
 
-    /// Entry `i` in place, which must be below `n_inline`.
+    /// Entry `i`, which must be below `n`.
     #[inline(always)]
     #[allow(unsafe_code)]
     fn get(&self, i: usize) -> T {
-        debug_assert!(i < self.n_inline);
-        // SAFETY: the entries below `n_inline` are initialised (see `inline`), and every
-        // caller reads one of them.
-        unsafe { self.inline[i & (INLINE_STACK - 1)].assume_init() }
-    }
-
-    /// Moves the entries in place to the heap, under the older ones there: when `inline` is
-    /// full ([`TraversalStack::push`]) or short of room ([`TraversalStack::reserve_inline`]).
-    #[inline(always)]
-    fn spill_inline(&mut self) {
-        spill_to_heap(&mut self.spill, &self.inline, self.n_inline);
-        self.n_inline = 0;
+        debug_assert!(i < self.n);
+        // SAFETY: the entries below `n` are initialised (see `entries`), and every caller
+        // reads one of them; masked, `i` is in bounds whatever it is (the mask's wrap-around,
+        // were the stack ever to overflow, reads an entry written earlier, so initialised).
+        unsafe { self.entries[i & Self::MASK].assume_init() }
     }
 
     #[inline(always)]
     fn pop(&mut self) -> Option<T> {
-        if self.n_inline == 0 {
-            return self.spill.pop();
+        if self.n == 0 {
+            return None;
         }
-        let v = self.get(self.n_inline - 1);
-        self.n_inline -= 1;
-        Some(v)
+        self.n -= 1;
+        Some(self.get(self.n))
     }
-
-    /// Makes room for `n` pushes without a spill (at most `INLINE_STACK`), so that they can be
-    /// written and reordered in place.
-    #[inline(always)]
-    fn reserve_inline(&mut self, n: usize) {
-        debug_assert!(n <= INLINE_STACK);
-        if self.n_inline + n > INLINE_STACK {
-            self.spill_inline();
-        }
-    }
-}
-
-/// The out-of-line part of [`TraversalStack::spill_inline`]: appends the first `n` of `inline`,
-/// which must be initialised, to `spill`. It takes the heap vector and the entries, not the
-/// whole stack, so that the stack's count of entries in place never has its address taken and
-/// can live in a register: with `&mut self` handed out of line, every push and pop loaded and
-/// stored it through memory.
-#[cold]
-#[inline(never)]
-#[allow(unsafe_code)]
-fn spill_to_heap<T: Copy>(spill: &mut Vec<T>, inline: &[MaybeUninit<T>; INLINE_STACK], n: usize) {
-    // SAFETY: the caller, `spill_inline`, passes the stack's count of entries in place, which
-    // are initialised (see `TraversalStack::inline`).
-    spill.extend(inline[..n].iter().map(|v| unsafe { v.assume_init() }));
 }
 
 impl TraversalStack<(ChildRef, Float)> {
     /// Pushes `entry`, then moves it down past the entries above `base` that are nearer (entered
     /// at a smaller distance), so that those pushed since `base` stay sorted with the nearest on
-    /// top: insertion sort on the stack itself. Room for the push must have been reserved
-    /// ([`TraversalStack::reserve_inline`]) when `base` was the top.
+    /// top: insertion sort on the stack itself.
     #[inline(always)]
     fn push_by_entry(&mut self, base: usize, entry: (ChildRef, Float)) {
-        debug_assert!(base <= self.n_inline && self.n_inline < INLINE_STACK);
-        // The masks (`INLINE_STACK` is a power of two) drop the bounds checks.
-        const MASK: usize = INLINE_STACK - 1;
-        let mut k = self.n_inline;
-        // `k − 1 < n_inline` wherever `get` reads.
+        debug_assert!(base <= self.n && self.n < STACK_ENTRIES);
+        let mut k = self.n;
+        // `k − 1 < n` wherever `get` reads.
         while k > base && self.get(k - 1).1 < entry.1 {
-            self.inline[k & MASK] = MaybeUninit::new(self.get(k - 1));
+            self.entries[k & Self::MASK] = MaybeUninit::new(self.get(k - 1));
             k -= 1;
         }
-        self.inline[k & MASK] = MaybeUninit::new(entry);
-        self.n_inline += 1;
+        self.entries[k & Self::MASK] = MaybeUninit::new(entry);
+        self.n += 1;
     }
 }
 
@@ -565,8 +534,7 @@ impl Bvh {
                 // of its own that was then copied to the stack, saved 1.9% of the height
                 // field's primary-ray instructions and 1.5% of the glass dragon's reflection
                 // rays', under callgrind.)
-                stack.reserve_inline(BVH_WIDTH);
-                let base = stack.n_inline;
+                let base = stack.n;
                 while mask != 0 {
                     let lane = mask.trailing_zeros() as usize;
                     mask &= mask - 1;
@@ -782,39 +750,38 @@ mod tests {
     }
 
     #[test]
-    fn the_stack_is_lifo_across_the_spill() {
+    fn the_stack_is_lifo_to_its_capacity() {
+        // Every entry the bound on a traversal allows, and then the rest of the array.
         let mut stack = TraversalStack::<u32>::new();
-        for i in 0..3 * INLINE_STACK as u32 {
+        for i in 0..STACK_ENTRIES as u32 {
             stack.push(i);
         }
-        for i in (0..3 * INLINE_STACK as u32).rev() {
+        for i in (0..STACK_ENTRIES as u32).rev() {
             assert_eq!(stack.pop(), Some(i));
         }
         assert_eq!(stack.pop(), None);
-        // Interleaved pushes and pops around the boundary.
-        for i in 0..INLINE_STACK as u32 {
-            stack.push(i);
-        }
+        // Interleaved pushes and pops.
+        stack.push(7);
         stack.push(1000);
         assert_eq!(stack.pop(), Some(1000));
         stack.push(1001);
         stack.push(1002);
         assert_eq!((stack.pop(), stack.pop()), (Some(1002), Some(1001)));
-        assert_eq!(stack.pop(), Some(INLINE_STACK as u32 - 1));
+        assert_eq!((stack.pop(), stack.pop()), (Some(7), None));
     }
 
     #[test]
-    fn sorted_pushes_come_off_nearest_first_also_after_a_spill() {
+    fn sorted_pushes_come_off_nearest_first() {
         let mut next = test_random(7);
         let mut stack = TraversalStack::<(ChildRef, Float)>::new();
         let mut expected: Vec<Vec<u32>> = Vec::new();
-        // Groups of one to eight entries, pushed by entry on top of what is there, until the
-        // stack has spilled several times; ties in entry come off in reverse push order.
+        // Groups of one to eight entries, pushed by entry on top of what is there, up to as
+        // many entries as the deepest tree's traversal can hold; ties in entry come off in
+        // reverse push order.
         let mut id = 0;
-        while stack.spill.len() < 3 * INLINE_STACK {
+        while stack.n + BVH_WIDTH <= (BVH_WIDTH - 1) * super::super::MAX_DEPTH as usize + 1 {
             let n = 1 + (next() * 8.0) as usize;
-            stack.reserve_inline(BVH_WIDTH);
-            let base = stack.n_inline;
+            let base = stack.n;
             let mut group: Vec<(Float, u32)> = Vec::new();
             for _ in 0..n {
                 // Coarse entries, so that ties occur.
@@ -831,6 +798,7 @@ mod tests {
             group.sort_by(|a, b| a.0.total_cmp(&b.0).then(b.1.cmp(&a.1)));
             expected.push(group.into_iter().map(|(_, id)| id).collect());
         }
+        assert!(id > 600, "{id} entries");
         for group in expected.iter().rev() {
             for &id in group {
                 assert_eq!(stack.pop().map(|(c, _)| c.index), Some(id));
