@@ -108,6 +108,13 @@ impl TriangleRay {
         let t_max_det = Vec4::splat(t_max) * det;
         let neg_reject = det.cmplt(zero) & (t_scaled.cmpge(zero) | t_scaled.cmplt(t_max_det));
         let pos_reject = det.cmpgt(zero) & (t_scaled.cmple(zero) | t_scaled.cmpgt(t_max_det));
+        // Groups whose every triangle lies behind the ray or beyond `t_max` leave here too,
+        // without the error bound: the triangle a shadow or reflection ray leaves from is
+        // behind its offset origin, and its neighbours are the groups such a ray reaches first.
+        let sign_reject = edge_reject | neg_reject | pos_reject;
+        if !(scalar | !sign_reject).any() {
+            return Lanes4::NONE;
+        }
         let inv_det = Vec4::ONE / det;
         let (b1, b2) = (e1 * inv_det, e2 * inv_det);
         let t = t_scaled * inv_det;
@@ -126,7 +133,7 @@ impl TriangleRay {
             * (Vec4::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
             * inv_det.abs();
         let t_reject = t.cmple(delta_t) | t.cmpge(Vec4::splat(t_max));
-        let reject = edge_reject | neg_reject | pos_reject | t_reject;
+        let reject = sign_reject | t_reject;
         Lanes4 {
             hit: !(reject | scalar),
             scalar,
