@@ -471,7 +471,11 @@ impl TriangleRay {
         let max_e = Vec3::new(e0, e1, e2).abs().max_element();
         let delta_t =
             3.0 * (gamma(3) * max_e * max_zt + delta_e * max_zt + delta_z * max_e) * inv_det.abs();
-        if t <= delta_t || t >= t_max {
+        // Written so that a NaN fails: the edge functions and `t` overflow to infinities, and
+        // their differences to NaN, for vertices about 1e19 from the origin (products of two
+        // sheared coordinates beyond the largest float), and `t <= delta_t || t >= t_max` let
+        // a NaN `t` through as a hit, also of triangles the ray misses.
+        if !(t > delta_t && t < t_max) {
             return None;
         }
         Some((t, b1, b2))

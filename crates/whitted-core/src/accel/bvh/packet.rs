@@ -446,9 +446,10 @@ mod avx2 {
             ),
             abs(inv_det),
         );
+        // The scalar test's `t > delta_t && t < t_max` negated, true for a NaN.
         let t_reject = _mm256_or_ps(
-            _mm256_cmp_ps::<_CMP_LE_OQ>(t, delta_t),
-            _mm256_cmp_ps::<_CMP_GE_OQ>(t, l.t_max0),
+            _mm256_cmp_ps::<_CMP_NGT_UQ>(t, delta_t),
+            _mm256_cmp_ps::<_CMP_NLT_UQ>(t, l.t_max0),
         );
         let reject = or3(
             _mm256_or_ps(edge_reject, neg_reject),

@@ -132,10 +132,10 @@ impl TriangleRay {
         let delta_t = Vec4::splat(3.0)
             * (Vec4::splat(gamma(3)) * max_e * max_zt + delta_e * max_zt + delta_z * max_e)
             * inv_det.abs();
-        let t_reject = t.cmple(delta_t) | t.cmpge(Vec4::splat(t_max));
-        let reject = sign_reject | t_reject;
+        // The scalar test's `t > delta_t && t < t_max`, which a NaN fails.
+        let t_within = t.cmpgt(delta_t) & t.cmplt(Vec4::splat(t_max));
         Lanes4 {
-            hit: !(reject | scalar),
+            hit: t_within & !(sign_reject | scalar),
             scalar,
             t,
             b1,
@@ -325,6 +325,40 @@ mod tests {
             let ray = Ray { origin: p3(origin), dir, t_max: t_max.unwrap_or(Float::INFINITY) };
             check(&ray, &tris)?;
         }
+    }
+
+    #[test]
+    fn triangles_too_far_for_the_edge_functions_are_never_hit_at_nan() {
+        // About 1e19 from the ray's origin, products of two sheared coordinates overflow: the
+        // edge functions become infinities and NaNs, and so does `t`. Such a test once reported
+        // hits at `t = NaN`, also of triangles the ray misses. Every answer, of the scalar test
+        // and of the lanes alike, must be a miss or a hit at a finite `t` in range.
+        let ray = Ray::new(Vec3::ZERO, Vec3::new(0.01, 0.02, 1.0));
+        let tri_ray = TriangleRay::new(&ray);
+        for s in [1e12, 1e18, 1e19, 3e19, 1e25, 1e30, 3e38] {
+            let ahead = [p3([-s, -s, s]), p3([s, -s, s]), p3([0.0, s, s])];
+            let aside = [
+                p3([2.0 * s, 2.0 * s, s]),
+                p3([3.0 * s, 2.0 * s, s]),
+                p3([2.0 * s, 3.0 * s, s]),
+            ];
+            for (tri, through) in [(ahead, true), (aside, false)] {
+                let [p0, p1, p2] = tri;
+                let found = tri_ray.intersect(Float::INFINITY, p0, p1, p2);
+                assert!(
+                    found.is_none_or(|(t, ..)| t.is_finite() && t > 0.0 && through),
+                    "scale {s:e}: {found:?}"
+                );
+                check(&ray, &[tri]).unwrap();
+            }
+        }
+        // Where nothing overflows, the ray hits the triangle ahead of it.
+        let [p0, p1, p2] = [
+            p3([-1e12, -1e12, 1e12]),
+            p3([1e12, -1e12, 1e12]),
+            p3([0.0, 1e12, 1e12]),
+        ];
+        assert!(tri_ray.intersect(Float::INFINITY, p0, p1, p2).is_some());
     }
 
     #[test]
