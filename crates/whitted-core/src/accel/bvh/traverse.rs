@@ -86,8 +86,9 @@ impl<T: Copy> TraversalStack<T> {
         if self.n == 0 {
             return None;
         }
+        let v = self.get(self.n - 1);
         self.n -= 1;
-        Some(self.get(self.n))
+        Some(v)
     }
 }
 
