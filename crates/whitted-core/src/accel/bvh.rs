@@ -55,6 +55,11 @@ pub const SAH_MAX_DEPTH: u32 = 64;
 /// Bound on the depth of any tree: [`SAH_MAX_DEPTH`] levels plus at most 32 median halvings of a
 /// `u32` count of primitives.
 pub const MAX_DEPTH: u32 = SAH_MAX_DEPTH + 33;
+/// Most entries a traversal's stack of subtrees still to visit can hold: each level of the tree
+/// leaves at most seven siblings on it, and the closest-hit traversals push all eight children
+/// of the last level before they take the nearest off. The single-ray traversals
+/// (`traverse.rs`) and the packet traversals (`packet.rs`) size their stacks by it.
+pub(crate) const MAX_STACK_ENTRIES: usize = (BVH_WIDTH - 1) * MAX_DEPTH as usize + 2;
 
 /// What a child slot of a node refers to.
 ///

@@ -117,7 +117,7 @@ mod avx2 {
     #[cfg(doc)]
     use crate::accel::bvh::traverse::RayBoxes;
     use crate::accel::bvh::traverse::{exit_scale, CULL_MARGIN};
-    use crate::accel::bvh::{ChildRef, WideNode, BVH_WIDTH, MAX_DEPTH};
+    use crate::accel::bvh::{ChildRef, WideNode, BVH_WIDTH, MAX_STACK_ENTRIES};
     use crate::math::gamma;
     use crate::shape::mesh::TriangleRay;
     use std::arch::x86_64::*;
@@ -467,10 +467,8 @@ mod avx2 {
         unsafe { vertices.triangle(bvh.leaf_tri_offsets[i]) }.map(|v| v.to_array())
     }
 
-    /// Entries of the traversal stack: each level of the tree leaves at most seven siblings
-    /// on it, and the closest-hit traversal pushes all eight children of the last level before
-    /// it takes the nearest off.
-    const STACK: usize = (BVH_WIDTH - 1) * MAX_DEPTH as usize + 2;
+    /// Entries of the traversal stack.
+    const STACK: usize = MAX_STACK_ENTRIES;
 
     /// The closest hits of the packet's rays.
     #[target_feature(enable = "avx2,fma")]

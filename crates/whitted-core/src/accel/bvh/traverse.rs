@@ -22,11 +22,9 @@ use crate::ray::Ray;
 use glam::Vec4;
 use std::mem::MaybeUninit;
 
-/// Entries of the traversal stack, all on the machine stack. Each level of an 8-wide tree leaves
-/// at most seven siblings on it, the depth is at most [`super::MAX_DEPTH`], and the closest-hit
-/// traversal pushes all eight children of the last level before it takes the nearest off, so a
-/// traversal holds at most 7·MAX_DEPTH + 1 entries: this is the power of two above that, which
-/// lets every index be masked into the array instead of checked. (The array is left
+/// Entries of the traversal stack, all on the machine stack: the power of two above the most a
+/// traversal can hold ([`super::MAX_STACK_ENTRIES`]), which lets every index be masked into the
+/// array instead of checked. (The array is left
 /// uninitialised, `[const { MaybeUninit::uninit() }; _]`: zeroing it for every ray took vector
 /// stores, or a `memset` call, and an uninitialised array costs only the pages it reaches,
 /// which for the few entries a ray uses are the ones around the stack pointer.)
@@ -40,7 +38,7 @@ use std::mem::MaybeUninit;
 /// `bvh_bench --threads 1 --repeat 5`: 7.79 to 8.12 Mrays/s; shadow rays 6.84 to 6.88).
 const STACK_ENTRIES: usize = 1024;
 const _: () = assert!(STACK_ENTRIES.is_power_of_two());
-const _: () = assert!(STACK_ENTRIES > (BVH_WIDTH - 1) * super::MAX_DEPTH as usize + 1 + BVH_WIDTH);
+const _: () = assert!(STACK_ENTRIES >= super::MAX_STACK_ENTRIES);
 
 /// A LIFO stack of [`STACK_ENTRIES`] entries in place: no traversal of a tree this crate builds
 /// can fill it. Were one to (a tree deeper than [`super::MAX_DEPTH`]), the masked indices would
@@ -780,7 +778,7 @@ mod tests {
         // many entries as the deepest tree's traversal can hold; ties in entry come off in
         // reverse push order.
         let mut id = 0;
-        while stack.n + BVH_WIDTH <= (BVH_WIDTH - 1) * super::super::MAX_DEPTH as usize + 1 {
+        while stack.n + BVH_WIDTH <= super::super::MAX_STACK_ENTRIES {
             let n = 1 + (next() * 8.0) as usize;
             let base = stack.n;
             let mut group: Vec<(Float, u32)> = Vec::new();
