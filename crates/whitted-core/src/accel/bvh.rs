@@ -9,8 +9,9 @@
 //! plane). Mesh queries also run as an AVX2 copy chosen at run time ([`simd`]), whose box test
 //! takes the eight lanes in one 256-bit vector. Leaves are not nodes: a child slot refers either
 //! to another node or to a run of primitive indices. A mesh's own tree ([`Bvh::build_mesh`],
-//! searched by [`mesh`]) costs its leaves in blocks of [`MESH_LEAF_BLOCK`] triangles, the four its
-//! SIMD leaf test takes at once, and keeps the byte offsets of each leaf's vertices in leaf order.
+//! searched by [`mesh`]) costs its leaves in blocks of [`mesh_leaf_block`] triangles, the four or
+//! eight its SIMD leaf test takes at once, and keeps the byte offsets of each leaf's vertices in
+//! leaf order.
 //! Collapsing takes, of all the 8-wide trees the binary tree can be read as, the one of least SAH
 //! cost (the dynamic programme of Ylitie, Karras and Laine, HPG 2017; see `build::collapse`).
 //! Packets of eight neighbouring rays can be traced through a mesh's tree at once ([`packet`]),
@@ -47,7 +48,7 @@ pub const SAH_TRAVERSAL_COST: Float = 1.0;
 pub const SAH_INTERSECTION_COST: Float = 1.0;
 /// Number of centroid bins per axis the SAH is evaluated over.
 pub const SAH_BINS: usize = 16;
-/// Largest number of primitives in one leaf of a generic tree (a mesh's tree: [`MESH_LEAF_BLOCK`]).
+/// Largest number of primitives in one leaf of a generic tree (a mesh's tree: [`mesh_leaf_block`]).
 pub const MAX_LEAF_PRIMS: usize = 8;
 /// Depth below which splits follow the SAH; deeper splits are at the median, which halves the
 /// primitive count at each level and so bounds the depth.
@@ -198,8 +199,9 @@ pub struct Bvh {
     /// Primitives whose boxes are unbounded or empty, tested on every query.
     pub(crate) unbounded: Vec<u32>,
     /// How many primitives a leaf test handles at once, which the SAH counts a leaf's cost in:
-    /// 1 for the generic queries, which test one primitive at a time, and [`MESH_LEAF_BLOCK`]
-    /// for a mesh's own tree, whose leaves are tested four triangles at a time on SIMD lanes.
+    /// 1 for the generic queries, which test one primitive at a time, and [`mesh_leaf_block`]
+    /// for a mesh's own tree, whose leaves are tested four or eight triangles at a time on SIMD
+    /// lanes.
     pub(crate) leaf_block: u32,
     /// For a mesh's tree ([`Bvh::build_mesh`]): the vertices of each triangle in leaf order,
     /// as byte offsets into the mesh's positions (vertex index times
@@ -256,15 +258,37 @@ pub(crate) const VERTEX_STRIDE: usize = std::mem::size_of::<crate::math::Point3>
 /// its triangles in order.
 pub const MAX_TREE_VERTICES: usize = (u32::MAX as usize + 1) / VERTEX_STRIDE;
 
-/// The leaf block of a mesh's tree: [`Bvh::intersect_mesh`] tests up to four triangles in one
-/// `TriangleRay::intersect4_kz`, which costs the same for one triangle as for four. Counting a
-/// leaf's cost in such blocks (as Embree does for its four-triangle leaves), with leaves of at
-/// most one block, makes the SAH keep leaves of three or four triangles where it used to split
-/// them into pairs: the benchmark's 1,000,000-triangle height field went from 506,430 leaves and
-/// 268,997 nodes (38.4 bytes per triangle for nodes and face numbers) to 254,366 leaves and
-/// 119,799 nodes (19.3 bytes per triangle), and its traversal from 342M to 314M instructions
-/// under callgrind (benches/results/2026-12-16-vm-bvh-vs-embree-2.md).
-pub const MESH_LEAF_BLOCK: u32 = 4;
+/// The leaf block of a mesh's tree where the mesh queries test a leaf four triangles at a time
+/// (`TriangleRay::intersect4_kz`, on `Vec4` lanes): on a CPU without AVX2, and on other
+/// architectures. One such test costs the same for one triangle as for four. Counting a leaf's
+/// cost in such blocks (as Embree does for its four-triangle leaves), with leaves of at most one
+/// block, makes the SAH keep leaves of three or four triangles where it used to split them into
+/// pairs: the benchmark's 1,000,000-triangle height field went from 506,430 leaves and 268,997
+/// nodes (38.4 bytes per triangle for nodes and face numbers) to 254,366 leaves and 119,799
+/// nodes (19.3 bytes per triangle), and its traversal from 342M to 314M instructions under
+/// callgrind (benches/results/2026-12-16-vm-bvh-vs-embree-2.md).
+pub const MESH_LEAF_BLOCK_VEC4: u32 = 4;
+
+/// The leaf block of a mesh's tree where the mesh queries run their AVX2 copy ([`simd`]), which
+/// tests a leaf eight triangles at a time on 256-bit lanes (`TriangleRay::intersect8_kz`), for
+/// about what the four-lane test costs. The height field's tree has half the leaves and nodes
+/// (130,909 and 25,988), takes 42.7 bytes per triangle instead of 48.8 and builds a fifth
+/// faster, and a ray visits about as many leaves as with four (a camera ray about one, the one
+/// it hits); the glass dragon renders about 10% faster
+/// (benches/results/2026-12-24-vm-instructions-leaf-width.md).
+pub const MESH_LEAF_BLOCK_AVX2: u32 = 8;
+
+/// The leaf block of the mesh trees built on this CPU: [`MESH_LEAF_BLOCK_AVX2`] where the mesh
+/// queries run their AVX2 copy, [`MESH_LEAF_BLOCK_VEC4`] elsewhere. The shape of a tree changes
+/// no query's answer (each is the least `(t, face)` of the triangles hit, whatever the tree;
+/// see [`mesh`]), only its speed and its figures in `whitted info`.
+pub fn mesh_leaf_block() -> u32 {
+    #[cfg(target_arch = "x86_64")]
+    if simd::has_avx2() {
+        return MESH_LEAF_BLOCK_AVX2;
+    }
+    MESH_LEAF_BLOCK_VEC4
+}
 
 /// Numbers describing a built BVH, for `whitted info` and the benchmarks.
 #[derive(Clone, Copy, Debug, Default, PartialEq)]
@@ -283,7 +307,7 @@ pub struct BvhStats {
     pub depth: u32,
     /// SAH cost of the tree, normalised by the root's surface area, in the model the builder
     /// used: Σ_inner SA(n)/SA(root)·C_trav + Σ_leaves SA(l)/SA(root)·⌈count/block⌉·C_isect,
-    /// where `block` is 1, or [`MESH_LEAF_BLOCK`] for a mesh's tree.
+    /// where `block` is 1, or [`mesh_leaf_block`] for a mesh's tree.
     pub sah_cost: f64,
     /// Bytes of node and index storage, including a mesh tree's leaf-ordered vertex index
     /// triples (primitives and the mesh's own buffers not counted).
@@ -314,12 +338,22 @@ impl Bvh {
 
     /// Builds the tree of a mesh over its triangles' boxes and vertex index triples (triangle
     /// `i` has box `bounds[i]` and vertices `indices[i]`), with the SAH counting leaves in
-    /// blocks of [`MESH_LEAF_BLOCK`] triangles, for the mesh queries ([`Bvh::intersect_mesh`],
+    /// blocks of [`mesh_leaf_block`] triangles, for the mesh queries ([`Bvh::intersect_mesh`],
     /// [`Bvh::occluded_mesh`]), which need a tree built this way. The generic queries work on it
     /// too, with the same answers; only the tree's shape differs.
     pub fn build_mesh(bounds: &[Aabb], indices: &[[u32; 3]]) -> Bvh {
+        Bvh::build_mesh_with_block(bounds, indices, mesh_leaf_block())
+    }
+
+    /// [`Bvh::build_mesh`] with leaves costed in blocks of `leaf_block` triangles (and of at
+    /// most one block), for the tests of both copies of the queries on both shapes of tree.
+    pub(crate) fn build_mesh_with_block(
+        bounds: &[Aabb],
+        indices: &[[u32; 3]],
+        leaf_block: u32,
+    ) -> Bvh {
         assert_eq!(bounds.len(), indices.len(), "one box per triangle");
-        let mut bvh = build::build(bounds, MESH_LEAF_BLOCK);
+        let mut bvh = build::build(bounds, leaf_block);
         bvh.set_leaf_vertices(indices);
         bvh
     }
@@ -330,7 +364,7 @@ impl Bvh {
     /// triangles keep their numbers and their vertices. What `Geometry::build_accel` builds.
     pub fn build_mesh_in_leaf_order(bounds: &[Aabb], mesh: &mut Mesh) -> Bvh {
         assert_eq!(bounds.len(), mesh.indices.len(), "one box per triangle");
-        let mut bvh = build::build(bounds, MESH_LEAF_BLOCK);
+        let mut bvh = build::build(bounds, mesh_leaf_block());
         mesh.renumber_vertices(&bvh.prim_indices);
         bvh.set_leaf_vertices(&mesh.indices);
         bvh
@@ -545,7 +579,7 @@ mod tests {
         }
         assert_eq!(mesh.leaf_tri_offsets.len(), bounds.len());
         let (m, g) = (mesh.stats(), Bvh::build(&bounds).stats());
-        assert_eq!(m.max_leaf_prims, MESH_LEAF_BLOCK as usize);
+        assert_eq!(m.max_leaf_prims, mesh_leaf_block() as usize);
         // Leaves average more than 3.5 triangles, where the generic tree's average below 3.
         assert!(2 * m.prims > 7 * m.leaves, "{m:?}");
         assert!(g.prims < 3 * g.leaves, "{g:?}");

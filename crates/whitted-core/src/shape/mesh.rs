@@ -9,8 +9,12 @@
 //! hits whose `t` is not provably positive (pbrt-v4 §6.8.7).
 
 mod intersect4;
+#[cfg(target_arch = "x86_64")]
+mod intersect8;
 
-pub(crate) use intersect4::pad_lane;
+pub(crate) use intersect4::{any_hit_of_lanes, closest_of_lanes, pad_lane};
+#[cfg(target_arch = "x86_64")]
+pub(crate) use intersect8::Lanes8;
 
 use crate::accel::Aabb;
 use crate::interaction::LocalGeometry;

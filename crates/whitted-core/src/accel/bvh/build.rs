@@ -714,13 +714,17 @@ mod tests {
     #[test]
     fn the_collapse_costs_no_more_than_the_greedy_one_and_says_what_it_costs() {
         // Over random binary trees, for the generic trees (leaves costed per primitive, up to
-        // MAX_LEAF_PRIMS) and the mesh trees (per block of four, up to four): the tree the
+        // MAX_LEAF_PRIMS) and the mesh trees (per block of four or eight, up to one block): the tree the
         // dynamic programme reads off is a valid tree whose SAH cost, measured afresh by
         // `Bvh::stats`, is the optimum its table computed, and no worse than the greedy
         // collapse's (which is one of the trees the programme chooses among).
         let (mut n_better, mut n_cases) = (0, 0);
         for case in 0..200 {
-            for leaf_block in [1, super::super::MESH_LEAF_BLOCK] {
+            for leaf_block in [
+                1,
+                super::super::MESH_LEAF_BLOCK_VEC4,
+                super::super::MESH_LEAF_BLOCK_AVX2,
+            ] {
                 let mut refs = random_refs(case);
                 let ctx = Ctx {
                     sah_max_depth: SAH_MAX_DEPTH,

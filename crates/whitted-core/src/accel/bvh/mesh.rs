@@ -7,7 +7,9 @@
 //! positions in leaf order (`leaf_tri_offsets`, so that a leaf's triangles are one contiguous
 //! run; 16 bytes per triangle in all). The ray's shear for the watertight test
 //! ([`TriangleRay`]) is computed once per query, and a leaf's triangles are gathered and tested
-//! four at a time on SIMD lanes, bit for bit the scalar test.
+//! several at a time on SIMD lanes, bit for bit the scalar test: four on `Vec4` lanes
+//! ([`Vec4Blocks`]), or eight on 256-bit lanes in the AVX2 copy of the queries, whose trees
+//! have leaves of up to eight triangles ([`super::mesh_leaf_block`]).
 //!
 //! Every triangle is tested against the query's own bound, and the closest hit is the least
 //! `(t, face)` among those the ray hits (`shape::mesh::closer`), so the answers are bit
@@ -66,6 +68,20 @@ impl<'a> LeafVertices<'a> {
         }
     }
 
+    /// The vertex at byte offset `offset` into the positions.
+    ///
+    /// # Safety
+    ///
+    /// `offset` is one of the offsets of an entry of the `leaf_tri_offsets` of the tree these
+    /// positions were checked against.
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    pub(super) unsafe fn vertex(&self, offset: u32) -> Point3 {
+        debug_assert!((offset as usize) < self.positions.len() * VERTEX_STRIDE);
+        // SAFETY: as for `triangle`.
+        unsafe { *self.positions.as_ptr().byte_add(offset as usize) }
+    }
+
     /// The triangles with vertex offsets `tris` (one to four), padded to four by
     /// [`pad_lane`]. Built lane by lane in place: filling a zeroed array and then copying the
     /// last triangle into the spare lanes made the compiler zero, write and copy the 192 bytes
@@ -76,7 +92,7 @@ impl<'a> LeafVertices<'a> {
     /// `tris` holds one to four triples, and each is as for [`LeafVertices::triangle`].
     #[inline(always)]
     #[allow(unsafe_code)]
-    unsafe fn block(&self, tris: &[[u32; 3]]) -> [[Point3; 3]; 4] {
+    pub(super) unsafe fn block(&self, tris: &[[u32; 3]]) -> [[Point3; 3]; 4] {
         let n = tris.len();
         debug_assert!((1..=4).contains(&n));
         // An array literal rather than `std::array::from_fn`, which was left out of line (and so
@@ -108,18 +124,18 @@ impl Bvh {
         ray: &Ray,
         t_max: Float,
     ) -> Option<(Float, ShapeHit)> {
-        self.intersect_mesh_with::<Vec4Boxes>(mesh, ray, t_max)
+        self.intersect_mesh_with::<Vec4Boxes, Vec4Blocks>(mesh, ray, t_max)
     }
 
     /// Whether a triangle of `mesh` blocks `ray` in `(0, ray.t_max)`.
     #[inline(always)]
     pub fn occluded_mesh(&self, mesh: &Mesh, ray: &Ray) -> bool {
-        self.occluded_mesh_with::<Vec4Boxes>(mesh, ray)
+        self.occluded_mesh_with::<Vec4Boxes, Vec4Blocks>(mesh, ray)
     }
 
-    /// [`Bvh::intersect_mesh`] with the box test `B`.
+    /// [`Bvh::intersect_mesh`] with the box test `B` and the leaf test `L`.
     #[inline(always)]
-    pub(super) fn intersect_mesh_with<B: BoxTest>(
+    pub(super) fn intersect_mesh_with<B: BoxTest, L: BlockTest>(
         &self,
         mesh: &Mesh,
         ray: &Ray,
@@ -134,21 +150,22 @@ impl Bvh {
         };
         let tri_ray = TriangleRay::new(ray);
         match tri_ray.kz() {
-            0 => self.closest_kz::<B, 0>(&entered, vertices, tri_ray, t_max),
-            1 => self.closest_kz::<B, 1>(&entered, vertices, tri_ray, t_max),
-            _ => self.closest_kz::<B, 2>(&entered, vertices, tri_ray, t_max),
+            0 => self.closest_kz::<B, L, 0>(&entered, vertices, tri_ray, t_max),
+            1 => self.closest_kz::<B, L, 1>(&entered, vertices, tri_ray, t_max),
+            _ => self.closest_kz::<B, L, 2>(&entered, vertices, tri_ray, t_max),
         }
     }
 
     #[inline(always)]
-    fn closest_kz<B: BoxTest, const KZ: usize>(
+    fn closest_kz<B: BoxTest, L: BlockTest, const KZ: usize>(
         &self,
         entered: &Entered<B>,
         vertices: LeafVertices<'_>,
         tri_ray: TriangleRay,
         t_max: Float,
     ) -> Option<(Float, ShapeHit)> {
-        let mut leaf = MeshClosest::<KZ> {
+        let mut leaf = MeshClosest::<L, KZ> {
+            blocks: std::marker::PhantomData,
             bvh: self,
             vertices,
             tri_ray,
@@ -160,9 +177,13 @@ impl Bvh {
         leaf.closest
     }
 
-    /// [`Bvh::occluded_mesh`] with the box test `B`.
+    /// [`Bvh::occluded_mesh`] with the box test `B` and the leaf test `L`.
     #[inline(always)]
-    pub(super) fn occluded_mesh_with<B: BoxTest>(&self, mesh: &Mesh, ray: &Ray) -> bool {
+    pub(super) fn occluded_mesh_with<B: BoxTest, L: BlockTest>(
+        &self,
+        mesh: &Mesh,
+        ray: &Ray,
+    ) -> bool {
         let Some(entered) = self.enter::<B>(ray, ray.t_max) else {
             return false;
         };
@@ -171,21 +192,22 @@ impl Bvh {
         };
         let tri_ray = TriangleRay::new(ray);
         match tri_ray.kz() {
-            0 => self.any_kz::<B, 0>(&entered, vertices, tri_ray, ray.t_max),
-            1 => self.any_kz::<B, 1>(&entered, vertices, tri_ray, ray.t_max),
-            _ => self.any_kz::<B, 2>(&entered, vertices, tri_ray, ray.t_max),
+            0 => self.any_kz::<B, L, 0>(&entered, vertices, tri_ray, ray.t_max),
+            1 => self.any_kz::<B, L, 1>(&entered, vertices, tri_ray, ray.t_max),
+            _ => self.any_kz::<B, L, 2>(&entered, vertices, tri_ray, ray.t_max),
         }
     }
 
     #[inline(always)]
-    fn any_kz<B: BoxTest, const KZ: usize>(
+    fn any_kz<B: BoxTest, L: BlockTest, const KZ: usize>(
         &self,
         entered: &Entered<B>,
         vertices: LeafVertices<'_>,
         tri_ray: TriangleRay,
         t_max: Float,
     ) -> bool {
-        let leaf = MeshAny::<KZ> {
+        let leaf = MeshAny::<L, KZ> {
+            blocks: std::marker::PhantomData,
             bvh: self,
             vertices,
             tri_ray,
@@ -195,9 +217,10 @@ impl Bvh {
     }
 }
 
-/// The leaf test of [`Bvh::intersect_mesh`]: the leaf's triangles four at a time, for a ray
+/// The leaf test of [`Bvh::intersect_mesh`]: the leaf's triangles a block at a time, for a ray
 /// whose shear makes axis `KZ` its z.
-struct MeshClosest<'a, const KZ: usize> {
+struct MeshClosest<'a, L, const KZ: usize> {
+    blocks: std::marker::PhantomData<L>,
     bvh: &'a Bvh,
     /// The mesh's positions, checked against `bvh`.
     vertices: LeafVertices<'a>,
@@ -210,33 +233,31 @@ struct MeshClosest<'a, const KZ: usize> {
     closest: Option<(Float, ShapeHit)>,
 }
 
-impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
+impl<L: BlockTest, const KZ: usize> LeafClosest for MeshClosest<'_, L, KZ> {
     // Forced inline, also into `simd`'s AVX2 copy, which then compiles it with AVX2.
     #[inline(always)]
     fn test(&mut self, range: std::ops::Range<usize>, t_max: &mut Float) {
         let start = range.start;
-        for (chunk, tris) in self.bvh.leaf_tri_offsets[range].chunks(4).enumerate() {
-            // SAFETY: `tris` are one to four (a chunk) entries of `bvh.leaf_tri_offsets`, which
-            // `vertices` was checked against.
-            #[allow(unsafe_code)]
-            let block = unsafe { self.vertices.block(tris) };
-            let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max0, &block);
-            if !lanes.any() {
-                continue;
-            }
-            let lanes = lanes.within(*t_max);
-            if !lanes.any() {
-                continue;
-            }
-            // SAFETY: as above.
-            #[allow(unsafe_code)]
-            let tri = |k: usize| unsafe { self.vertices.triangle(tris[k]) };
-            let face = |k: usize| self.bvh.prim_indices[start + 4 * chunk + k];
+        for (chunk, tris) in self.bvh.leaf_tri_offsets[range]
+            .chunks(L::WIDTH)
+            .enumerate()
+        {
+            let face = |k: usize| self.bvh.prim_indices[start + L::WIDTH * chunk + k];
             let mut best = (*t_max, self.best_face);
-            let n = tris.len();
-            if let Some((_, t, b1, b2)) =
-                lanes.closest(n, self.t_max0, &mut best, &self.tri_ray, tri, face)
-            {
+            // SAFETY: `tris` are one to `L::WIDTH` (a chunk) entries of
+            // `bvh.leaf_tri_offsets`, which `vertices` was checked against.
+            #[allow(unsafe_code)]
+            let found = unsafe {
+                L::closest::<KZ>(
+                    self.vertices,
+                    &self.tri_ray,
+                    tris,
+                    self.t_max0,
+                    &mut best,
+                    face,
+                )
+            };
+            if let Some((t, b1, b2)) = found {
                 (*t_max, self.best_face) = best;
                 let face = best.1;
                 self.closest = Some((t, ShapeHit { uv: [b1, b2], face }));
@@ -246,7 +267,8 @@ impl<const KZ: usize> LeafClosest for MeshClosest<'_, KZ> {
 }
 
 /// The leaf test of [`Bvh::occluded_mesh`].
-struct MeshAny<'a, const KZ: usize> {
+struct MeshAny<'a, L, const KZ: usize> {
+    blocks: std::marker::PhantomData<L>,
     bvh: &'a Bvh,
     /// The mesh's positions, checked against `bvh`.
     vertices: LeafVertices<'a>,
@@ -254,24 +276,107 @@ struct MeshAny<'a, const KZ: usize> {
     t_max: Float,
 }
 
-impl<const KZ: usize> LeafAny for MeshAny<'_, KZ> {
+impl<L: BlockTest, const KZ: usize> LeafAny for MeshAny<'_, L, KZ> {
     #[inline(always)]
     fn test(&mut self, range: std::ops::Range<usize>) -> bool {
         // A plain loop: `Iterator::any` was left out of line, outside the AVX2 copy.
-        for tris in self.bvh.leaf_tri_offsets[range].chunks(4) {
-            // SAFETY: `tris` are one to four (a chunk) entries of `bvh.leaf_tri_offsets`, which
-            // `vertices` was checked against.
+        for tris in self.bvh.leaf_tri_offsets[range].chunks(L::WIDTH) {
+            // SAFETY: `tris` are one to `L::WIDTH` (a chunk) entries of
+            // `bvh.leaf_tri_offsets`, which `vertices` was checked against.
             #[allow(unsafe_code)]
-            let block = unsafe { self.vertices.block(tris) };
-            let lanes = self.tri_ray.intersect4_kz::<KZ>(self.t_max, &block);
-            // SAFETY: as above.
-            #[allow(unsafe_code)]
-            let tri = |k: usize| unsafe { self.vertices.triangle(tris[k]) };
-            if lanes.any() && lanes.any_hit(tris.len(), self.t_max, &self.tri_ray, tri) {
+            if unsafe { L::any::<KZ>(self.vertices, &self.tri_ray, tris, self.t_max) } {
                 return true;
             }
         }
         false
+    }
+}
+
+/// How a mesh leaf's triangles are tested, a block of up to [`BlockTest::WIDTH`] at a time:
+/// four on `Vec4` lanes ([`Vec4Blocks`]) or, in the AVX2 copy of the queries, eight on 256-bit
+/// lanes. Every block test gives the scalar test's answers bit for bit.
+#[allow(unsafe_code)] // Its methods read vertices unchecked, as `LeafVertices::triangle`.
+pub(super) trait BlockTest {
+    /// Triangles per test.
+    const WIDTH: usize;
+
+    /// The closest hit among the triangles with vertex offsets `tris` (one to `WIDTH`), each
+    /// tested against the query's bound `t_max0`, that is closer than `best = (t, face)` by the
+    /// mesh queries' rule; lowers `best` and returns the hit's `(t, b1, b2)` if there is one.
+    /// `face(k)` is triangle `k`'s face number.
+    ///
+    /// # Safety
+    ///
+    /// Each triple of `tris` is as for [`LeafVertices::triangle`].
+    unsafe fn closest<const KZ: usize>(
+        vertices: LeafVertices<'_>,
+        tri_ray: &TriangleRay,
+        tris: &[[u32; 3]],
+        t_max0: Float,
+        best: &mut (Float, u32),
+        face: impl Fn(usize) -> u32,
+    ) -> Option<(Float, Float, Float)>;
+
+    /// Whether a triangle of `tris` blocks the ray within `t_max`.
+    ///
+    /// # Safety
+    ///
+    /// As for [`BlockTest::closest`].
+    unsafe fn any<const KZ: usize>(
+        vertices: LeafVertices<'_>,
+        tri_ray: &TriangleRay,
+        tris: &[[u32; 3]],
+        t_max: Float,
+    ) -> bool;
+}
+
+/// Blocks of four triangles on `Vec4` lanes (`TriangleRay::intersect4_kz`).
+pub(super) struct Vec4Blocks;
+
+impl BlockTest for Vec4Blocks {
+    const WIDTH: usize = 4;
+
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    unsafe fn closest<const KZ: usize>(
+        vertices: LeafVertices<'_>,
+        tri_ray: &TriangleRay,
+        tris: &[[u32; 3]],
+        t_max0: Float,
+        best: &mut (Float, u32),
+        face: impl Fn(usize) -> u32,
+    ) -> Option<(Float, Float, Float)> {
+        // SAFETY: by this function's contract.
+        let block = unsafe { vertices.block(tris) };
+        let lanes = tri_ray.intersect4_kz::<KZ>(t_max0, &block);
+        if !lanes.any() {
+            return None;
+        }
+        let lanes = lanes.within(best.0);
+        if !lanes.any() {
+            return None;
+        }
+        // SAFETY: as above.
+        let tri = |k: usize| unsafe { vertices.triangle(tris[k]) };
+        lanes
+            .closest(tris.len(), t_max0, best, tri_ray, tri, face)
+            .map(|(_, t, b1, b2)| (t, b1, b2))
+    }
+
+    #[inline(always)]
+    #[allow(unsafe_code)]
+    unsafe fn any<const KZ: usize>(
+        vertices: LeafVertices<'_>,
+        tri_ray: &TriangleRay,
+        tris: &[[u32; 3]],
+        t_max: Float,
+    ) -> bool {
+        // SAFETY: by this function's contract.
+        let block = unsafe { vertices.block(tris) };
+        let lanes = tri_ray.intersect4_kz::<KZ>(t_max, &block);
+        // SAFETY: as above.
+        let tri = |k: usize| unsafe { vertices.triangle(tris[k]) };
+        lanes.any() && lanes.any_hit(tris.len(), t_max, tri_ray, tri)
     }
 }
 

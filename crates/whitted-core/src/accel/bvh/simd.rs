@@ -3,7 +3,9 @@
 //! The crate is compiled for baseline x86-64 (SSE2), so that one binary runs on any x86-64
 //! machine. The mesh queries ([`Bvh::intersect_mesh`], [`Bvh::occluded_mesh`]) are compiled a
 //! second time inside functions with `#[target_feature(enable = "avx2,fma")]`, where the same
-//! `Vec4` code gets VEX-encoded three-operand instructions; [`intersect_mesh`] and
+//! `Vec4` code gets VEX-encoded three-operand instructions, with a box test and a leaf test of
+//! its own on 256-bit vectors (eight children, eight triangles: the trees built on such a CPU
+//! have leaves of up to eight, [`super::mesh_leaf_block`]); [`intersect_mesh`] and
 //! [`occluded_mesh`] call that copy when the CPU has both features (asked once with
 //! `is_x86_feature_detected!`, the answer kept in a byte) and the baseline copy otherwise, and on
 //! other architectures. Both the copies are out of line and reached by tail calls, so that the
@@ -25,7 +27,7 @@ use crate::shape::{Mesh, ShapeHit};
 /// `intersect_mesh` and `occluded_mesh`, one copy of [`Bvh::intersect_mesh`] and
 /// [`Bvh::occluded_mesh`] with the box test `$boxes`, compiled with the given attributes.
 macro_rules! mesh_query_copy {
-    ($boxes:ty, $(#[$attr:meta])*) => {
+    ($boxes:ty, $blocks:ty, $(#[$attr:meta])*) => {
         $(#[$attr])*
         pub(super) fn intersect_mesh(
             bvh: &Bvh,
@@ -33,12 +35,12 @@ macro_rules! mesh_query_copy {
             ray: &Ray,
             t_max: Float,
         ) -> Option<(Float, ShapeHit)> {
-            bvh.intersect_mesh_with::<$boxes>(mesh, ray, t_max)
+            bvh.intersect_mesh_with::<$boxes, $blocks>(mesh, ray, t_max)
         }
 
         $(#[$attr])*
         pub(super) fn occluded_mesh(bvh: &Bvh, mesh: &Mesh, ray: &Ray) -> bool {
-            bvh.occluded_mesh_with::<$boxes>(mesh, ray)
+            bvh.occluded_mesh_with::<$boxes, $blocks>(mesh, ray)
         }
     };
 }
@@ -46,12 +48,116 @@ macro_rules! mesh_query_copy {
 #[cfg(target_arch = "x86_64")]
 mod avx2 {
     use super::*;
+    use crate::accel::bvh::mesh::{BlockTest, LeafVertices};
     use crate::accel::bvh::traverse::{BoxTest, RayBoxes};
     use crate::accel::bvh::{WideNode, BVH_WIDTH};
+    use crate::shape::mesh::{any_hit_of_lanes, closest_of_lanes, pad_lane, Lanes8, TriangleRay};
     use std::arch::x86_64::*;
     use std::sync::atomic::{AtomicU8, Ordering};
 
-    mesh_query_copy!(Avx2Boxes, #[target_feature(enable = "avx2,fma")]);
+    mesh_query_copy!(Avx2Boxes, Avx2Blocks, #[target_feature(enable = "avx2,fma")]);
+
+    /// Blocks of eight triangles on 256-bit lanes (`TriangleRay::intersect8_kz`). Private to
+    /// this module, like [`Avx2Boxes`].
+    pub(super) struct Avx2Blocks;
+
+    impl Avx2Blocks {
+        /// The test of the triangles `tris` (one to eight), padded to eight by [`pad_lane`].
+        ///
+        /// # Safety
+        ///
+        /// The CPU has AVX, and `tris` is as for [`BlockTest::closest`].
+        #[inline(always)]
+        unsafe fn lanes<const KZ: usize>(
+            vertices: LeafVertices<'_>,
+            tri_ray: &TriangleRay,
+            tris: &[[u32; 3]],
+            t_max: Float,
+        ) -> Lanes8 {
+            let n = tris.len();
+            debug_assert!((1..=8).contains(&n));
+            // SAFETY: the CPU has AVX and `tris`' offsets are those of vertices in bounds, by
+            // this function's contract; `pad_lane(k, n) < n` for `n ≥ 1`.
+            unsafe {
+                if n == 8 {
+                    // A full block, the commonest: the offsets read at constant distances
+                    // from the block's start (as `LeafVertices::block` does for four).
+                    let vertex = |k: usize, v: usize| vertices.vertex(tris[k][v]).into();
+                    return tri_ray.intersect8_kz::<KZ>(t_max, vertex);
+                }
+                let vertex = |k: usize, v: usize| {
+                    vertices
+                        .vertex(tris.get_unchecked(pad_lane(k, n))[v])
+                        .into()
+                };
+                tri_ray.intersect8_kz::<KZ>(t_max, vertex)
+            }
+        }
+    }
+
+    impl BlockTest for Avx2Blocks {
+        const WIDTH: usize = 8;
+
+        #[inline(always)]
+        unsafe fn closest<const KZ: usize>(
+            vertices: LeafVertices<'_>,
+            tri_ray: &TriangleRay,
+            tris: &[[u32; 3]],
+            t_max0: Float,
+            best: &mut (Float, u32),
+            face: impl Fn(usize) -> u32,
+        ) -> Option<(Float, Float, Float)> {
+            // SAFETY: only the functions above call this, on a CPU with AVX2; `tris` by this
+            // function's contract.
+            let lanes = unsafe { Self::lanes::<KZ>(vertices, tri_ray, tris, t_max0) };
+            if !lanes.any() {
+                return None;
+            }
+            // The lanes beyond the closest hit so far cannot be the closest (those at it are
+            // kept for the tie rule), as `Lanes4::within`.
+            // SAFETY: on a CPU with AVX2, as above.
+            let hit = lanes.hit & unsafe { lanes.within(best.0) };
+            if hit | lanes.scalar == 0 {
+                return None;
+            }
+            // SAFETY: as above.
+            let tri = |k: usize| unsafe { vertices.triangle(tris[k]) };
+            let n = tris.len();
+            let (t, b1, b2) = lanes.values();
+            let decide = |k: usize| {
+                let [p0, p1, p2] = tri(k);
+                tri_ray.intersect(t_max0, p0, p1, p2)
+            };
+            closest_of_lanes(
+                hit,
+                lanes.scalar,
+                (&t, &b1, &b2),
+                (1 << n) - 1,
+                best,
+                decide,
+                face,
+            )
+            .map(|(_, t, b1, b2)| (t, b1, b2))
+        }
+
+        #[inline(always)]
+        unsafe fn any<const KZ: usize>(
+            vertices: LeafVertices<'_>,
+            tri_ray: &TriangleRay,
+            tris: &[[u32; 3]],
+            t_max: Float,
+        ) -> bool {
+            // SAFETY: as for `closest`.
+            let lanes = unsafe { Self::lanes::<KZ>(vertices, tri_ray, tris, t_max) };
+            // SAFETY: as above.
+            let tri = |k: usize| unsafe { vertices.triangle(tris[k]) };
+            let decide = |k: usize| {
+                let [p0, p1, p2] = tri(k);
+                tri_ray.intersect(t_max, p0, p1, p2).is_some()
+            };
+            lanes.any() && any_hit_of_lanes(lanes.hit, lanes.scalar, (1 << tris.len()) - 1, decide)
+        }
+    }
 
     /// The box test on one 256-bit vector per slab plane, eight lanes at once. Private to this
     /// module, whose only users of it are the functions above, which run only on a CPU with
@@ -223,10 +329,12 @@ mod first {
 mod baseline {
     use super::*;
 
+    use crate::accel::bvh::mesh::Vec4Blocks;
     use crate::accel::bvh::traverse::Vec4Boxes;
 
     mesh_query_copy!(
         Vec4Boxes,
+        Vec4Blocks,
         #[cfg_attr(target_arch = "x86_64", inline(never))]
         #[cfg_attr(not(target_arch = "x86_64"), inline)]
     );
@@ -266,10 +374,25 @@ mod tests {
     use crate::math::Vec3;
 
     #[test]
-    fn both_copies_give_bit_identical_answers() {
-        // A crumpled sheet of 20,000 triangles and rays from all around it; on a CPU without
-        // AVX2 both sides run the baseline copy and the test checks nothing new.
-        let (mesh, bvh) = crumpled_sheet(100);
+    fn both_copies_give_bit_identical_answers_on_both_shapes_of_tree() {
+        // A crumpled sheet of 20,000 triangles, in trees with leaves of up to four and of up to
+        // eight triangles (the baseline's and the AVX2 copy's), and rays from all around it; on
+        // a CPU without AVX2 both sides run the baseline copy and the test checks nothing new.
+        let (mesh, _) = crumpled_sheet(100);
+        let bounds: Vec<Aabb> = (0..mesh.indices.len())
+            .map(|i| mesh.triangle_bounds(i))
+            .collect();
+        for block in [
+            super::super::MESH_LEAF_BLOCK_VEC4,
+            super::super::MESH_LEAF_BLOCK_AVX2,
+        ] {
+            let bvh = Bvh::build_mesh_with_block(&bounds, &mesh.indices, block);
+            assert_eq!(bvh.stats().max_leaf_prims, block as usize);
+            check_copies(&mesh, &bvh);
+        }
+    }
+
+    fn check_copies(mesh: &Mesh, bvh: &Bvh) {
         let (mut n_hits, mut n_rays) = (0, 0);
         for k in 0..4000u32 {
             let f = k as Float;
@@ -284,14 +407,11 @@ mod tests {
             let bits = |h: Option<(Float, ShapeHit)>| {
                 h.map(|(t, s)| (t.to_bits(), s.uv.map(Float::to_bits), s.face))
             };
-            let found = intersect_mesh(&bvh, &mesh, &ray, ray.t_max);
+            let found = intersect_mesh(bvh, mesh, &ray, ray.t_max);
+            assert_eq!(bits(found), bits(bvh.intersect_mesh(mesh, &ray, ray.t_max)));
             assert_eq!(
-                bits(found),
-                bits(bvh.intersect_mesh(&mesh, &ray, ray.t_max))
-            );
-            assert_eq!(
-                occluded_mesh(&bvh, &mesh, &ray),
-                bvh.occluded_mesh(&mesh, &ray)
+                occluded_mesh(bvh, mesh, &ray),
+                bvh.occluded_mesh(mesh, &ray)
             );
             n_hits += found.is_some() as usize;
             n_rays += 1;

@@ -186,29 +186,21 @@ impl Lanes4 {
         tri: impl Fn(usize) -> [Point3; 3],
         face: impl Fn(usize) -> u32,
     ) -> Option<(usize, Float, Float, Float)> {
-        let (hit, scalar) = (self.hit.bitmask(), self.scalar.bitmask());
         let (t, b1, b2) = (self.t.to_array(), self.b1.to_array(), self.b2.to_array());
-        let mut found = None;
-        // The lanes that may hit, in order.
-        let mut lanes = (hit | scalar) & ((1 << n) - 1);
-        while lanes != 0 {
-            let k = lanes.trailing_zeros() as usize;
-            lanes &= lanes - 1;
-            let lane = if scalar & (1 << k) != 0 {
-                let [p0, p1, p2] = tri(k);
-                tri_ray.intersect(t_max0, p0, p1, p2)
-            } else {
-                Some((t[k], b1[k], b2[k]))
-            };
-            if let Some((tk, b1k, b2k)) = lane {
-                let fk = face(k);
-                if closer(tk, fk, *best) {
-                    *best = (tk, fk);
-                    found = Some((k, tk, b1k, b2k));
-                }
-            }
-        }
-        found
+        let (hit, scalar) = (self.hit.bitmask(), self.scalar.bitmask());
+        let decide = |k: usize| {
+            let [p0, p1, p2] = tri(k);
+            tri_ray.intersect(t_max0, p0, p1, p2)
+        };
+        closest_of_lanes(
+            hit,
+            scalar,
+            (&t, &b1, &b2),
+            (1 << n) - 1,
+            best,
+            decide,
+            face,
+        )
     }
 
     /// Whether any of the first `n` lanes hits (against the `t_max` the lanes were tested with);
@@ -221,18 +213,75 @@ impl Lanes4 {
         tri_ray: &TriangleRay,
         tri: impl Fn(usize) -> [Point3; 3],
     ) -> bool {
-        let first_n = (1u32 << n) - 1;
-        if self.hit.bitmask() & first_n != 0 {
+        let decide = |k: usize| {
+            let [p0, p1, p2] = tri(k);
+            tri_ray.intersect(t_max, p0, p1, p2).is_some()
+        };
+        any_hit_of_lanes(
+            self.hit.bitmask(),
+            self.scalar.bitmask(),
+            (1 << n) - 1,
+            decide,
+        )
+    }
+}
+
+/// [`Lanes4::closest`] for lanes of any width, given as the bit masks of the lanes that hit and
+/// of those left to the scalar test, and their `(t, b1, b2)`; `lanes` is the mask of the lanes
+/// that hold a triangle (the others repeat one), and `decide(k)` is the scalar test of lane
+/// `k`'s triangle, asked for only for the lanes of `scalar`.
+#[inline(always)]
+pub(crate) fn closest_of_lanes(
+    hit: u32,
+    scalar: u32,
+    (t, b1, b2): (&[Float], &[Float], &[Float]),
+    lanes: u32,
+    best: &mut (Float, u32),
+    decide: impl Fn(usize) -> Option<(Float, Float, Float)>,
+    face: impl Fn(usize) -> u32,
+) -> Option<(usize, Float, Float, Float)> {
+    let mut found = None;
+    // The lanes that may hit, in order.
+    let mut lanes = (hit | scalar) & lanes;
+    while lanes != 0 {
+        let k = lanes.trailing_zeros() as usize;
+        lanes &= lanes - 1;
+        let lane = if scalar & (1 << k) != 0 {
+            decide(k)
+        } else {
+            Some((t[k], b1[k], b2[k]))
+        };
+        if let Some((tk, b1k, b2k)) = lane {
+            let fk = face(k);
+            if closer(tk, fk, *best) {
+                *best = (tk, fk);
+                found = Some((k, tk, b1k, b2k));
+            }
+        }
+    }
+    found
+}
+
+/// [`Lanes4::any_hit`] for lanes of any width, given as for [`closest_of_lanes`].
+#[inline(always)]
+pub(crate) fn any_hit_of_lanes(
+    hit: u32,
+    scalar: u32,
+    lanes: u32,
+    decide: impl Fn(usize) -> bool,
+) -> bool {
+    if hit & lanes != 0 {
+        return true;
+    }
+    let mut scalar = scalar & lanes;
+    while scalar != 0 {
+        let k = scalar.trailing_zeros() as usize;
+        scalar &= scalar - 1;
+        if decide(k) {
             return true;
         }
-        let scalar = self.scalar.bitmask() & first_n;
-        (0..n).any(|k| {
-            scalar & (1 << k) != 0 && {
-                let [p0, p1, p2] = tri(k);
-                tri_ray.intersect(t_max, p0, p1, p2).is_some()
-            }
-        })
     }
+    false
 }
 
 /// Which of a group's `n` (1 to 4) triangles lane `k` holds: unused lanes of a group of fewer
