@@ -14,7 +14,7 @@ mod intersect8;
 
 pub(crate) use intersect4::{any_hit_of_lanes, closest_of_lanes, pad_lane};
 #[cfg(target_arch = "x86_64")]
-pub(crate) use intersect8::Lanes8;
+pub(crate) use intersect8::{gather8, lanes8_kz, Columns8, Lanes8, Ray8};
 
 use crate::accel::Aabb;
 use crate::interaction::LocalGeometry;

@@ -12,7 +12,13 @@
 //!   rays that hit it; so is an inner child when the rays' origins differ (shadow rays), where
 //!   the interval test is loose; camera rays share their origin and enter inner children with
 //!   all the rays that reached the parent;
-//! - at a leaf, each triangle is tested against those rays at once, one ray per lane.
+//! - at a leaf, each triangle is tested against those rays at once, one ray per lane; or, when
+//!   few of the packet's rays reached it, each of those rays against all the leaf's triangles at
+//!   once, one triangle per lane (the single-ray queries' eight-lane test, the leaf's vertices
+//!   gathered once for all of them), whichever costs fewer tests (`per_ray`). A tree built for
+//!   AVX2 has leaves of up to eight triangles, and a packet's shadow rays reach most leaves with
+//!   a few of their rays: on the benchmark's height field the shadow packets took 52.7M
+//!   instructions triangle by triangle and 37.2M this way, and ran 45% faster.
 //!
 //! This is packet traversal with interval-arithmetic culling (Wald, Boulos and Shirley, "Ray
 //! Tracing Deformable Scenes Using Dynamic Bounding Volume Hierarchies", ACM TOG 2007), on
@@ -23,8 +29,8 @@
 //! - each lane runs the watertight test
 //!   ([`TriangleRay::intersect`](crate::shape::mesh::TriangleRay::intersect)) with the scalar
 //!   test's operations in the same order, no fused multiply-add and an exact division, and hands
-//!   a lane whose edge function is exactly zero to the scalar test itself, as the four-triangle
-//!   test does;
+//!   a lane whose edge function is exactly zero to the scalar test itself, as the four- and
+//!   eight-triangle tests do;
 //! - the closest hit is the least `(t, face)` among the triangles the ray hits (the rule of
 //!   `shape::mesh::closer`), which does not depend on the order leaves are visited in;
 //! - the interval test bounds every ray's box test, and the per-ray box tests are the
@@ -119,7 +125,10 @@ mod avx2 {
     use crate::accel::bvh::traverse::{exit_scale, CULL_MARGIN};
     use crate::accel::bvh::{ChildRef, WideNode, BVH_WIDTH, MAX_STACK_ENTRIES};
     use crate::math::gamma;
-    use crate::shape::mesh::TriangleRay;
+    use crate::shape::mesh::{
+        any_hit_of_lanes, closest_of_lanes, gather8, lanes8_kz, pad_lane, Columns8, Ray8,
+        TriangleRay,
+    };
     use std::arch::x86_64::*;
     use std::mem::MaybeUninit;
 
@@ -467,6 +476,168 @@ mod avx2 {
         unsafe { vertices.triangle(bvh.leaf_tri_offsets[i]) }.map(|v| v.to_array())
     }
 
+    /// Whether a leaf of `n` triangles is cheaper tested ray by ray, all its triangles in one
+    /// test on eight lanes ([`lanes8_kz`]), than triangle by triangle with the packet's eight
+    /// rays on the lanes ([`triangle`]): the first costs about one test per ray of `active`, the
+    /// second one test per triangle whatever the number of rays. `COST` is a ray's test's cost
+    /// in triangle tests, rounded: its gather is shared among the rays, but the closest-hit
+    /// query's per-ray bookkeeping (each ray's best hit out of its lane and back) is not.
+    /// A tree for AVX2 has leaves of up to eight triangles (`mesh_leaf_block`), which a packet
+    /// often reaches with few of its rays, the others' own box tests having failed. (Callgrind,
+    /// the benchmark's packets of camera rays: 67.9M, 64.9M and 66.1M instructions with `COST`
+    /// 3, 2 and 1; of shadow rays, 45.1M, 40.4M and 37.2M, and 52.7M triangle by triangle.)
+    #[inline(always)]
+    fn per_ray<const COST: usize>(n: usize, active: u32) -> bool {
+        (active.count_ones() as usize) * COST <= n
+    }
+
+    #[cfg(test)]
+    thread_local! {
+        /// Leaves tested ray by ray and triangle by triangle on this thread, for the tests to
+        /// see that both ways ran.
+        pub(super) static LEAF_WAYS: std::cell::Cell<[usize; 2]> = const { std::cell::Cell::new([0; 2]) };
+    }
+
+    /// Counts a leaf tested ray by ray (`way` 0) or triangle by triangle (1), in the tests.
+    #[inline(always)]
+    fn count_leaf(way: usize) {
+        #[cfg(test)]
+        LEAF_WAYS.with(|c| {
+            let mut n = c.get();
+            n[way] += 1;
+            c.set(n);
+        });
+        let _ = way;
+    }
+
+    /// The triangles of the leaf `range` (one to eight) as columns, padded by [`pad_lane`].
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn leaf_columns(
+        bvh: &Bvh,
+        vertices: LeafVertices<'_>,
+        range: std::ops::Range<usize>,
+    ) -> Columns8 {
+        let tris = &bvh.leaf_tri_offsets[range];
+        let n = tris.len();
+        debug_assert!((1..=8).contains(&n));
+        // SAFETY: on a CPU with AVX2 (this function's feature); each entry of
+        // `bvh.leaf_tri_offsets`, which `vertices` was checked against, names vertices in
+        // bounds, and `pad_lane(k, n) < n`.
+        unsafe {
+            gather8(|k, v| {
+                vertices
+                    .vertex(*tris.get_unchecked(pad_lane(k, n)).get_unchecked(v))
+                    .into()
+            })
+        }
+    }
+
+    /// Lane `k`'s ray splat over eight lanes, for [`lanes8_kz`]: exactly its own numbers.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn lane_ray(l: &Lanes, k: usize) -> Ray8 {
+        let index = _mm256_set1_epi32(k as i32);
+        let pick = |v| _mm256_permutevar8x32_ps(v, index);
+        Ray8 {
+            origin: l.o.map(pick),
+            shear: l.shear.map(pick),
+            t_max: pick(l.t_max0),
+        }
+    }
+
+    /// The leaf `range` against the lanes `active` ray by ray ([`per_ray`]), lowering each
+    /// lane's best hit as [`leaf_closest`] does.
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn leaf_closest_per_ray<const KZ: usize>(
+        bvh: &Bvh,
+        vertices: LeafVertices<'_>,
+        p: &Packet,
+        range: std::ops::Range<usize>,
+        active: u32,
+        best: &mut Best,
+    ) {
+        let cols = leaf_columns(bvh, vertices, range.clone());
+        let tris = &bvh.leaf_tri_offsets[range.clone()];
+        let valid = (1u32 << tris.len()) - 1;
+        let (mut t, mut faces, mut b1, mut b2) = best.unpack();
+        let mut found = 0;
+        let mut rays = active;
+        while rays != 0 {
+            let k = rays.trailing_zeros() as usize;
+            rays &= rays - 1;
+            // SAFETY: on a CPU with AVX2 (this function's feature).
+            let lanes = unsafe { lanes8_kz::<KZ>(&lane_ray(&p.l, k), &cols) };
+            if !lanes.any() {
+                continue;
+            }
+            // SAFETY: as above.
+            let hit = lanes.hit & unsafe { lanes.within(t[k]) };
+            if (hit | lanes.scalar) & valid == 0 {
+                continue;
+            }
+            let decide = |j: usize| {
+                // SAFETY: an entry of `bvh.leaf_tri_offsets`, which `vertices` was checked
+                // against.
+                let [p0, p1, p2] = unsafe { vertices.triangle(tris[j]) };
+                p.tri_ray(k).intersect(p.t_max0[k], p0, p1, p2)
+            };
+            let face = |j: usize| bvh.prim_indices[range.start + j];
+            let (tv, b1v, b2v) = lanes.values();
+            let mut lane_best = (t[k], faces[k]);
+            let values = (&tv[..], &b1v[..], &b2v[..]);
+            if let Some((_, tk, b1k, b2k)) = closest_of_lanes(
+                hit,
+                lanes.scalar,
+                values,
+                valid,
+                &mut lane_best,
+                decide,
+                face,
+            ) {
+                (t[k], faces[k], b1[k], b2[k]) = (tk, lane_best.1, b1k, b2k);
+                found |= 1 << k;
+            }
+        }
+        if found != 0 {
+            best.pack((t, faces, b1, b2));
+            best.found |= found;
+        }
+    }
+
+    /// Which lanes of `active` a triangle of the leaf `range` blocks, ray by ray ([`per_ray`]).
+    #[target_feature(enable = "avx2,fma")]
+    #[inline]
+    fn leaf_any_per_ray<const KZ: usize>(
+        bvh: &Bvh,
+        vertices: LeafVertices<'_>,
+        p: &Packet,
+        range: std::ops::Range<usize>,
+        active: u32,
+    ) -> u32 {
+        let cols = leaf_columns(bvh, vertices, range.clone());
+        let tris = &bvh.leaf_tri_offsets[range];
+        let valid = (1u32 << tris.len()) - 1;
+        let mut blocked = 0;
+        let mut rays = active;
+        while rays != 0 {
+            let k = rays.trailing_zeros() as usize;
+            rays &= rays - 1;
+            // SAFETY: on a CPU with AVX2 (this function's feature).
+            let lanes = unsafe { lanes8_kz::<KZ>(&lane_ray(&p.l, k), &cols) };
+            let decide = |j: usize| {
+                // SAFETY: as in `leaf_closest_per_ray`.
+                let [p0, p1, p2] = unsafe { vertices.triangle(tris[j]) };
+                p.tri_ray(k).intersect(p.t_max0[k], p0, p1, p2).is_some()
+            };
+            if lanes.any() && any_hit_of_lanes(lanes.hit, lanes.scalar, valid, decide) {
+                blocked |= 1 << k;
+            }
+        }
+        blocked
+    }
+
     /// Entries of the traversal stack.
     const STACK: usize = MAX_STACK_ENTRIES;
 
@@ -544,8 +715,15 @@ mod avx2 {
         loop {
             if current.is_leaf() {
                 let start = current.index as usize;
-                for i in start..start + current.count as usize {
-                    leaf_closest::<KZ>(bvh, vertices, p, &l, i, active, &mut best);
+                let range = start..start + current.count as usize;
+                if per_ray::<2>(range.len(), active) {
+                    count_leaf(0);
+                    leaf_closest_per_ray::<KZ>(bvh, vertices, p, range, active, &mut best);
+                } else {
+                    count_leaf(1);
+                    for i in range {
+                        leaf_closest::<KZ>(bvh, vertices, p, &l, i, active, &mut best);
+                    }
                 }
                 cull_max = hmax(_mm256_mul_ps(best.t, margin));
             } else {
@@ -757,22 +935,33 @@ mod avx2 {
         loop {
             if current.is_leaf() {
                 let start = current.index as usize;
-                for i in start..start + current.count as usize {
-                    let tri = leaf_triangle(bvh, vertices, i);
-                    let Some((hit, scalar, ..)) = triangle::<KZ>(&l, tri, active) else {
-                        continue;
-                    };
-                    let mut blocked = hit;
-                    if scalar != 0 {
-                        blocked |= scalar_blocks(p, tri, scalar);
-                    }
+                let range = start..start + current.count as usize;
+                if per_ray::<1>(range.len(), active) {
+                    count_leaf(0);
+                    let blocked = leaf_any_per_ray::<KZ>(bvh, vertices, p, range, active);
                     open &= !blocked;
-                    active &= !blocked;
                     if open == 0 {
                         return 0xff;
                     }
-                    if active == 0 {
-                        break;
+                } else {
+                    count_leaf(1);
+                    for i in range {
+                        let tri = leaf_triangle(bvh, vertices, i);
+                        let Some((hit, scalar, ..)) = triangle::<KZ>(&l, tri, active) else {
+                            continue;
+                        };
+                        let mut blocked = hit;
+                        if scalar != 0 {
+                            blocked |= scalar_blocks(p, tri, scalar);
+                        }
+                        open &= !blocked;
+                        active &= !blocked;
+                        if open == 0 {
+                            return 0xff;
+                        }
+                        if active == 0 {
+                            break;
+                        }
                     }
                 }
             } else {
@@ -915,11 +1104,17 @@ mod tests {
             n_hits += hits;
             n_rays += n;
         }
-        // The packet path ran for most packets (on a CPU with AVX2), and hits and misses are both
-        // common, so the comparisons mean something.
+        // The packet path ran for most packets (on a CPU with AVX2), its leaves both ray by ray
+        // and triangle by triangle, and hits and misses are both common, so the comparisons mean
+        // something.
         #[cfg(target_arch = "x86_64")]
         if super::super::simd::has_avx2() {
             assert!(n_packed * 3 > n_packets, "{n_packed} of {n_packets} packed");
+            let [per_ray, per_triangle] = avx2::LEAF_WAYS.with(|c| c.get());
+            assert!(
+                per_ray > 1000 && per_triangle > 1000,
+                "{per_ray} and {per_triangle}"
+            );
         }
         assert!(
             n_hits * 5 > n_rays && n_hits * 5 < 4 * n_rays,
