@@ -107,7 +107,9 @@ done
 # The SAH cost of Embree's builder's tree under whitted's cost model (rtcBuildBVH with whitted's
 # constraints, at medium and high quality): a property of the tree, so measured once.
 MAX_THREADS="$(echo "$THREAD_LIST" | tr ' ' '\n' | sort -n | tail -1)"
-"$OUT/sah_embree" "$OUT" "$MAX_THREADS" 1 | tee "$OUT/embree_sah.txt"
+# whitted's leaf block on this CPU (8 with AVX2, 4 without), which Embree's builder is given too.
+LEAF_BLOCK="$(head -1 "$OUT/whitted.txt" | tr ' ' '\n' | sed -n 's/^leaf_block=//p')"
+"$OUT/sah_embree" "$OUT" "$MAX_THREADS" 1 "$LEAF_BLOCK" | tee "$OUT/embree_sah.txt"
 
 # key=value lookup in a line: val "line" key
 val() { echo "$1" | tr ' ' '\n' | sed -n "s/^$2=//p"; }
@@ -208,9 +210,9 @@ MEM="| | bytes per triangle |
 "
 COUNTS="whitted: $(val "$w1" primary_hits) of $(val "$w1" primary_rays) primary rays hit (packets $(val "$w1" primary8_hits)), $(val "$w1" shadow_occluded) of $(val "$w1" shadow_rays) shadow rays occluded (packets $(val "$w1" shadow8_occluded)); Embree: $(val "$e1l" primary_hits) hit (packets $(val "$e1l" primary_hits16)), $(val "$e1l" shadow_occluded) occluded (packets $(val "$e1l" shadow_occluded16))."
 es="$(cat "$OUT/embree_sah.txt")"
-TREE="whitted's tree: $(val "$w1" nodes) inner nodes, $(val "$w1" leaves) leaves, depth $(val "$w1" depth), SAH cost $(val "$w1" sah_cost) (whitted's own cost model, C_trav = C_isect = 1, a leaf costing one test per block of four triangles).
+TREE="whitted's tree: $(val "$w1" nodes) inner nodes, $(val "$w1" leaves) leaves, depth $(val "$w1" depth), SAH cost $(val "$w1" sah_cost) (whitted's own cost model, C_trav = C_isect = 1, a leaf costing one test per block of $LEAF_BLOCK triangles, at most one block per leaf).
 
-Embree does not expose a scene's tree; its SAH builder's, through the builder API (\`rtcBuildBVH\`, benches/embree/sah_embree.c) with whitted's constraints (8 children, leaves of at most one block of 4 triangles, SAH block size 4, both costs 1), costs under the same model: $(val "$es" medium_sah_cost) at medium quality ($(val "$es" medium_inner) inner nodes, $(val "$es" medium_leaves) leaves, built in $(val "$es" medium_build_s) s on $MAX_THREADS thread(s)) and $(val "$es" high_sah_cost) at high quality with spatial splits ($(val "$es" high_refs) triangle references, $(val "$es" high_inner) inner nodes, $(val "$es" high_leaves) leaves, $(val "$es" high_build_s) s with the harness's scalar clipping callback). Lower is a cheaper tree: $(ratio "$(val "$w1" sah_cost)" "$(val "$es" medium_sah_cost)") of Embree's medium-quality cost."
+Embree does not expose a scene's tree; its SAH builder's, through the builder API (\`rtcBuildBVH\`, benches/embree/sah_embree.c) with whitted's constraints (8 children, leaves of at most one block of $LEAF_BLOCK triangles, SAH block size $LEAF_BLOCK, both costs 1), costs under the same model: $(val "$es" medium_sah_cost) at medium quality ($(val "$es" medium_inner) inner nodes, $(val "$es" medium_leaves) leaves, built in $(val "$es" medium_build_s) s on $MAX_THREADS thread(s)) and $(val "$es" high_sah_cost) at high quality with spatial splits ($(val "$es" high_refs) triangle references, $(val "$es" high_inner) inner nodes, $(val "$es" high_leaves) leaves, $(val "$es" high_build_s) s with the harness's scalar clipping callback). Lower is a cheaper tree: $(ratio "$(val "$w1" sah_cost)" "$(val "$es" medium_sah_cost)") of Embree's medium-quality cost."
 
 REPORT="# whitted BVH vs Embree 3: 1M-triangle height field, 1920x1080
 
@@ -260,7 +262,7 @@ benches/bvh_vs_embree.sh --repeat $REPEAT --rounds $ROUNDS --threads \"$THREAD_L
 DIR/bvh_embree DIR THREADS $REPEAT   # gcc -O3 -march=native -fopenmp benches/embree/bvh_embree.c -lembree3
 \${CARGO_TARGET_DIR:-target}/release/examples/rays_by_kind scenes/dragon_glass.toml --threads $THREADS_CSV --repeat $REPEAT --out DIR/dragon
 DIR/bvh_embree --kinds DIR/dragon THREADS $REPEAT
-DIR/sah_embree DIR $MAX_THREADS 1   # gcc -O3 -march=native benches/embree/sah_embree.c -lembree3 -lm
+DIR/sah_embree DIR $MAX_THREADS 1 $LEAF_BLOCK   # gcc -O3 -march=native benches/embree/sah_embree.c -lembree3 -lm
 \`\`\`
 "
 echo "$REPORT"

@@ -3,19 +3,20 @@
  * reports for its own (`sah_cost` of bvh_bench, `whitted info`).
  *
  *   gcc -O3 -march=native sah_embree.c -lembree3 -lm -o sah_embree
- *   ./sah_embree DIR THREADS REPEAT
+ *   ./sah_embree DIR THREADS REPEAT [BLOCK]
  *
  * DIR/mesh.bin is the mesh bvh_bench writes. Embree does not expose the tree of a scene, so
  * this builds with rtcBuildBVH, the builder API over the same SAH builder, with whitted's
- * constraints: up to 8 children per node, leaves of at most one block of 4 triangles, a block
- * size of 4 in the SAH, traversal and intersection costs of 1. It builds at
+ * constraints: up to 8 children per node, leaves of at most one block of BLOCK triangles (4 by
+ * default; whitted's trees have blocks of 8 where its mesh queries run on AVX2, as bvh_bench's
+ * leaf_block says), a block size of BLOCK in the SAH, traversal and intersection costs of 1. It builds at
  * RTC_BUILD_QUALITY_MEDIUM (binned SAH, as whitted's builder) and at RTC_BUILD_QUALITY_HIGH with
  * a split callback that clips triangles (spatial splits, as Embree's high-quality scenes).
  *
  * The cost, as whitted's `Bvh::stats` computes it: the sum over inner nodes of their surface
  * area relative to the root's (one box test of all children per node visited), plus the sum
- * over leaves of their relative area times ⌈primitives / 4⌉ (one four-wide triangle test per
- * block). Prints one line of key=value pairs: per quality the cost, the inner nodes, leaves,
+ * over leaves of their relative area times ⌈primitives / BLOCK⌉ (one BLOCK-wide triangle test
+ * per block). Prints one line of key=value pairs: per quality the cost, the inner nodes, leaves,
  * triangle references (more than the triangles with spatial splits) and the best build time. */
 
 #include <embree3/rtcore.h>
@@ -30,7 +31,10 @@ typedef struct RTCBuildArguments RTCBuildArguments;
 typedef struct RTCBuildPrimitive RTCBuildPrimitive;
 typedef struct RTCBounds RTCBounds;
 
-enum { WIDTH = 8, BLOCK = 4 };
+enum { WIDTH = 8 };
+
+/* Triangles per leaf block: the fourth argument, 4 by default. */
+static unsigned BLOCK = 4;
 
 typedef struct Node {
     int leaf;
@@ -207,7 +211,7 @@ static Stats build(enum RTCBuildQuality q, RTCDevice dev, const Mesh *m, uint32_
         if (t < *best_s) *best_s = t;
         memset(&s, 0, sizeof s);
         /* The root's own box test is counted, as whitted counts it: relative area 1. A root
-         * that is a leaf (fewer than five triangles) costs its block tests. */
+         * that is a leaf (at most BLOCK triangles) costs its block tests. */
         walk(tree, 1.0, area(&root), &s);
         rtcReleaseBVH(bvh);
     }
@@ -216,9 +220,17 @@ static Stats build(enum RTCBuildQuality q, RTCDevice dev, const Mesh *m, uint32_
 }
 
 int main(int argc, char **argv) {
-    if (argc != 4) {
-        fprintf(stderr, "usage: %s DIR THREADS REPEAT\n", argv[0]);
+    if (argc != 4 && argc != 5) {
+        fprintf(stderr, "usage: %s DIR THREADS REPEAT [BLOCK]\n", argv[0]);
         return 2;
+    }
+    if (argc == 5) {
+        int block = atoi(argv[4]);
+        if (block < 1 || block > 64) {
+            fprintf(stderr, "error: BLOCK must be 1 to 64, not %s\n", argv[4]);
+            return 2;
+        }
+        BLOCK = (unsigned)block;
     }
     char path[4096];
     snprintf(path, sizeof path, "%s/mesh.bin", argv[1]);
@@ -253,7 +265,7 @@ int main(int argc, char **argv) {
         return 1;
     }
     int repeat = atoi(argv[3]);
-    printf("embree_sah threads=%s triangles=%u", argv[2], nt);
+    printf("embree_sah threads=%s triangles=%u block=%u", argv[2], nt, BLOCK);
     const char *names[2] = {"medium", "high"};
     enum RTCBuildQuality qs[2] = {RTC_BUILD_QUALITY_MEDIUM, RTC_BUILD_QUALITY_HIGH};
     for (int k = 0; k < 2; k++) {

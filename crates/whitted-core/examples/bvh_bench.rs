@@ -255,7 +255,7 @@ fn main() {
             println!(
                 "whitted threads={n_threads} build_s={build_s:.4} primary_mrays={:.3} shadow_mrays={:.3} \
                  primary_rays={} primary_hits={n_hits} shadow_rays={} shadow_occluded={n_occluded} \
-                 nodes={} leaves={} depth={} sah_cost={:.2} bvh_bytes_per_tri={:.1} mesh_bytes_per_tri={:.1} \
+                 nodes={} leaves={} leaf_block={} depth={} sah_cost={:.2} bvh_bytes_per_tri={:.1} mesh_bytes_per_tri={:.1} \
                  prim_bytes_per_tri={:.1} total_bytes_per_tri={:.1} primary_cpu_mrays={:.3} \
                  shadow_cpu_mrays={:.3} primary8_mrays={:.3} shadow8_mrays={:.3} \
                  primary8_cpu_mrays={:.3} shadow8_cpu_mrays={:.3} primary8_hits={n_hits8} \
@@ -266,6 +266,7 @@ fn main() {
                 shadow_rays.len(),
                 stats.nodes,
                 stats.leaves,
+                whitted_core::accel::bvh::mesh_leaf_block(),
                 stats.depth,
                 stats.sah_cost,
                 stats.bytes as f64 / n_tris as f64,
