@@ -75,8 +75,7 @@ pub(super) fn build_with_sah_depth(bounds: &[Aabb], sah_max_depth: u32, leaf_blo
     let (mut nodes, root, _) = collapse(&binary, root, &root_bounds, ctx);
     // `collapse` reserves for a quarter of the binary nodes, more than a tree needs (50,092 of
     // 63,592 on the benchmark's height field, with leaves of four), and `BvhStats::bytes` counts
-    // the nodes in use, so
-    // the spare capacity is given back to keep that count the memory held.
+    // the nodes in use, so the spare capacity is given back to keep that count the memory held.
     nodes.shrink_to_fit();
     Bvh {
         nodes,
