@@ -29,7 +29,18 @@ fn info_reports_bvh_nodes_depth_sah_cost_and_memory() {
         let i = words.iter().position(|w| w.starts_with(word)).unwrap();
         words[i - 1].trim_end_matches(',').parse().unwrap()
     };
-    assert!(number_before("nodes") >= 2188.0 / 4.0 / 8.0, "{line}");
+    // The tree's shape follows the CPU (leaves of up to four triangles, or eight with AVX2),
+    // which the line states: enough leaves for every triangle, enough 8-wide nodes for them.
+    let max_leaf: f64 = line
+        .split("at most ")
+        .nth(1)
+        .and_then(|rest| rest.split_whitespace().next())
+        .and_then(|n| n.parse().ok())
+        .unwrap_or_else(|| panic!("no leaf size in: {line}"));
+    assert!(max_leaf == 4.0 || max_leaf == 8.0, "{line}");
+    let leaves = number_before("leaves");
+    assert!(leaves >= 2188.0 / max_leaf, "{line}");
+    assert!(number_before("nodes") >= (leaves - 1.0) / 7.0, "{line}");
     assert!(
         line.contains("depth") && line.contains("SAH cost") && line.contains("KiB"),
         "{line}"
