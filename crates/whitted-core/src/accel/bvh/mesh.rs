@@ -8,7 +8,7 @@
 //! run; 16 bytes per triangle in all). The ray's shear for the watertight test
 //! ([`TriangleRay`]) is computed once per query, and a leaf's triangles are gathered and tested
 //! several at a time on SIMD lanes, bit for bit the scalar test: four on `Vec4` lanes
-//! ([`Vec4Blocks`]), or eight on 256-bit lanes in the AVX2 copy of the queries, whose trees
+//! (`Vec4Blocks`), or eight on 256-bit lanes in the AVX2 copy of the queries, whose trees
 //! have leaves of up to eight triangles ([`super::mesh_leaf_block`]).
 //!
 //! Every triangle is tested against the query's own bound, and the closest hit is the least
