@@ -124,7 +124,7 @@ mod avx2 {
     use crate::accel::bvh::traverse::RayBoxes;
     use crate::accel::bvh::traverse::{exit_scale, CULL_MARGIN};
     use crate::accel::bvh::{ChildRef, WideNode, BVH_WIDTH, MAX_STACK_ENTRIES};
-    use crate::math::gamma;
+    use crate::math::Point3;
     use crate::shape::mesh::{
         any_hit_of_lanes, closest_of_lanes, gather8, lanes8_kz, pad_lane, Columns8, Ray8,
         TriangleRay,
@@ -351,129 +351,39 @@ mod avx2 {
     /// lane for lane against each ray's `t_max0`: `(hit, scalar, t, b1, b2)` with `hit` the
     /// mask of lanes that hit and `scalar` the mask of lanes whose edge functions had a zero,
     /// left to the scalar test. `None` when no lane of `active` can hit (the commonest case,
-    /// decided by the edge functions alone).
+    /// decided by the edge functions alone, or with `SIGN_EXIT`, for any-hit queries, by the
+    /// signs of the depths).
     #[target_feature(enable = "avx2,fma")]
     #[inline]
-    fn triangle<const KZ: usize>(
+    fn triangle<const KZ: usize, const SIGN_EXIT: bool>(
         l: &Lanes,
-        tri: [[Float; 3]; 3],
+        tri: [Point3; 3],
         active: u32,
     ) -> Option<(u32, u32, __m256, __m256, __m256)> {
-        let (kx, ky) = ((KZ + 1) % 3, (KZ + 2) % 3);
-        let rel = |v: usize, axis: usize| _mm256_sub_ps(_mm256_set1_ps(tri[v][axis]), l.o[axis]);
-        let (sx, sy, sz) = (l.shear[0], l.shear[1], l.shear[2]);
-        let sheared = |v: usize| {
-            let z = rel(v, KZ);
-            let x = _mm256_add_ps(rel(v, kx), _mm256_mul_ps(sx, z));
-            let y = _mm256_add_ps(rel(v, ky), _mm256_mul_ps(sy, z));
-            (x, y, z)
+        // The single-ray queries' eight-lane test with the rays on the lanes and the triangle
+        // splat over them, each coordinate broadcast from its vertex's register (through
+        // memory, the broadcasts had waited on the stores of the vertices taken apart).
+        let splat = |v: Point3, axis: i32| {
+            _mm256_permutevar8x32_ps(_mm256_castps128_ps256(v.into()), _mm256_set1_epi32(axis))
         };
-        let (p0x, p0y, p0z) = sheared(0);
-        let (p1x, p1y, p1z) = sheared(1);
-        let (p2x, p2y, p2z) = sheared(2);
-        let cross = |ax, ay, bx, by| _mm256_sub_ps(_mm256_mul_ps(ax, by), _mm256_mul_ps(ay, bx));
-        let e0 = cross(p1x, p1y, p2x, p2y);
-        let e1 = cross(p2x, p2y, p0x, p0y);
-        let e2 = cross(p0x, p0y, p1x, p1y);
-        let zero = _mm256_setzero_ps();
-        let or3 = |a, b, c| _mm256_or_ps(_mm256_or_ps(a, b), c);
-        let eq0 = |e| _mm256_cmp_ps::<_CMP_EQ_OQ>(e, zero);
-        let lt0 = |e| _mm256_cmp_ps::<_CMP_LT_OQ>(e, zero);
-        let gt0 = |e| _mm256_cmp_ps::<_CMP_GT_OQ>(e, zero);
-        let scalar = or3(eq0(e0), eq0(e1), eq0(e2));
-        let any_neg = or3(lt0(e0), lt0(e1), lt0(e2));
-        let any_pos = or3(gt0(e0), gt0(e1), gt0(e2));
-        let det = _mm256_add_ps(_mm256_add_ps(e0, e1), e2);
-        let edge_reject = _mm256_or_ps(_mm256_and_ps(any_neg, any_pos), eq0(det));
-        let scalar_mask = _mm256_movemask_ps(scalar) as u32 & active;
-        let pass = _mm256_movemask_ps(edge_reject) as u32 ^ 0xff;
-        if (pass | scalar_mask) & active == 0 {
-            return None;
-        }
-        let (p0z, p1z, p2z) = (
-            _mm256_mul_ps(p0z, sz),
-            _mm256_mul_ps(p1z, sz),
-            _mm256_mul_ps(p2z, sz),
-        );
-        let t_scaled = _mm256_add_ps(
-            _mm256_add_ps(_mm256_mul_ps(e0, p0z), _mm256_mul_ps(e1, p1z)),
-            _mm256_mul_ps(e2, p2z),
-        );
-        let t_max_det = _mm256_mul_ps(l.t_max0, det);
-        let neg_reject = _mm256_and_ps(
-            lt0(det),
-            _mm256_or_ps(
-                _mm256_cmp_ps::<_CMP_GE_OQ>(t_scaled, zero),
-                _mm256_cmp_ps::<_CMP_LT_OQ>(t_scaled, t_max_det),
-            ),
-        );
-        let pos_reject = _mm256_and_ps(
-            gt0(det),
-            _mm256_or_ps(
-                _mm256_cmp_ps::<_CMP_LE_OQ>(t_scaled, zero),
-                _mm256_cmp_ps::<_CMP_GT_OQ>(t_scaled, t_max_det),
-            ),
-        );
-        let inv_det = _mm256_div_ps(_mm256_set1_ps(1.0), det);
-        let b1 = _mm256_mul_ps(e1, inv_det);
-        let b2 = _mm256_mul_ps(e2, inv_det);
-        let t = _mm256_mul_ps(t_scaled, inv_det);
-
-        let sign = _mm256_set1_ps(-0.0);
-        let abs = |v| _mm256_andnot_ps(sign, v);
-        let max3 = |a, b, c| _mm256_max_ps(abs(a), _mm256_max_ps(abs(b), abs(c)));
-        let splat = _mm256_set1_ps;
-        let mul = |a, b| _mm256_mul_ps(a, b);
-        let add = |a, b| _mm256_add_ps(a, b);
-        let max_zt = max3(p0z, p1z, p2z);
-        let delta_z = mul(splat(gamma(3)), max_zt);
-        let max_xt = max3(p0x, p1x, p2x);
-        let max_yt = max3(p0y, p1y, p2y);
-        let delta_x = mul(splat(gamma(5)), add(max_xt, max_zt));
-        let delta_y = mul(splat(gamma(5)), add(max_yt, max_zt));
-        let delta_e = mul(
-            splat(2.0),
-            add(
-                add(
-                    mul(mul(splat(gamma(2)), max_xt), max_yt),
-                    mul(delta_y, max_xt),
-                ),
-                mul(delta_x, max_yt),
-            ),
-        );
-        let max_e = max3(e0, e1, e2);
-        let delta_t = mul(
-            mul(
-                splat(3.0),
-                add(
-                    add(
-                        mul(mul(splat(gamma(3)), max_e), max_zt),
-                        mul(delta_e, max_zt),
-                    ),
-                    mul(delta_z, max_e),
-                ),
-            ),
-            abs(inv_det),
-        );
-        // The scalar test's `t > delta_t && t < t_max` negated, true for a NaN.
-        let t_reject = _mm256_or_ps(
-            _mm256_cmp_ps::<_CMP_NGT_UQ>(t, delta_t),
-            _mm256_cmp_ps::<_CMP_NLT_UQ>(t, l.t_max0),
-        );
-        let reject = or3(
-            _mm256_or_ps(edge_reject, neg_reject),
-            pos_reject,
-            _mm256_or_ps(t_reject, scalar),
-        );
-        let hit = (_mm256_movemask_ps(reject) as u32 ^ 0xff) & active;
-        Some((hit, scalar_mask, t, b1, b2))
+        let cols = tri.map(|v| [splat(v, 0), splat(v, 1), splat(v, 2)]);
+        let rays = Ray8 {
+            origin: l.o,
+            shear: l.shear,
+            t_max: l.t_max0,
+        };
+        // SAFETY: on a CPU with AVX2 (this function's feature).
+        let lanes = unsafe { lanes8_kz::<KZ, SIGN_EXIT>(&rays, &cols, active) };
+        lanes
+            .any()
+            .then_some((lanes.hit, lanes.scalar, lanes.t, lanes.b1, lanes.b2))
     }
 
     /// The vertices of triangle `i` (in leaf order) of the tree.
     #[inline(always)]
-    fn leaf_triangle(bvh: &Bvh, vertices: LeafVertices<'_>, i: usize) -> [[Float; 3]; 3] {
+    fn leaf_triangle(bvh: &Bvh, vertices: LeafVertices<'_>, i: usize) -> [Point3; 3] {
         // SAFETY: an entry of `bvh.leaf_tri_offsets`, which `vertices` was checked against.
-        unsafe { vertices.triangle(bvh.leaf_tri_offsets[i]) }.map(|v| v.to_array())
+        unsafe { vertices.triangle(bvh.leaf_tri_offsets[i]) }
     }
 
     /// Whether a leaf of `n` triangles is cheaper tested ray by ray, all its triangles in one
@@ -568,7 +478,7 @@ mod avx2 {
             let k = rays.trailing_zeros() as usize;
             rays &= rays - 1;
             // SAFETY: on a CPU with AVX2 (this function's feature).
-            let lanes = unsafe { lanes8_kz::<KZ>(&lane_ray(&p.l, k), &cols) };
+            let lanes = unsafe { lanes8_kz::<KZ, true>(&lane_ray(&p.l, k), &cols, 0xff) };
             if !lanes.any() {
                 continue;
             }
@@ -625,7 +535,7 @@ mod avx2 {
             let k = rays.trailing_zeros() as usize;
             rays &= rays - 1;
             // SAFETY: on a CPU with AVX2 (this function's feature).
-            let lanes = unsafe { lanes8_kz::<KZ>(&lane_ray(&p.l, k), &cols) };
+            let lanes = unsafe { lanes8_kz::<KZ, true>(&lane_ray(&p.l, k), &cols, 0xff) };
             let decide = |j: usize| {
                 // SAFETY: as in `leaf_closest_per_ray`.
                 let [p0, p1, p2] = unsafe { vertices.triangle(tris[j]) };
@@ -844,7 +754,7 @@ mod avx2 {
         best: &mut Best,
     ) {
         let tri = leaf_triangle(bvh, vertices, i);
-        let Some((hit, scalar, t, b1, b2)) = triangle::<KZ>(l, tri, active) else {
+        let Some((hit, scalar, t, b1, b2)) = triangle::<KZ, false>(l, tri, active) else {
             return;
         };
         let face = bvh.prim_indices[i];
@@ -884,8 +794,8 @@ mod avx2 {
     #[cold]
     #[inline(never)]
     #[target_feature(enable = "avx2,fma")]
-    fn scalar_lanes(p: &Packet, tri: [[Float; 3]; 3], face: u32, scalar: u32, best: &mut Best) {
-        let [p0, p1, p2] = tri.map(crate::math::Vec3::from_array);
+    fn scalar_lanes(p: &Packet, tri: [Point3; 3], face: u32, scalar: u32, best: &mut Best) {
+        let [p0, p1, p2] = tri;
         let (mut t, mut faces, mut b1, mut b2) = best.unpack();
         for k in (0..PACKET).filter(|k| scalar & (1 << k) != 0) {
             if let Some((tk, b1k, b2k)) = p.tri_ray(k).intersect(p.t_max0[k], p0, p1, p2) {
@@ -947,7 +857,7 @@ mod avx2 {
                     count_leaf(1);
                     for i in range {
                         let tri = leaf_triangle(bvh, vertices, i);
-                        let Some((hit, scalar, ..)) = triangle::<KZ>(&l, tri, active) else {
+                        let Some((hit, scalar, ..)) = triangle::<KZ, true>(&l, tri, active) else {
                             continue;
                         };
                         let mut blocked = hit;
@@ -1010,8 +920,8 @@ mod avx2 {
     #[cold]
     #[inline(never)]
     #[target_feature(enable = "avx2,fma")]
-    fn scalar_blocks(p: &Packet, tri: [[Float; 3]; 3], scalar: u32) -> u32 {
-        let [p0, p1, p2] = tri.map(crate::math::Vec3::from_array);
+    fn scalar_blocks(p: &Packet, tri: [Point3; 3], scalar: u32) -> u32 {
+        let [p0, p1, p2] = tri;
         (0..PACKET)
             .filter(|&k| scalar & (1 << k) != 0)
             .filter(|&k| p.tri_ray(k).intersect(p.t_max0[k], p0, p1, p2).is_some())

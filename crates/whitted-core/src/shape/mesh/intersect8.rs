@@ -24,9 +24,9 @@ pub(crate) struct Lanes8 {
     /// Bit `k`: lane `k` is to be decided with the scalar test (an edge function was exactly
     /// zero).
     pub(crate) scalar: u32,
-    t: __m256,
-    b1: __m256,
-    b2: __m256,
+    pub(crate) t: __m256,
+    pub(crate) b1: __m256,
+    pub(crate) b2: __m256,
 }
 
 /// The vertices of eight triangles as columns: `cols[v][axis]` holds coordinate `axis` of vertex
@@ -103,27 +103,36 @@ impl TriangleRay {
                 ],
                 t_max: splat(t_max),
             };
-            lanes8_kz::<KZ>(&ray, &gather8(vertex))
+            lanes8_kz::<KZ, true>(&ray, &gather8(vertex), 0xff)
         }
     }
 }
 
-/// One ray's [`TriangleRay`] numbers splat over eight lanes: its origin (world axes), its shear
-/// `(sx, sy, sz)` and its bound.
+/// The [`TriangleRay`] numbers of the rays on eight lanes: their origins (world axes), their
+/// shears `(sx, sy, sz)` and their bounds. One ray splat over the lanes (against eight
+/// triangles), or eight rays of a packet (against one triangle splat over the lanes).
 pub(crate) struct Ray8 {
     pub(crate) origin: [__m256; 3],
     pub(crate) shear: [__m256; 3],
     pub(crate) t_max: __m256,
 }
 
-/// The watertight test of one ray (`ray`, with its largest direction component on axis `KZ`)
-/// against the eight triangles `cols`; see the module docs.
+/// The watertight test of lane `k` of `ray` against lane `k` of `cols` on each of the eight
+/// lanes, for rays whose largest direction component is on axis `KZ`; see the module docs.
+/// Only the lanes of the mask `lanes` count: they decide the early exits, and the masks of the
+/// result hold no other lane. With `SIGN_EXIT` the test also leaves when every lane's triangle
+/// lies behind its ray or beyond its bound, before the error bound on `t`; the packets of camera
+/// rays, which seldom meet such triangles, go without it (with it they ran 5–11% slower).
 ///
 /// # Safety
 ///
 /// The CPU has AVX.
 #[inline(always)]
-pub(crate) unsafe fn lanes8_kz<const KZ: usize>(ray: &Ray8, cols: &Columns8) -> Lanes8 {
+pub(crate) unsafe fn lanes8_kz<const KZ: usize, const SIGN_EXIT: bool>(
+    ray: &Ray8,
+    cols: &Columns8,
+    lanes: u32,
+) -> Lanes8 {
     // SAFETY: the CPU has AVX, by this function's contract.
     unsafe {
         let o = &ray.origin;
@@ -166,8 +175,8 @@ pub(crate) unsafe fn lanes8_kz<const KZ: usize>(ray: &Ray8, cols: &Columns8) -> 
         let det = add(add(e0, e1), e2);
         // As in the four-lane test: most groups are missed by every lane's edge tests.
         let edge_reject = or(and(any_neg, any_pos), eq(det, zero));
-        let scalar_mask = _mm256_movemask_ps(scalar) as u32;
-        if (scalar_mask | !_mm256_movemask_ps(edge_reject) as u32) & 0xff == 0 {
+        let scalar_mask = _mm256_movemask_ps(scalar) as u32 & lanes;
+        if (scalar_mask | !_mm256_movemask_ps(edge_reject) as u32) & lanes == 0 {
             return Lanes8::NONE;
         }
         let p0z = mul(p0z, sz);
@@ -186,7 +195,7 @@ pub(crate) unsafe fn lanes8_kz<const KZ: usize>(ray: &Ray8, cols: &Columns8) -> 
         );
         let sign_reject = or(or(edge_reject, neg_reject), pos_reject);
         let sign_mask = _mm256_movemask_ps(sign_reject) as u32;
-        if (scalar_mask | !sign_mask) & 0xff == 0 {
+        if SIGN_EXIT && (scalar_mask | !sign_mask) & lanes == 0 {
             return Lanes8::NONE;
         }
         let inv_det = _mm256_div_ps(_mm256_set1_ps(1.0), det);
@@ -241,7 +250,7 @@ pub(crate) unsafe fn lanes8_kz<const KZ: usize>(ray: &Ray8, cols: &Columns8) -> 
         let t_within = and(lt(delta_t, t), lt(t, t_max_v));
         let within_mask = _mm256_movemask_ps(t_within) as u32;
         Lanes8 {
-            hit: within_mask & !(sign_mask | scalar_mask) & 0xff,
+            hit: within_mask & !(sign_mask | scalar_mask) & lanes,
             scalar: scalar_mask,
             t,
             b1,
