@@ -55,17 +55,9 @@ impl<'a> LeafVertices<'a> {
     #[inline(always)]
     #[allow(unsafe_code)]
     pub(super) unsafe fn triangle(&self, [a, b, c]: [u32; 3]) -> [Point3; 3] {
-        debug_assert!((a.max(b).max(c) as usize) < self.positions.len() * VERTEX_STRIDE);
-        let base = self.positions.as_ptr();
-        // SAFETY: the offsets are those of vertices in bounds, by this function's contract,
-        // and multiples of the stride, so aligned.
-        unsafe {
-            [
-                *base.byte_add(a as usize),
-                *base.byte_add(b as usize),
-                *base.byte_add(c as usize),
-            ]
-        }
+        // SAFETY: each offset is one of such an entry's, as `vertex` requires. (An array
+        // literal, not `map`, whose closure might be left out of line, outside the AVX2 copy.)
+        unsafe { [self.vertex(a), self.vertex(b), self.vertex(c)] }
     }
 
     /// The vertex at byte offset `offset` into the positions.
@@ -73,12 +65,14 @@ impl<'a> LeafVertices<'a> {
     /// # Safety
     ///
     /// `offset` is one of the offsets of an entry of the `leaf_tri_offsets` of the tree these
-    /// positions were checked against.
+    /// positions were checked against: then that of a vertex below the tree's `vertex_bound`, at
+    /// most `positions.len()`.
     #[inline(always)]
     #[allow(unsafe_code)]
     pub(super) unsafe fn vertex(&self, offset: u32) -> Point3 {
         debug_assert!((offset as usize) < self.positions.len() * VERTEX_STRIDE);
-        // SAFETY: as for `triangle`.
+        // SAFETY: the offset is that of a vertex in bounds, by this function's contract, and a
+        // multiple of the stride, so aligned.
         unsafe { *self.positions.as_ptr().byte_add(offset as usize) }
     }
 
