@@ -1,5 +1,8 @@
-//! The watertight test of [`TriangleRay`] against eight triangles at once, on AVX's 256-bit
-//! vectors: [`TriangleRay::intersect4_kz`] lane for lane, for the mesh queries' AVX2 copy.
+//! The watertight test of [`TriangleRay`] on eight lanes at once, on AVX's 256-bit vectors:
+//! [`TriangleRay::intersect4_kz`] lane for lane. Each lane pairs a ray with a triangle
+//! ([`lanes8_kz`]): one ray against eight triangles in the mesh queries' AVX2 copy
+//! ([`TriangleRay::intersect8_kz`]), eight rays against one triangle in the packets
+//! (`accel::bvh::packet`).
 //!
 //! Every lane does exactly the scalar test's operations in the same order, with no fused
 //! multiply-adds and an exact division, so each lane's numbers are bit for bit those of
